@@ -1,0 +1,36 @@
+#version 450
+// Skins bind-pose vertices into a storage buffer: the GPU twin of the CPU reference skinning,
+// read back by `pose --gpu` and the GPU = CPU tests.
+
+layout(local_size_x = 64) in;
+
+layout(std430, set = 0, binding = 0) readonly buffer Palette { mat4 joints[]; } palette;
+layout(std430, set = 0, binding = 1) readonly buffer Positions { float xyz[]; } positions;
+layout(std430, set = 0, binding = 2) readonly buffer Joints { uvec4 sets[]; } joints;
+layout(std430, set = 0, binding = 3) readonly buffer Weights { vec4 sets[]; } weights;
+layout(std430, set = 0, binding = 4) writeonly buffer Skinned { float xyz[]; } skinned;
+
+layout(push_constant) uniform Push {
+    uint vertex_count;
+    uint influence_sets;
+    uint palette_base;
+} push;
+
+#include "skinning.glsl"
+
+void main() {
+    uint v = gl_GlobalInvocationID.x;
+    if (v >= push.vertex_count) {
+        return;
+    }
+    mat4 m = mat4(0.0);
+    for (uint s = 0; s < push.influence_sets; ++s) {
+        uint i = v * push.influence_sets + s;
+        m += skin_matrix(push.palette_base, joints.sets[i], weights.sets[i]);
+    }
+    vec3 p = vec3(positions.xyz[3 * v], positions.xyz[3 * v + 1], positions.xyz[3 * v + 2]);
+    vec3 q = (m * vec4(p, 1.0)).xyz;
+    skinned.xyz[3 * v] = q.x;
+    skinned.xyz[3 * v + 1] = q.y;
+    skinned.xyz[3 * v + 2] = q.z;
+}

@@ -1,0 +1,59 @@
+//! Local to world: one forward pass over nodes stored parent before child.
+
+use super::transform::Transform;
+use glam::Mat4;
+
+/// The parent index of a root node.
+pub const NO_PARENT: u32 = u32::MAX;
+
+/// `worlds[i] = worlds[parents[i]] × locals[i]`, roots take their local matrix.
+///
+/// Every parent index must be smaller than its child's (the importer orders nodes so); the three
+/// slices have one entry per node.
+pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Mat4]) {
+    assert!(locals.len() == parents.len() && worlds.len() == parents.len());
+    for i in 0..parents.len() {
+        let local = locals[i].to_mat4();
+        worlds[i] = match parents[i] {
+            NO_PARENT => local,
+            p => {
+                debug_assert!((p as usize) < i, "node {i} comes before its parent {p}");
+                worlds[p as usize] * local
+            }
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn chains_multiply_parent_first() {
+        let parents = [NO_PARENT, 0, 1];
+        let locals = [
+            Transform {
+                translation: Vec3::new(1.0, 0.0, 0.0),
+                rotation: Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
+                scale: Vec3::ONE,
+            },
+            Transform {
+                translation: Vec3::new(2.0, 0.0, 0.0),
+                ..Transform::IDENTITY
+            },
+            Transform {
+                scale: Vec3::splat(3.0),
+                ..Transform::IDENTITY
+            },
+        ];
+        let mut worlds = [Mat4::ZERO; 3];
+        local_to_world(&parents, &locals, &mut worlds);
+        // The child's +2 x is turned by the root's quarter turn into +2 y.
+        let origin = worlds[1].transform_point3(Vec3::ZERO);
+        assert!(origin.abs_diff_eq(Vec3::new(1.0, 2.0, 0.0), 1e-6));
+        let tip = worlds[2].transform_point3(Vec3::X);
+        assert!(tip.abs_diff_eq(Vec3::new(1.0, 5.0, 0.0), 1e-5));
+        assert_eq!(worlds[0], locals[0].to_mat4());
+    }
+}

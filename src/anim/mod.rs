@@ -1,0 +1,33 @@
+//! The skeleton module: pure math on glam that turns immutable animation data into joint matrices.
+//!
+//! Owns clips and their sampling, node hierarchies, joint palettes, playback clocks and the CPU
+//! reference skinning. Must not touch Vulkan, file formats or I/O, and must not allocate inside the
+//! per-frame calls: callers own every buffer (see [`Pose`]) and reuse it frame after frame.
+//!
+//! Per frame, one character runs three stages over slices:
+//! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
+//! nodes) and [`palette`] (`world(joint) × inverse bind`).
+
+mod clip;
+mod hierarchy;
+mod palette;
+mod playback;
+mod pose;
+mod sample;
+mod skeleton;
+mod skin_cpu;
+mod slerp;
+mod transform;
+
+pub use clip::{
+    Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
+};
+pub use hierarchy::{local_to_world, NO_PARENT};
+pub use palette::palette;
+pub use playback::{LoopMode, Playback};
+pub use pose::Pose;
+pub use sample::{sample, ClipCursor};
+pub use skeleton::{Skeleton, Skin};
+pub use skin_cpu::{skin_vertices, Influences};
+pub use slerp::slerp;
+pub use transform::Transform;

@@ -1,0 +1,32 @@
+//! The joint palette: one skinning matrix per joint of a skin.
+
+use glam::Mat4;
+
+/// `out[i] = worlds[joints[i]] × inverse_bind[i]` (glTF §3.7.3.2: the skinned mesh node's own
+/// transform takes no part).
+pub fn palette(joints: &[u32], inverse_bind: &[Mat4], worlds: &[Mat4], out: &mut [Mat4]) {
+    assert!(inverse_bind.len() == joints.len() && out.len() == joints.len());
+    for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {
+        *out = worlds[joint as usize] * *ibm;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn bind_pose_gives_identity() {
+        let worlds = [
+            Mat4::from_translation(Vec3::new(0.0, 1.0, 0.0)),
+            Mat4::from_rotation_x(0.7) * Mat4::from_translation(Vec3::new(0.0, 2.0, 0.0)),
+        ];
+        let inverse_bind: Vec<Mat4> = worlds.iter().rev().map(Mat4::inverse).collect();
+        let mut out = [Mat4::ZERO; 2];
+        palette(&[1, 0], &inverse_bind, &worlds, &mut out);
+        for m in out {
+            assert!(m.abs_diff_eq(Mat4::IDENTITY, 1e-6));
+        }
+    }
+}

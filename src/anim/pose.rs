@@ -1,0 +1,77 @@
+//! One animated instance's buffers, allocated once and reused every frame.
+
+use super::clip::Clip;
+use super::hierarchy::local_to_world;
+use super::palette::palette;
+use super::sample::{sample, ClipCursor};
+use super::skeleton::{Skeleton, Skin};
+use super::transform::Transform;
+use glam::Mat4;
+
+/// Per-instance animation state: a key cursor per clip, local transforms, world matrices and a
+/// joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
+/// allocating.
+#[derive(Clone, Debug)]
+pub struct Pose {
+    cursors: Vec<ClipCursor>,
+    locals: Vec<Transform>,
+    worlds: Vec<Mat4>,
+    palettes: Vec<Vec<Mat4>>,
+}
+
+impl Pose {
+    pub fn new(skeleton: &Skeleton, skins: &[Skin], clips: &[Clip]) -> Self {
+        assert!(
+            skeleton.is_ordered(),
+            "skeleton nodes must come parent first"
+        );
+        let nodes = skeleton.len();
+        for clip in clips {
+            assert!(clip.max_node().is_none_or(|n| (n as usize) < nodes));
+        }
+        for skin in skins {
+            assert!(skin.joints.iter().all(|&j| (j as usize) < nodes));
+        }
+        Self {
+            cursors: clips.iter().map(ClipCursor::new).collect(),
+            locals: skeleton.rest.clone(),
+            worlds: vec![Mat4::IDENTITY; nodes],
+            palettes: skins
+                .iter()
+                .map(|s| vec![Mat4::IDENTITY; s.joints.len()])
+                .collect(),
+        }
+    }
+
+    /// Poses every node at `time` seconds of `clips[clip]` (the rest pose for `None`) and updates
+    /// every skin's palette. `skeleton`, `skins` and `clips` must be the ones given to `new`.
+    pub fn evaluate(
+        &mut self,
+        skeleton: &Skeleton,
+        skins: &[Skin],
+        clips: &[Clip],
+        clip: Option<usize>,
+        time: f32,
+    ) {
+        self.locals.copy_from_slice(&skeleton.rest);
+        if let Some(c) = clip {
+            sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
+        }
+        local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
+        for (skin, out) in skins.iter().zip(&mut self.palettes) {
+            palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
+        }
+    }
+
+    pub fn locals(&self) -> &[Transform] {
+        &self.locals
+    }
+
+    pub fn worlds(&self) -> &[Mat4] {
+        &self.worlds
+    }
+
+    pub fn palette(&self, skin: usize) -> &[Mat4] {
+        &self.palettes[skin]
+    }
+}

@@ -1,0 +1,305 @@
+//! Sampling a clip at a time into local node transforms, exactly as glTF 2.0 Appendix C says.
+//!
+//! Before the first key and after the last the end values hold (no implicit looping); at an exact
+//! key time the key value is returned untouched; STEP holds the earlier key; LINEAR rotations
+//! slerp along the short path; CUBICSPLINE tangents are scaled by the key interval. Interpolated
+//! rotations are normalised.
+
+use super::clip::{Clip, Interpolation, Timeline, Track};
+use super::slerp::slerp;
+use super::transform::Transform;
+use glam::{Quat, Vec3};
+
+/// Where a time falls on one timeline: between keys `k0` and `k0 + 1` at fraction `u`.
+/// At an exact key, or outside the keyed range, `u` is 0 and `k0` is the key that holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Span {
+    k0: u32,
+    u: f32,
+    /// The key interval in seconds (0 when `u` is 0).
+    dt: f32,
+}
+
+/// Per-instance sampling state of one clip: the current key of each timeline, so that forward
+/// playback finds its keys in O(1) while any jump, backwards or far ahead, stays correct.
+#[derive(Clone, Debug)]
+pub struct ClipCursor {
+    spans: Vec<Span>,
+}
+
+impl ClipCursor {
+    pub fn new(clip: &Clip) -> Self {
+        Self {
+            spans: vec![Span::default(); clip.timelines().len()],
+        }
+    }
+}
+
+/// How many keys forward a cursor walks before it falls back to a binary search.
+const FORWARD_STEPS: usize = 4;
+
+fn locate(times: &[f32], t: f32, previous: u32) -> Span {
+    let last = times.len() - 1;
+    // NaN goes to the first key too.
+    if t.is_nan() || t <= times[0] {
+        return Span::default();
+    }
+    if t >= times[last] {
+        return Span {
+            k0: last as u32,
+            u: 0.0,
+            dt: 0.0,
+        };
+    }
+    // Here times[0] < t < times[last], so 0 <= k < last.
+    let mut k = (previous as usize).min(last - 1);
+    if times[k] <= t {
+        let mut steps = 0;
+        while times[k + 1] <= t && steps < FORWARD_STEPS {
+            k += 1;
+            steps += 1;
+        }
+        if times[k + 1] <= t {
+            k += times[k + 1..].partition_point(|&x| x <= t);
+        }
+    } else {
+        k = times[..k].partition_point(|&x| x <= t) - 1;
+    }
+    let t0 = times[k];
+    let dt = times[k + 1] - t0;
+    Span {
+        k0: k as u32,
+        u: (t - t0) / dt,
+        dt,
+    }
+}
+
+/// Values that can be keyed: interpolated componentwise (vectors) or on the sphere (rotations).
+trait Keyed: Copy {
+    fn linear(a: Self, b: Self, u: f32) -> Self;
+    fn hermite(v0: Self, out0: Self, in1: Self, v1: Self, u: f32, dt: f32) -> Self;
+}
+
+#[inline(always)]
+fn hermite_weights(u: f32) -> [f32; 4] {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    [
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        -2.0 * u3 + 3.0 * u2,
+        u3 - u2,
+    ]
+}
+
+impl Keyed for Vec3 {
+    #[inline(always)]
+    fn linear(a: Self, b: Self, u: f32) -> Self {
+        a + (b - a) * u
+    }
+
+    #[inline(always)]
+    fn hermite(v0: Self, out0: Self, in1: Self, v1: Self, u: f32, dt: f32) -> Self {
+        let [h00, h10, h01, h11] = hermite_weights(u);
+        v0 * h00 + out0 * (h10 * dt) + v1 * h01 + in1 * (h11 * dt)
+    }
+}
+
+impl Keyed for Quat {
+    #[inline(always)]
+    fn linear(a: Self, b: Self, u: f32) -> Self {
+        slerp(a, b, u)
+    }
+
+    #[inline(always)]
+    fn hermite(v0: Self, out0: Self, in1: Self, v1: Self, u: f32, dt: f32) -> Self {
+        let [h00, h10, h01, h11] = hermite_weights(u);
+        (v0 * h00 + out0 * (h10 * dt) + v1 * h01 + in1 * (h11 * dt)).normalize()
+    }
+}
+
+#[inline(always)]
+fn sample_track<T: Keyed>(track: &Track<T>, span: Span) -> T {
+    let v = track.values();
+    let k = span.k0 as usize;
+    match track.interpolation() {
+        Interpolation::Step => v[k],
+        Interpolation::Linear if span.u == 0.0 => v[k],
+        Interpolation::Linear => T::linear(v[k], v[k + 1], span.u),
+        Interpolation::CubicSpline if span.u == 0.0 => v[3 * k + 1],
+        Interpolation::CubicSpline => T::hermite(
+            v[3 * k + 1],
+            v[3 * k + 2],
+            v[3 * k + 3],
+            v[3 * k + 4],
+            span.u,
+            span.dt,
+        ),
+    }
+}
+
+/// Samples `clip` at `time` seconds into `locals` (indexed by node): every node a track drives
+/// gets that property overwritten; everything else in `locals` is left as it was.
+///
+/// `locals` must cover every node the clip drives (`clip.max_node()`).
+pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Transform]) {
+    debug_assert_eq!(cursor.spans.len(), clip.timelines().len());
+    for (span, timeline) in cursor.spans.iter_mut().zip(clip.timelines()) {
+        *span = locate(Timeline::times(timeline), time, span.k0);
+    }
+    let spans = &cursor.spans;
+    for track in clip.translations() {
+        locals[track.node() as usize].translation = sample_track(track, spans[track.timeline()]);
+    }
+    for track in clip.rotations() {
+        locals[track.node() as usize].rotation = sample_track(track, spans[track.timeline()]);
+    }
+    for track in clip.scales() {
+        locals[track.node() as usize].scale = sample_track(track, spans[track.timeline()]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn timeline(times: &[f32]) -> Timeline {
+        Timeline::new(times.to_vec()).unwrap()
+    }
+
+    fn translation_clip(interpolation: Interpolation, times: &[f32], values: Vec<Vec3>) -> Clip {
+        let tl = timeline(times);
+        let track = Track::new(0, 0, &tl, interpolation, 1, values).unwrap();
+        Clip::new(None, vec![tl], vec![track], vec![], vec![], vec![]).unwrap()
+    }
+
+    fn at(clip: &Clip, t: f32) -> Transform {
+        let mut cursor = ClipCursor::new(clip);
+        let mut locals = [Transform::IDENTITY];
+        sample(clip, t, &mut cursor, &mut locals);
+        locals[0]
+    }
+
+    #[test]
+    fn locate_clamps_and_hits_exact_keys() {
+        let times = [0.5, 1.0, 2.0, 4.0];
+        assert_eq!(locate(&times, -1.0, 0), Span::default());
+        assert_eq!(locate(&times, 0.5, 2), Span::default());
+        assert_eq!(locate(&times, f32::NAN, 2), Span::default());
+        assert_eq!(locate(&times, 9.0, 0).k0, 3);
+        assert_eq!(locate(&times, 9.0, 0).u, 0.0);
+        let exact = locate(&times, 2.0, 0);
+        assert_eq!((exact.k0, exact.u), (2, 0.0));
+        let mid = locate(&times, 3.0, 0);
+        assert_eq!((mid.k0, mid.u, mid.dt), (2, 0.5, 2.0));
+    }
+
+    #[test]
+    fn locate_is_the_same_from_any_cursor() {
+        let times: Vec<f32> = (0..100).map(|i| i as f32 * 0.1).collect();
+        for q in 0..250 {
+            let t = q as f32 * 0.043 - 0.5;
+            let fresh = locate(&times, t, 0);
+            for previous in [0, 3, 50, 98, 99, 1000] {
+                assert_eq!(locate(&times, t, previous), fresh, "t {t} from {previous}");
+            }
+        }
+    }
+
+    #[test]
+    fn step_holds_the_earlier_key() {
+        let clip = translation_clip(
+            Interpolation::Step,
+            &[0.0, 1.0, 2.0],
+            vec![Vec3::X, Vec3::Y, Vec3::Z],
+        );
+        assert_eq!(at(&clip, 0.0).translation, Vec3::X);
+        assert_eq!(at(&clip, 0.999).translation, Vec3::X);
+        assert_eq!(at(&clip, 1.0).translation, Vec3::Y);
+        assert_eq!(at(&clip, 1.5).translation, Vec3::Y);
+        assert_eq!(at(&clip, 7.0).translation, Vec3::Z);
+    }
+
+    #[test]
+    fn linear_interpolates_and_clamps() {
+        let clip = translation_clip(
+            Interpolation::Linear,
+            &[1.0, 3.0],
+            vec![Vec3::new(0.0, 2.0, 4.0), Vec3::new(4.0, 2.0, 0.0)],
+        );
+        assert_eq!(at(&clip, 0.0).translation, Vec3::new(0.0, 2.0, 4.0));
+        assert_eq!(at(&clip, 1.5).translation, Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(at(&clip, 2.0).translation, Vec3::new(2.0, 2.0, 2.0));
+        assert_eq!(at(&clip, 3.0).translation, Vec3::new(4.0, 2.0, 0.0));
+        assert_eq!(at(&clip, 30.0).translation, Vec3::new(4.0, 2.0, 0.0));
+    }
+
+    #[test]
+    fn cubic_tangents_are_scaled_by_the_key_interval() {
+        // One component, keys (t=0, v=0, out=1) and (t=2, in=3, v=10), interval 2:
+        // p(s) = h00·0 + h10·2·1 + h01·10 + h11·2·3, s = 0.5:
+        // h10 = 0.125, h01 = 0.5, h11 = -0.125 → 0.25 + 5 - 0.75 = 4.5.
+        let v = |x: f32| Vec3::new(x, 0.0, 0.0);
+        let clip = translation_clip(
+            Interpolation::CubicSpline,
+            &[0.0, 2.0],
+            vec![v(7.0), v(0.0), v(1.0), v(3.0), v(10.0), v(-5.0)],
+        );
+        assert!((at(&clip, 1.0).translation.x - 4.5).abs() < 1e-6);
+        assert_eq!(at(&clip, 0.0).translation.x, 0.0);
+        assert_eq!(at(&clip, 2.0).translation.x, 10.0);
+        assert_eq!(at(&clip, -1.0).translation.x, 0.0);
+        assert_eq!(at(&clip, 5.0).translation.x, 10.0);
+    }
+
+    #[test]
+    fn cubic_rotations_are_normalised() {
+        let tl = timeline(&[0.0, 1.0]);
+        let a = Quat::IDENTITY;
+        let b = Quat::from_rotation_z(1.0);
+        let tangent = Quat::from_xyzw(0.0, 0.0, 0.3, 0.0);
+        let track = Track::new(
+            0,
+            0,
+            &tl,
+            Interpolation::CubicSpline,
+            1,
+            vec![tangent, a, tangent, tangent, b, tangent],
+        )
+        .unwrap();
+        let clip = Clip::new(None, vec![tl], vec![], vec![track], vec![], vec![]).unwrap();
+        for i in 1..10 {
+            let r = at(&clip, i as f32 / 10.0).rotation;
+            assert!((r.length() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn channels_of_different_lengths_share_one_time() {
+        let short = timeline(&[0.0, 1.0]);
+        let long = timeline(&[0.0, 1.0, 2.0, 3.0]);
+        let t = Track::new(
+            0,
+            1,
+            &long,
+            Interpolation::Linear,
+            1,
+            vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+        )
+        .unwrap();
+        let s = Track::new(
+            0,
+            0,
+            &short,
+            Interpolation::Linear,
+            1,
+            vec![Vec3::ONE, Vec3::splat(2.0)],
+        )
+        .unwrap();
+        let clip = Clip::new(None, vec![short, long], vec![t], vec![], vec![s], vec![]).unwrap();
+        assert_eq!(clip.duration(), 3.0);
+        let pose = at(&clip, 2.5);
+        assert_eq!(pose.scale, Vec3::splat(2.0));
+        assert_eq!(pose.translation, Vec3::new(0.0, 0.5, 0.5));
+    }
+}

@@ -1,0 +1,125 @@
+//! Reference linear-blend skinning on the CPU, the oracle the GPU path is tested against.
+//!
+//! Each vertex blends its palette matrices by weight (up to two sets of four influences);
+//! positions take the blended matrix, normals its cofactor matrix (the inverse transpose up to a
+//! positive scale, so non-uniform scale and mirroring shade correctly), renormalised.
+
+use glam::{Mat3, Mat4, Vec3};
+
+/// One set of four joint influences per vertex (glTF `JOINTS_n` / `WEIGHTS_n`).
+#[derive(Clone, Copy, Debug)]
+pub struct Influences<'a> {
+    pub joints: &'a [[u16; 4]],
+    pub weights: &'a [[f32; 4]],
+}
+
+/// The normal matrix of `m`: cofactors of its upper 3×3, signed so mirrored matrices keep their
+/// normals pointing outwards.
+fn normal_matrix(m: &Mat4) -> Mat3 {
+    let a = Mat3::from_mat4(*m);
+    let cofactor = Mat3::from_cols(
+        a.y_axis.cross(a.z_axis),
+        a.z_axis.cross(a.x_axis),
+        a.x_axis.cross(a.y_axis),
+    );
+    if a.determinant() < 0.0 {
+        -cofactor
+    } else {
+        cofactor
+    }
+}
+
+/// Skins `positions` and `normals` with `palette`; every joint index must be inside `palette`
+/// and every slice must have one entry per vertex.
+pub fn skin_vertices(
+    palette: &[Mat4],
+    sets: &[Influences],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    let n = positions.len();
+    assert!(normals.len() == n && out_positions.len() == n && out_normals.len() == n);
+    assert!(sets
+        .iter()
+        .all(|s| s.joints.len() == n && s.weights.len() == n));
+    for v in 0..n {
+        let mut blended = Mat4::ZERO;
+        for set in sets {
+            for (&joint, &weight) in set.joints[v].iter().zip(&set.weights[v]) {
+                if weight != 0.0 {
+                    blended += palette[joint as usize] * weight;
+                }
+            }
+        }
+        out_positions[v] = blended.transform_point3(positions[v]);
+        out_normals[v] = (normal_matrix(&blended) * normals[v]).normalize_or_zero();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blends_two_joints_halfway() {
+        let palette = [
+            Mat4::IDENTITY,
+            Mat4::from_translation(Vec3::new(0.0, 2.0, 0.0)),
+        ];
+        let joints = [[0, 1, 0, 0]];
+        let weights = [[0.5, 0.5, 0.0, 0.0]];
+        let sets = [Influences {
+            joints: &joints,
+            weights: &weights,
+        }];
+        let mut p = [Vec3::ZERO];
+        let mut n = [Vec3::ZERO];
+        skin_vertices(&palette, &sets, &[Vec3::X], &[Vec3::Y], &mut p, &mut n);
+        assert_eq!(p[0], Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(n[0], Vec3::Y);
+    }
+
+    #[test]
+    fn eight_influences_use_both_sets() {
+        let palette: Vec<Mat4> = (0..8)
+            .map(|j| Mat4::from_translation(Vec3::new(j as f32, 0.0, 0.0)))
+            .collect();
+        let j0 = [[0, 1, 2, 3]];
+        let j1 = [[4, 5, 6, 7]];
+        let w = [[0.125; 4]];
+        let sets = [
+            Influences {
+                joints: &j0,
+                weights: &w,
+            },
+            Influences {
+                joints: &j1,
+                weights: &w,
+            },
+        ];
+        let mut p = [Vec3::ZERO];
+        let mut n = [Vec3::ZERO];
+        skin_vertices(&palette, &sets, &[Vec3::ZERO], &[Vec3::Z], &mut p, &mut n);
+        assert!((p[0].x - 3.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn normals_use_the_inverse_transpose() {
+        // Squash x by 4: a 45° normal in the xy plane must tilt towards x.
+        let palette = [Mat4::from_scale(Vec3::new(0.25, 1.0, 1.0))];
+        let joints = [[0, 0, 0, 0]];
+        let weights = [[1.0, 0.0, 0.0, 0.0]];
+        let sets = [Influences {
+            joints: &joints,
+            weights: &weights,
+        }];
+        let mut p = [Vec3::ZERO];
+        let mut n = [Vec3::ZERO];
+        let normal = Vec3::new(1.0, 1.0, 0.0).normalize();
+        skin_vertices(&palette, &sets, &[Vec3::ZERO], &[normal], &mut p, &mut n);
+        let want = Vec3::new(4.0, 1.0, 0.0).normalize();
+        assert!(n[0].abs_diff_eq(want, 1e-6), "{:?}", n[0]);
+    }
+}

@@ -1,0 +1,299 @@
+//! `marrow inspect`: what is inside a model, as text or JSON.
+
+use super::{print_out, ModelArg};
+use crate::anim::{Interpolation, NO_PARENT};
+use crate::model::{ImageSource, Model};
+use anyhow::Result;
+use clap::Args;
+use serde_json::{json, Value};
+use std::collections::BTreeSet;
+use std::fmt::Write;
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Print JSON instead of text
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &InspectArgs) -> Result<()> {
+    let model = args.model.load()?;
+    let text = if args.json {
+        let mut s = serde_json::to_string_pretty(&to_json(&model))?;
+        s.push('\n');
+        s
+    } else {
+        to_text(&model)
+    };
+    print_out(&text)
+}
+
+fn interpolations(clip: &crate::anim::Clip) -> Vec<Interpolation> {
+    let set: BTreeSet<&'static str> = clip
+        .channels()
+        .iter()
+        .map(|c| c.interpolation.name())
+        .collect();
+    [
+        Interpolation::Step,
+        Interpolation::Linear,
+        Interpolation::CubicSpline,
+    ]
+    .into_iter()
+    .filter(|i| set.contains(i.name()))
+    .collect()
+}
+
+fn children(model: &Model) -> Vec<Vec<usize>> {
+    let mut children = vec![Vec::new(); model.nodes.len()];
+    for (i, &p) in model.skeleton.parents.iter().enumerate() {
+        if p != NO_PARENT {
+            children[p as usize].push(i);
+        }
+    }
+    children
+}
+
+fn node_label(model: &Model, i: usize, joints: &[bool]) -> String {
+    let node = &model.nodes[i];
+    let mut label = format!(
+        "nodes[{}] {}",
+        node.source,
+        node.name.as_deref().unwrap_or("(unnamed)")
+    );
+    if joints[i] {
+        label.push_str("  [joint]");
+    }
+    if let Some(m) = node.mesh {
+        let _ = write!(label, "  mesh {m}");
+    }
+    if let Some(s) = node.skin {
+        let _ = write!(label, "  skin {s}");
+    }
+    label
+}
+
+fn to_text(model: &Model) -> String {
+    let joints = model.joint_flags();
+    let children = children(model);
+    let mut out = String::new();
+    let joint_count = joints.iter().filter(|&&j| j).count();
+    let _ = writeln!(
+        out,
+        "{}: {} nodes ({} joints), {} meshes, {} skins, {} clips, {} materials",
+        model.name,
+        model.nodes.len(),
+        joint_count,
+        model.meshes.len(),
+        model.skins.len(),
+        model.clips.len(),
+        model.materials.len()
+    );
+    let _ = writeln!(out, "\nnodes:");
+    let mut stack: Vec<(usize, usize)> = model
+        .skeleton
+        .parents
+        .iter()
+        .enumerate()
+        .filter(|(_, &p)| p == NO_PARENT)
+        .map(|(i, _)| (i, 0))
+        .rev()
+        .collect();
+    while let Some((i, depth)) = stack.pop() {
+        let _ = writeln!(
+            out,
+            "  {}{}",
+            "  ".repeat(depth),
+            node_label(model, i, &joints)
+        );
+        stack.extend(children[i].iter().rev().map(|&c| (c, depth + 1)));
+    }
+    let _ = writeln!(out, "\nskins:");
+    for (i, skin) in model.skins.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  skins[{i}] {}: {} joints",
+            skin.name.as_deref().unwrap_or("(unnamed)"),
+            skin.joints.len()
+        );
+    }
+    let _ = writeln!(out, "\nmeshes:");
+    for (i, mesh) in model.meshes.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  meshes[{i}] {}",
+            mesh.name.as_deref().unwrap_or("(unnamed)")
+        );
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "    primitive {p}: {}, {} vertices, {}, up to {} influences per vertex{}{}{}{}",
+                prim.topology.name(),
+                prim.vertex_count(),
+                prim.indices
+                    .as_ref()
+                    .map_or("not indexed".to_string(), |x| format!(
+                        "{} indices",
+                        x.len()
+                    )),
+                prim.max_influences(),
+                if prim.normals_generated {
+                    ", normals computed"
+                } else {
+                    ""
+                },
+                if prim.uvs.is_some() { ", uv" } else { "" },
+                prim.material
+                    .map_or(String::new(), |m| format!(", material {m}")),
+                if prim.morph_targets > 0 {
+                    format!(", {} morph targets", prim.morph_targets)
+                } else {
+                    String::new()
+                },
+            );
+        }
+    }
+    let _ = writeln!(out, "\nclips:");
+    for (i, clip) in model.clips.iter().enumerate() {
+        let modes: Vec<&str> = interpolations(clip).iter().map(|m| m.name()).collect();
+        let _ = writeln!(
+            out,
+            "  clips[{i}] {}: {:.3} s, {} channels ({})",
+            clip.name().unwrap_or("(unnamed)"),
+            clip.duration(),
+            clip.channels().len(),
+            modes.join(", ")
+        );
+    }
+    let _ = writeln!(out, "\nmaterials:");
+    for (i, m) in model.materials.iter().enumerate() {
+        let c = m.base_color;
+        let e = m.emissive * m.emissive_strength;
+        let _ = writeln!(
+            out,
+            "  materials[{i}] {}: base colour ({:.3}, {:.3}, {:.3}, {:.3}){}, emissive ({:.3}, {:.3}, {:.3}){}",
+            m.name.as_deref().unwrap_or("(unnamed)"),
+            c.x,
+            c.y,
+            c.z,
+            c.w,
+            m.base_color_texture.map_or(String::new(), |t| format!(" × texture {}", t.texture)),
+            e.x,
+            e.y,
+            e.z,
+            m.emissive_texture.map_or(String::new(), |t| format!(" × texture {}", t.texture)),
+        );
+    }
+    out
+}
+
+fn to_json(model: &Model) -> Value {
+    let joints = model.joint_flags();
+    let by_source = model.by_source();
+    let nodes: Vec<Value> = by_source
+        .iter()
+        .map(|&i| {
+            let node = &model.nodes[i as usize];
+            let parent = model.skeleton.parents[i as usize];
+            let children: Vec<u32> = children(model)[i as usize]
+                .iter()
+                .map(|&c| model.nodes[c].source)
+                .collect();
+            json!({
+                "index": node.source,
+                "name": node.name,
+                "parent": (parent != NO_PARENT).then(|| model.nodes[parent as usize].source),
+                "children": children,
+                "joint": joints[i as usize],
+                "mesh": node.mesh,
+                "skin": node.skin,
+            })
+        })
+        .collect();
+    let skins: Vec<Value> = model
+        .skins
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.name,
+                "joints": s.joints.iter().map(|&j| model.nodes[j as usize].source).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let meshes: Vec<Value> = model
+        .meshes
+        .iter()
+        .map(|m| {
+            json!({
+                "name": m.name,
+                "primitives": m.primitives.iter().map(|p| json!({
+                    "topology": p.topology.name(),
+                    "vertices": p.vertex_count(),
+                    "indices": p.indices.as_ref().map(Vec::len),
+                    "influence_sets": p.influences.len(),
+                    "max_influences": p.max_influences(),
+                    "normals_generated": p.normals_generated,
+                    "uv": p.uvs.is_some(),
+                    "material": p.material,
+                    "morph_targets": p.morph_targets,
+                    "min": p.min.to_array(),
+                    "max": p.max.to_array(),
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let clips: Vec<Value> = model
+        .clips
+        .iter()
+        .map(|c| {
+            json!({
+                "name": c.name(),
+                "duration": c.duration(),
+                "channels": c.channels().len(),
+                "interpolation": interpolations(c).iter().map(|m| m.name()).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let materials: Vec<Value> = model
+        .materials
+        .iter()
+        .map(|m| {
+            json!({
+                "name": m.name,
+                "base_color": m.base_color.to_array(),
+                "base_color_texture": m.base_color_texture.map(|t| t.texture),
+                "emissive": m.emissive.to_array(),
+                "emissive_strength": m.emissive_strength,
+                "emissive_texture": m.emissive_texture.map(|t| t.texture),
+            })
+        })
+        .collect();
+    let images: Vec<Value> = model
+        .images
+        .iter()
+        .map(|i| {
+            json!({
+                "name": i.name,
+                "mime_type": i.mime_type,
+                "source": match &i.source {
+                    ImageSource::Embedded(b) => format!("embedded, {} bytes", b.len()),
+                    ImageSource::File(p) => p.display().to_string(),
+                    ImageSource::Unreadable(why) => format!("unreadable: {why}"),
+                },
+            })
+        })
+        .collect();
+    json!({
+        "model": model.name,
+        "nodes": nodes,
+        "scene_roots": model.scene_roots.iter().map(|&r| model.nodes[r as usize].source).collect::<Vec<_>>(),
+        "skins": skins,
+        "meshes": meshes,
+        "clips": clips,
+        "materials": materials,
+        "textures": model.textures.iter().map(|t| json!({"image": t.image})).collect::<Vec<_>>(),
+        "images": images,
+    })
+}

@@ -1,0 +1,150 @@
+//! The `marrow` command line: argument parsing and the subcommands that wire the library
+//! together. Owns what is printed and the exit codes; holds no animation or import logic.
+
+mod inspect;
+mod pose;
+
+use crate::import;
+use crate::model::Model;
+use anyhow::{bail, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+
+/// The model used when none is given: Fox, CC0 mesh with CC-BY 4.0 rigging and animation
+/// (see `assets/LICENSES.md`).
+pub const DEFAULT_MODEL_NAME: &str = "Fox.glb";
+const DEFAULT_MODEL: &[u8] = include_bytes!("../../assets/Fox.glb");
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "marrow",
+    version,
+    about = "Look at, capture and measure skinned glTF animation"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Show a model's node tree, skins, meshes, clips and materials
+    Inspect(inspect::InspectArgs),
+    /// Print the pose (node world matrices and skinned positions) at one clip time
+    Pose(pose::PoseArgs),
+}
+
+/// A model argument: a file, or the bundled default when absent.
+#[derive(Args, Debug, Clone)]
+pub struct ModelArg {
+    /// glTF 2.0 model (.gltf or .glb); without it, the bundled Fox.glb
+    #[arg(value_name = "MODEL")]
+    pub model: Option<PathBuf>,
+}
+
+impl ModelArg {
+    pub fn load(&self) -> Result<Model> {
+        match &self.model {
+            Some(path) => Ok(import::load(path)?),
+            None => Ok(import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)?),
+        }
+    }
+}
+
+/// Resolves `--clip NAME|INDEX`: a clip name first, then an index; `None` without clips.
+pub fn choose_clip(model: &Model, wanted: Option<&str>) -> Result<Option<usize>> {
+    let Some(wanted) = wanted else {
+        return Ok((!model.clips.is_empty()).then_some(0));
+    };
+    if let Some(i) = model.clips.iter().position(|c| c.name() == Some(wanted)) {
+        return Ok(Some(i));
+    }
+    if let Ok(i) = wanted.parse::<usize>() {
+        if i < model.clips.len() {
+            return Ok(Some(i));
+        }
+    }
+    let names: Vec<String> = model
+        .clips
+        .iter()
+        .enumerate()
+        .map(|(i, c)| c.name().map_or(format!("#{i}"), str::to_string))
+        .collect();
+    if names.is_empty() {
+        bail!(
+            "{}: no clip '{wanted}': the model has no animations",
+            model.name
+        );
+    }
+    bail!(
+        "{}: no clip '{wanted}' (clips: {})",
+        model.name,
+        names.join(", ")
+    );
+}
+
+/// Runs the command line and returns the process exit code.
+pub fn main() -> std::process::ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    std::process::ExitCode::from(2)
+                } else {
+                    std::process::ExitCode::SUCCESS
+                };
+            }
+            let rendered = e.render().to_string();
+            let first = rendered.lines().next().unwrap_or("invalid arguments");
+            let first = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("marrow: {first} (see 'marrow --help')");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Inspect(args) => inspect::run(&args),
+        Command::Pose(args) => pose::run(&args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("marrow: {}", one_line(&e));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error and its causes on one line.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        line.push_str(": ");
+        line.push_str(&cause.to_string());
+    }
+    line.replace('\n', " ")
+}
+
+/// Writes `text` to stdout, treating a closed pipe (`| head`) as success.
+pub fn print_out(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
+pub fn display_name(path: &Path) -> String {
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}

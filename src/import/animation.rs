@@ -1,0 +1,145 @@
+//! Animations: each becomes a [`Clip`], with one timeline per distinct input accessor.
+
+use super::accessor::{Accept, Data};
+use super::nodes::Hierarchy;
+use super::{Fault, Result};
+use crate::anim::{Clip, ClipError, Interpolation, Property, Timeline, Track};
+use glam::{Quat, Vec3};
+use gltf::accessor::Dimensions;
+use gltf::animation::Property as GltfProperty;
+use std::collections::HashMap;
+
+fn interpolation(i: gltf::animation::Interpolation) -> Interpolation {
+    match i {
+        gltf::animation::Interpolation::Step => Interpolation::Step,
+        gltf::animation::Interpolation::Linear => Interpolation::Linear,
+        gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+    }
+}
+
+/// Key values (not tangents) of a rotation track must be usable rotations.
+fn check_rotation_keys(values: &[Quat], interpolation: Interpolation, place: &str) -> Result<()> {
+    let per_key = interpolation.values_per_key();
+    let middle = per_key / 2;
+    for (k, q) in values.iter().skip(middle).step_by(per_key).enumerate() {
+        if q.length() < 1e-6 {
+            return Err(Fault::new(
+                place,
+                format!("rotation key {k} is a zero quaternion"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn build(
+    data: &Data,
+    animation: &gltf::Animation,
+    hierarchy: &Hierarchy,
+) -> Result<Clip> {
+    let a = animation.index();
+    let mut timelines = Vec::new();
+    let mut timeline_of = HashMap::new();
+    let (mut translations, mut rotations, mut scales, mut weights) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for channel in animation.channels() {
+        let sampler = channel.sampler();
+        let s = sampler.index();
+        let place = format!("animations[{a}].samplers[{s}]");
+        let input = sampler.input();
+        let timeline = match timeline_of.get(&input.index()) {
+            Some(&t) => t,
+            None => {
+                let iplace = format!("{place}.input");
+                let times = data.floats::<1>(&input, &iplace, Dimensions::Scalar, Accept::Float)?;
+                let timeline =
+                    Timeline::new(times.into_iter().map(|t| t[0]).collect()).map_err(|e| {
+                        Fault::new(format!("{iplace} (accessors[{}])", input.index()), e)
+                    })?;
+                timelines.push(timeline);
+                timeline_of.insert(input.index(), timelines.len() - 1);
+                timelines.len() - 1
+            }
+        };
+        let keys = &timelines[timeline];
+        let target = channel.target().node();
+        let node = hierarchy.index_of[target.index()];
+        let mode = interpolation(sampler.interpolation());
+        let output = sampler.output();
+        let oplace = format!("{place}.output");
+        let track_error = |e| Fault::new(place.clone(), e);
+        match channel.target().property() {
+            GltfProperty::Translation | GltfProperty::Scale => {
+                let values: Vec<Vec3> = data
+                    .floats::<3>(&output, &oplace, Dimensions::Vec3, Accept::Float)?
+                    .into_iter()
+                    .map(Vec3::from)
+                    .collect();
+                let track = Track::new(node, timeline as u32, keys, mode, 1, values)
+                    .map_err(track_error)?;
+                if channel.target().property() == GltfProperty::Translation {
+                    translations.push(track);
+                } else {
+                    scales.push(track);
+                }
+            }
+            GltfProperty::Rotation => {
+                let values: Vec<Quat> = data
+                    .floats::<4>(&output, &oplace, Dimensions::Vec4, Accept::FloatOrNorm)?
+                    .into_iter()
+                    .map(Quat::from_array)
+                    .collect();
+                let track = Track::new(node, timeline as u32, keys, mode, 1, values)
+                    .map_err(track_error)?;
+                check_rotation_keys(track.values(), mode, &oplace)?;
+                rotations.push(track);
+            }
+            GltfProperty::MorphTargetWeights => {
+                let targets = target
+                    .mesh()
+                    .and_then(|m| m.primitives().next())
+                    .map_or(0, |p| p.morph_targets().len());
+                if targets == 0 {
+                    return Err(Fault::new(
+                        format!("animations[{a}].channels[{}]", channel.index()),
+                        format!(
+                            "animates the weights of nodes[{}], which has no morph targets",
+                            target.index()
+                        ),
+                    ));
+                }
+                let values: Vec<f32> = data
+                    .floats::<1>(&output, &oplace, Dimensions::Scalar, Accept::FloatOrNorm)?
+                    .into_iter()
+                    .map(|v| v[0])
+                    .collect();
+                weights.push(
+                    Track::new(node, timeline as u32, keys, mode, targets, values)
+                        .map_err(track_error)?,
+                );
+            }
+        }
+    }
+    Clip::new(
+        animation.name().map(str::to_string),
+        timelines,
+        translations,
+        rotations,
+        scales,
+        weights,
+    )
+    .map_err(|e| match e {
+        ClipError::DuplicateTarget { node, property } => Fault::new(
+            format!("animations[{a}]"),
+            format!(
+                "two channels animate nodes[{}].{}",
+                hierarchy.order[node as usize],
+                match property {
+                    Property::Weights => "weights",
+                    p => p.name(),
+                }
+            ),
+        ),
+        other => Fault::new(format!("animations[{a}]"), other),
+    })
+}

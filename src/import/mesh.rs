@@ -1,0 +1,342 @@
+//! Meshes: vertex streams, influences, indices and topology, validated and normalised.
+
+use super::accessor::{Accept, Data};
+use super::{Fault, Result};
+use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
+use glam::{Vec2, Vec3};
+use gltf::accessor::Dimensions;
+use gltf::mesh::{Mode, Semantic};
+
+/// Influence sets marrow reads: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
+const MAX_INFLUENCE_SETS: u32 = 2;
+
+pub(super) fn build(data: &Data, mesh: &gltf::Mesh, material_count: usize) -> Result<Mesh> {
+    let primitives = mesh
+        .primitives()
+        .map(|p| {
+            primitive(
+                data,
+                &p,
+                &format!("meshes[{}].primitives[{}]", mesh.index(), p.index()),
+                material_count,
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Mesh {
+        name: mesh.name().map(str::to_string),
+        primitives,
+    })
+}
+
+fn primitive(
+    data: &Data,
+    primitive: &gltf::Primitive,
+    place: &str,
+    material_count: usize,
+) -> Result<Primitive> {
+    let attribute = |name: &str| format!("{place}.attributes.{name}");
+    let position_accessor = primitive
+        .get(&Semantic::Positions)
+        .ok_or_else(|| Fault::new(format!("{place}.attributes"), "no POSITION attribute"))?;
+    let positions: Vec<Vec3> = data
+        .floats::<3>(
+            &position_accessor,
+            &attribute("POSITION"),
+            Dimensions::Vec3,
+            Accept::Float,
+        )?
+        .into_iter()
+        .map(Vec3::from)
+        .collect();
+    let vertices = positions.len();
+    let same_count = |name: &str, n: usize| {
+        if n == vertices {
+            Ok(())
+        } else {
+            Err(Fault::new(
+                attribute(name),
+                format!("{n} elements, but POSITION has {vertices}"),
+            ))
+        }
+    };
+
+    let normals = match primitive.get(&Semantic::Normals) {
+        Some(a) => {
+            let n = data.floats::<3>(&a, &attribute("NORMAL"), Dimensions::Vec3, Accept::Float)?;
+            same_count("NORMAL", n.len())?;
+            Some(n.into_iter().map(Vec3::from).collect::<Vec<_>>())
+        }
+        None => None,
+    };
+    let uvs = match primitive.get(&Semantic::TexCoords(0)) {
+        Some(a) => {
+            let uv = data.floats::<2>(
+                &a,
+                &attribute("TEXCOORD_0"),
+                Dimensions::Vec2,
+                Accept::FloatOrUnorm,
+            )?;
+            same_count("TEXCOORD_0", uv.len())?;
+            Some(uv.into_iter().map(Vec2::from).collect())
+        }
+        None => None,
+    };
+
+    let mut influences = Vec::new();
+    for set in 0.. {
+        let joints = primitive.get(&Semantic::Joints(set));
+        let weights = primitive.get(&Semantic::Weights(set));
+        let (j, w) = match (joints, weights) {
+            (None, None) => break,
+            (Some(j), Some(w)) => (j, w),
+            (Some(_), None) => {
+                return Err(Fault::new(
+                    attribute(&format!("JOINTS_{set}")),
+                    format!("has no matching WEIGHTS_{set}"),
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(Fault::new(
+                    attribute(&format!("WEIGHTS_{set}")),
+                    format!("has no matching JOINTS_{set}"),
+                ))
+            }
+        };
+        if set >= MAX_INFLUENCE_SETS {
+            return Err(Fault::new(
+                attribute(&format!("JOINTS_{set}")),
+                format!(
+                    "more than {} influences per vertex are not supported",
+                    4 * MAX_INFLUENCE_SETS
+                ),
+            ));
+        }
+        let jname = format!("JOINTS_{set}");
+        let wname = format!("WEIGHTS_{set}");
+        let joints =
+            data.uints::<4>(&j, &attribute(&jname), Dimensions::Vec4, Accept::SmallUint)?;
+        let weights = data.floats::<4>(
+            &w,
+            &attribute(&wname),
+            Dimensions::Vec4,
+            Accept::FloatOrUnorm,
+        )?;
+        same_count(&jname, joints.len())?;
+        same_count(&wname, weights.len())?;
+        if let Some((v, w)) = weights
+            .iter()
+            .enumerate()
+            .find(|(_, w)| w.iter().any(|&x| x < 0.0))
+        {
+            return Err(Fault::new(
+                attribute(&wname),
+                format!("vertex {v} has a negative weight: {w:?}"),
+            ));
+        }
+        influences.push(InfluenceSet {
+            joints: joints.iter().map(|j| j.map(|x| x as u16)).collect(),
+            weights,
+        });
+    }
+    normalise_weights(&mut influences, &attribute("WEIGHTS_0"))?;
+
+    let topology_and_indices = {
+        let indices = match primitive.indices() {
+            Some(a) => {
+                let iplace = format!("{place}.indices");
+                let raw = data.uints::<1>(&a, &iplace, Dimensions::Scalar, Accept::Uint)?;
+                if let Some((i, bad)) = raw
+                    .iter()
+                    .enumerate()
+                    .find(|(_, x)| x[0] as usize >= vertices)
+                {
+                    return Err(Fault::new(
+                        format!("{iplace} (accessors[{}])", a.index()),
+                        format!("index {i} is {}, but there are {vertices} vertices", bad[0]),
+                    ));
+                }
+                Some(raw.into_iter().map(|x| x[0]).collect::<Vec<u32>>())
+            }
+            None => None,
+        };
+        expand(primitive.mode(), indices, vertices, place)?
+    };
+    let (topology, indices) = topology_and_indices;
+
+    let (normals, normals_generated) = match normals {
+        Some(n) => (n, false),
+        None => (face_normals(&positions, topology, indices.as_deref()), true),
+    };
+    let material = primitive.material().index().map(|m| m as u32);
+    debug_assert!(material.is_none_or(|m| (m as usize) < material_count));
+    let (min, max) = positions
+        .iter()
+        .fold(None, |acc: Option<(Vec3, Vec3)>, &p| {
+            Some(acc.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
+        })
+        .unwrap_or((Vec3::ZERO, Vec3::ZERO));
+    Ok(Primitive {
+        topology,
+        positions,
+        normals,
+        normals_generated,
+        uvs,
+        influences,
+        indices,
+        material,
+        morph_targets: primitive.morph_targets().len(),
+        min,
+        max,
+    })
+}
+
+/// Scales each vertex's weights (over all sets) to sum to 1, and zeroes the joints of zero
+/// weights so they can never index outside a palette.
+fn normalise_weights(sets: &mut [InfluenceSet], place: &str) -> Result<()> {
+    let Some(vertices) = sets.first().map(|s| s.weights.len()) else {
+        return Ok(());
+    };
+    for v in 0..vertices {
+        let sum: f32 = sets.iter().map(|s| s.weights[v].iter().sum::<f32>()).sum();
+        if sum <= 0.0 {
+            return Err(Fault::new(
+                place,
+                format!("vertex {v} has all-zero weights"),
+            ));
+        }
+        for set in sets.iter_mut() {
+            for k in 0..4 {
+                set.weights[v][k] /= sum;
+                if set.weights[v][k] == 0.0 {
+                    set.joints[v][k] = 0;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Turns strips, loops and fans into lists; non-indexed lists stay without indices.
+fn expand(
+    mode: Mode,
+    indices: Option<Vec<u32>>,
+    vertices: usize,
+    place: &str,
+) -> Result<(Topology, Option<Vec<u32>>)> {
+    let element = |i: usize| indices.as_ref().map_or(i as u32, |x| x[i]);
+    let n = indices.as_ref().map_or(vertices, Vec::len);
+    let list = |topology, per: usize, name: &str| {
+        if n % per != 0 {
+            return Err(Fault::new(
+                place,
+                format!("{n} {name} indices is not a multiple of {per}"),
+            ));
+        }
+        Ok((topology, indices.clone()))
+    };
+    match mode {
+        Mode::Points => Ok((Topology::Points, indices.clone())),
+        Mode::Lines => list(Topology::Lines, 2, "LINES"),
+        Mode::Triangles => list(Topology::Triangles, 3, "TRIANGLES"),
+        Mode::LineStrip | Mode::LineLoop => {
+            let mut out = Vec::new();
+            for i in 1..n {
+                out.extend([element(i - 1), element(i)]);
+            }
+            if mode == Mode::LineLoop && n > 2 {
+                out.extend([element(n - 1), element(0)]);
+            }
+            Ok((Topology::Lines, Some(out)))
+        }
+        Mode::TriangleStrip => {
+            let mut out = Vec::new();
+            for i in 2..n {
+                if i % 2 == 0 {
+                    out.extend([element(i - 2), element(i - 1), element(i)]);
+                } else {
+                    out.extend([element(i - 1), element(i - 2), element(i)]);
+                }
+            }
+            Ok((Topology::Triangles, Some(out)))
+        }
+        Mode::TriangleFan => {
+            let mut out = Vec::new();
+            for i in 2..n {
+                out.extend([element(i - 1), element(i), element(0)]);
+            }
+            Ok((Topology::Triangles, Some(out)))
+        }
+    }
+}
+
+/// Area-weighted vertex normals from the triangles; +Z where a vertex touches no face.
+fn face_normals(positions: &[Vec3], topology: Topology, indices: Option<&[u32]>) -> Vec<Vec3> {
+    let mut sums = vec![Vec3::ZERO; positions.len()];
+    if topology == Topology::Triangles {
+        let count = indices.map_or(positions.len(), <[u32]>::len);
+        let at = |i: usize| indices.map_or(i, |x| x[i] as usize);
+        for t in 0..count / 3 {
+            let [a, b, c] = [at(3 * t), at(3 * t + 1), at(3 * t + 2)];
+            let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+            sums[a] += n;
+            sums[b] += n;
+            sums[c] += n;
+        }
+    }
+    sums.into_iter()
+        .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_and_fans_become_lists() {
+        let (t, i) = expand(Mode::TriangleStrip, None, 4, "p").unwrap();
+        assert_eq!(t, Topology::Triangles);
+        assert_eq!(i.unwrap(), vec![0, 1, 2, 2, 1, 3]);
+        let (_, i) = expand(Mode::TriangleFan, Some(vec![5, 6, 7, 8]), 9, "p").unwrap();
+        assert_eq!(i.unwrap(), vec![6, 7, 5, 7, 8, 5]);
+        let (t, i) = expand(Mode::LineLoop, None, 3, "p").unwrap();
+        assert_eq!(t, Topology::Lines);
+        assert_eq!(i.unwrap(), vec![0, 1, 1, 2, 2, 0]);
+        assert!(expand(Mode::Triangles, Some(vec![0, 1]), 2, "p").is_err());
+    }
+
+    #[test]
+    fn weights_are_normalised_over_both_sets() {
+        let mut sets = vec![
+            InfluenceSet {
+                joints: vec![[1, 2, 3, 4]],
+                weights: vec![[1.0, 1.0, 0.0, 0.0]],
+            },
+            InfluenceSet {
+                joints: vec![[5, 6, 7, 8]],
+                weights: vec![[2.0, 0.0, 0.0, 0.0]],
+            },
+        ];
+        normalise_weights(&mut sets, "p").unwrap();
+        assert_eq!(sets[0].weights[0], [0.25, 0.25, 0.0, 0.0]);
+        assert_eq!(sets[1].weights[0], [0.5, 0.0, 0.0, 0.0]);
+        assert_eq!(sets[0].joints[0], [1, 2, 0, 0]);
+        let mut zero = vec![InfluenceSet {
+            joints: vec![[0; 4]],
+            weights: vec![[0.0; 4]],
+        }];
+        assert!(normalise_weights(&mut zero, "p")
+            .unwrap_err()
+            .problem
+            .contains("all-zero"));
+    }
+
+    #[test]
+    fn generated_normals_face_counter_clockwise() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert_eq!(
+            face_normals(&p, Topology::Triangles, None),
+            vec![Vec3::Z; 3]
+        );
+    }
+}

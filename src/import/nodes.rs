@@ -1,0 +1,274 @@
+//! The node hierarchy (reordered parent before child), rest transforms, scenes and skins.
+
+use super::accessor::{Accept, Data};
+use super::{Fault, Result};
+use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
+use crate::model::{Mesh, Node};
+use glam::{Mat4, Quat, Vec3};
+
+/// The node order marrow uses, and how it maps to the file's.
+pub(super) struct Hierarchy {
+    pub skeleton: Skeleton,
+    /// `order[i]`: the file's index of marrow node `i`.
+    pub order: Vec<u32>,
+    /// `index_of[file index]`: marrow's index.
+    pub index_of: Vec<u32>,
+    pub scene_roots: Vec<u32>,
+}
+
+fn rest_transform(node: &gltf::Node) -> Result<Transform> {
+    let place = format!("nodes[{}]", node.index());
+    match node.transform() {
+        gltf::scene::Transform::Matrix { matrix } => {
+            let m = Mat4::from_cols_array_2d(&matrix);
+            if !m.is_finite() {
+                return Err(Fault::new(format!("{place}.matrix"), "is not finite"));
+            }
+            let (scale, rotation, translation) = m.to_scale_rotation_translation();
+            let t = Transform {
+                translation,
+                rotation: rotation.normalize(),
+                scale,
+            };
+            let magnitude = m.to_cols_array().iter().fold(1.0f32, |a, x| a.max(x.abs()));
+            if !t.to_mat4().abs_diff_eq(m, 1e-4 * magnitude) {
+                return Err(Fault::new(
+                    format!("{place}.matrix"),
+                    "cannot be decomposed into translation, rotation and scale (it shears or projects)",
+                ));
+            }
+            Ok(t)
+        }
+        gltf::scene::Transform::Decomposed {
+            translation,
+            rotation,
+            scale,
+        } => {
+            let translation = Vec3::from(translation);
+            let rotation = Quat::from_array(rotation);
+            let scale = Vec3::from(scale);
+            if !translation.is_finite() || !rotation.is_finite() || !scale.is_finite() {
+                return Err(Fault::new(
+                    place,
+                    "translation, rotation or scale is not finite",
+                ));
+            }
+            if rotation.length() < 1e-6 {
+                return Err(Fault::new(
+                    format!("{place}.rotation"),
+                    "is a zero quaternion",
+                ));
+            }
+            Ok(Transform {
+                translation,
+                rotation: rotation.normalize(),
+                scale,
+            })
+        }
+    }
+}
+
+pub(super) fn build(document: &gltf::Document) -> Result<Hierarchy> {
+    let count = document.nodes().len();
+    let mut parent = vec![NO_PARENT; count];
+    for node in document.nodes() {
+        for child in node.children() {
+            let (p, c) = (node.index(), child.index());
+            if c == p {
+                return Err(Fault::new(
+                    format!("nodes[{p}].children"),
+                    format!("nodes[{p}] is its own child"),
+                ));
+            }
+            if parent[c] != NO_PARENT {
+                return Err(Fault::new(
+                    format!("nodes[{p}].children"),
+                    format!(
+                        "nodes[{c}] is already a child of nodes[{}] (a node has one parent)",
+                        parent[c]
+                    ),
+                ));
+            }
+            parent[c] = p as u32;
+        }
+    }
+    let children: Vec<Vec<u32>> = document
+        .nodes()
+        .map(|n| n.children().map(|c| c.index() as u32).collect())
+        .collect();
+    // Depth-first from each root, so every subtree is contiguous and parents come first.
+    let mut order = Vec::with_capacity(count);
+    let mut stack = Vec::new();
+    for root in (0..count).filter(|&i| parent[i] == NO_PARENT) {
+        stack.push(root as u32);
+        while let Some(n) = stack.pop() {
+            order.push(n);
+            stack.extend(children[n as usize].iter().rev());
+        }
+    }
+    if order.len() < count {
+        let mut seen = vec![false; count];
+        for &n in &order {
+            seen[n as usize] = true;
+        }
+        let first = seen.iter().position(|s| !s).unwrap_or(0);
+        return Err(Fault::new(
+            format!("nodes[{first}]"),
+            "the node hierarchy has a cycle (this node is its own ancestor)",
+        ));
+    }
+    let mut index_of = vec![0u32; count];
+    for (i, &n) in order.iter().enumerate() {
+        index_of[n as usize] = i as u32;
+    }
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    let rest = order
+        .iter()
+        .map(|&n| rest_transform(&nodes[n as usize]))
+        .collect::<Result<Vec<_>>>()?;
+    let parents = order
+        .iter()
+        .map(|&n| match parent[n as usize] {
+            NO_PARENT => NO_PARENT,
+            p => index_of[p as usize],
+        })
+        .collect();
+
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next());
+    let scene_roots = match scene {
+        Some(scene) => scene
+            .nodes()
+            .map(|n| {
+                if parent[n.index()] != NO_PARENT {
+                    return Err(Fault::new(
+                        format!("scenes[{}].nodes", scene.index()),
+                        format!(
+                            "nodes[{}] has a parent; scene nodes must be roots",
+                            n.index()
+                        ),
+                    ));
+                }
+                Ok(index_of[n.index()])
+            })
+            .collect::<Result<Vec<_>>>()?,
+        None => (0..count)
+            .filter(|&i| parent[i] == NO_PARENT)
+            .map(|i| index_of[i])
+            .collect(),
+    };
+    Ok(Hierarchy {
+        skeleton: Skeleton { parents, rest },
+        order,
+        index_of,
+        scene_roots,
+    })
+}
+
+pub(super) fn skins(
+    document: &gltf::Document,
+    data: &Data,
+    hierarchy: &Hierarchy,
+) -> Result<Vec<Skin>> {
+    document
+        .skins()
+        .map(|skin| {
+            let place = format!("skins[{}]", skin.index());
+            let joints: Vec<u32> = skin
+                .joints()
+                .map(|j| hierarchy.index_of[j.index()])
+                .collect();
+            if joints.len() > u16::MAX as usize + 1 {
+                return Err(Fault::new(
+                    format!("{place}.joints"),
+                    format!(
+                        "{} joints, at most {} are supported",
+                        joints.len(),
+                        u16::MAX as usize + 1
+                    ),
+                ));
+            }
+            let inverse_bind = match skin.inverse_bind_matrices() {
+                None => vec![Mat4::IDENTITY; joints.len()],
+                Some(accessor) => {
+                    let ibm_place = format!("{place}.inverseBindMatrices");
+                    let matrices = data.floats::<16>(
+                        &accessor,
+                        &ibm_place,
+                        gltf::accessor::Dimensions::Mat4,
+                        Accept::Float,
+                    )?;
+                    if matrices.len() < joints.len() {
+                        return Err(Fault::new(
+                            ibm_place,
+                            format!("{} matrices for {} joints", matrices.len(), joints.len()),
+                        ));
+                    }
+                    matrices
+                        .iter()
+                        .take(joints.len())
+                        .map(Mat4::from_cols_array)
+                        .collect()
+                }
+            };
+            Ok(Skin {
+                name: skin.name().map(str::to_string),
+                joints,
+                inverse_bind,
+            })
+        })
+        .collect()
+}
+
+/// Marrow's node list, checking that every skinned node's influences stay inside its skin.
+pub(super) fn assign(
+    document: &gltf::Document,
+    hierarchy: &Hierarchy,
+    meshes: &[Mesh],
+    skins: &[Skin],
+) -> Result<Vec<Node>> {
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    hierarchy
+        .order
+        .iter()
+        .map(|&source| {
+            let node = &nodes[source as usize];
+            let mesh = node.mesh().map(|m| m.index() as u32);
+            let mut skin = None;
+            if let (Some(m), Some(s)) = (mesh, node.skin()) {
+                let joint_count = skins[s.index()].joints.len();
+                for (p, primitive) in meshes[m as usize].primitives.iter().enumerate() {
+                    let place = format!("nodes[{source}]");
+                    if primitive.influences.is_empty() {
+                        return Err(Fault::new(
+                            place,
+                            format!("has skins[{}] but meshes[{m}].primitives[{p}] has no JOINTS_0/WEIGHTS_0", s.index()),
+                        ));
+                    }
+                    for set in &primitive.influences {
+                        for (v, (j, w)) in set.joints.iter().zip(&set.weights).enumerate() {
+                            if let Some(k) = (0..4).find(|&k| w[k] != 0.0 && j[k] as usize >= joint_count) {
+                                return Err(Fault::new(
+                                    place,
+                                    format!(
+                                        "meshes[{m}].primitives[{p}] vertex {v} uses joint {} but skins[{}] has {joint_count} joints",
+                                        j[k],
+                                        s.index()
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                }
+                skin = Some(s.index() as u32);
+            }
+            Ok(Node {
+                name: node.name().map(str::to_string),
+                source,
+                mesh,
+                skin,
+            })
+        })
+        .collect()
+}

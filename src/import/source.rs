@@ -1,0 +1,181 @@
+//! Where bytes come from: the GLB binary chunk, data URIs and files beside the model.
+
+use super::{io_problem, Fault, Result};
+use crate::model::{Image, ImageSource};
+use base64::Engine;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Decodes `data:[<mime>][;base64],<data>`; `None` when `uri` is not a data URI.
+fn data_uri(uri: &str) -> Option<std::result::Result<Vec<u8>, String>> {
+    let rest = uri.strip_prefix("data:")?;
+    let Some((header, payload)) = rest.split_once(',') else {
+        return Some(Err("data URI has no ',' before its data".into()));
+    };
+    if !header.ends_with(";base64") {
+        return Some(Err("data URI is not base64-encoded".into()));
+    }
+    Some(
+        base64::engine::general_purpose::STANDARD
+            .decode(payload.trim_end())
+            .map_err(|e| format!("data URI is not valid base64: {e}")),
+    )
+}
+
+/// Resolves a relative URI reference to a path beside the model.
+fn relative_path(uri: &str, base: Option<&Path>) -> std::result::Result<PathBuf, String> {
+    if let Some((scheme, _)) = uri.split_once(':') {
+        if scheme.len() > 1
+            && scheme
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+        {
+            return Err(format!("URI scheme '{scheme}:' is not supported (only files beside the model and data URIs)"));
+        }
+    }
+    let base = base.ok_or("refers to an external file, which this source cannot resolve")?;
+    Ok(base.join(percent_decode(uri)?))
+}
+
+fn percent_decode(uri: &str) -> std::result::Result<String, String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok())
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
+                .ok_or_else(|| format!("bad percent-escape in URI '{uri}'"))?;
+            out.push(hex);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).map_err(|_| format!("URI '{uri}' is not UTF-8 after decoding"))
+}
+
+/// Loads every buffer, checking that each holds at least the bytes it declares.
+pub(super) fn load_buffers(
+    document: &gltf::Document,
+    bin: Option<&[u8]>,
+    base: Option<&Path>,
+) -> Result<Vec<Vec<u8>>> {
+    document
+        .buffers()
+        .map(|buffer| {
+            let place = format!("buffers[{}]", buffer.index());
+            let fail = |problem: String| Fault::new(place.clone(), problem);
+            let declared = buffer.length();
+            let data = match buffer.source() {
+                gltf::buffer::Source::Bin => match bin {
+                    Some(b) if buffer.index() == 0 => b.to_vec(),
+                    _ => return Err(fail("has no uri and there is no GLB binary chunk".into())),
+                },
+                gltf::buffer::Source::Uri(uri) => match data_uri(uri) {
+                    Some(decoded) => decoded.map_err(fail)?,
+                    None => {
+                        let path = relative_path(uri, base).map_err(fail)?;
+                        let shown = uri.to_string();
+                        let size = std::fs::metadata(&path)
+                            .map_err(|e| fail(format!("{shown}: {}", io_problem(&e))))?
+                            .len();
+                        if size < declared as u64 {
+                            return Err(fail(format!(
+                                "{shown} has {size} bytes, but byteLength is {declared}"
+                            )));
+                        }
+                        std::fs::read(&path)
+                            .map_err(|e| fail(format!("{shown}: {}", io_problem(&e))))?
+                    }
+                },
+            };
+            if data.len() < declared {
+                return Err(fail(format!(
+                    "byteLength is {declared}, but the data has {} bytes",
+                    data.len()
+                )));
+            }
+            Ok(data)
+        })
+        .collect()
+}
+
+/// Image references; an image that cannot be found is kept as such for the renderer to report.
+pub(super) fn images(
+    document: &gltf::Document,
+    buffers: &[Vec<u8>],
+    base: Option<&Path>,
+) -> Vec<Image> {
+    document
+        .images()
+        .map(|image| {
+            let (mime_type, source) = match image.source() {
+                gltf::image::Source::View { view, mime_type } => {
+                    let bytes = buffers.get(view.buffer().index()).and_then(|b| {
+                        b.get(view.offset()..view.offset().checked_add(view.length())?)
+                    });
+                    let source = match bytes {
+                        Some(b) => ImageSource::Embedded(Arc::from(b)),
+                        None => ImageSource::Unreadable(format!(
+                            "bufferViews[{}] lies outside its buffer",
+                            view.index()
+                        )),
+                    };
+                    (Some(mime_type.to_string()), source)
+                }
+                gltf::image::Source::Uri { uri, mime_type } => {
+                    let source = match data_uri(uri) {
+                        Some(Ok(bytes)) => ImageSource::Embedded(Arc::from(bytes)),
+                        Some(Err(problem)) => ImageSource::Unreadable(problem),
+                        None => match relative_path(uri, base) {
+                            Ok(path) => ImageSource::File(path),
+                            Err(problem) => ImageSource::Unreadable(problem),
+                        },
+                    };
+                    (mime_type.map(str::to_string), source)
+                }
+            };
+            Image {
+                name: image.name().map(str::to_string),
+                mime_type,
+                source,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decodes_data_uris() {
+        assert_eq!(
+            data_uri("data:application/octet-stream;base64,AAEC")
+                .unwrap()
+                .unwrap(),
+            vec![0, 1, 2]
+        );
+        assert!(data_uri("data:application/octet-stream;base64,@@@")
+            .unwrap()
+            .is_err());
+        assert!(data_uri("data:text/plain,hello").unwrap().is_err());
+        assert!(data_uri("model.bin").is_none());
+    }
+
+    #[test]
+    fn resolves_relative_uris_only() {
+        let base = Path::new("/models");
+        assert_eq!(
+            relative_path("my%20mesh.bin", Some(base)).unwrap(),
+            PathBuf::from("/models/my mesh.bin")
+        );
+        assert!(relative_path("https://example.com/a.bin", Some(base)).is_err());
+        assert!(relative_path("a.bin", None).is_err());
+        assert!(relative_path("bad%zz", Some(base)).is_err());
+    }
+}

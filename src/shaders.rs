@@ -1,0 +1,33 @@
+//! SPIR-V compiled from `shaders/` by `build.rs`, as 32-bit words ready for a shader module.
+
+macro_rules! spirv {
+    ($file:literal) => {{
+        const BYTES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/", $file, ".spv"));
+        BYTES
+    }};
+}
+
+/// Compute shader that skins vertices into a storage buffer (`skin_pose.comp`).
+pub const SKIN_POSE_COMP: &[u8] = spirv!("skin_pose.comp");
+
+/// SPIR-V bytes as words; `None` when the length is not a multiple of four or the magic number
+/// is missing.
+pub fn words(spirv: &[u8]) -> Option<Vec<u32>> {
+    if spirv.len() % 4 != 0 {
+        return None;
+    }
+    let words: Vec<u32> = spirv
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    (words.first() == Some(&0x0723_0203)).then_some(words)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn shaders_are_spirv() {
+        let words = super::words(super::SKIN_POSE_COMP).expect("SPIR-V magic");
+        assert!(words.len() > 5);
+    }
+}
