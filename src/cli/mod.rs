@@ -4,6 +4,8 @@
 mod inspect;
 mod pose;
 
+pub use pose::{cpu_pose, MeshPose, NodePose, PoseReport};
+
 use crate::import;
 use crate::model::Model;
 use anyhow::{bail, Result};
