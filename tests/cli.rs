@@ -1,0 +1,198 @@
+//! `marrow inspect` and `marrow pose` on every shared model, and their bad-input paths.
+
+mod common;
+use common::*;
+use serde_json::Value;
+
+#[test]
+fn inspect_every_shared_model_as_text_and_json() {
+    for model in shared_models() {
+        let path = model.to_str().unwrap();
+        let text = marrow(&["inspect", path]);
+        assert!(text.status.success(), "{path}: {}", stderr(&text));
+        let name = model.file_name().unwrap().to_str().unwrap();
+        assert!(stdout(&text).starts_with(&format!("{name}: ")));
+        let json = marrow(&["inspect", path, "--json"]);
+        assert!(json.status.success(), "{path}: {}", stderr(&json));
+        let v: Value = serde_json::from_str(&stdout(&json)).unwrap();
+        assert_eq!(v["model"], name);
+        assert!(v["nodes"].as_array().unwrap().len() >= 1);
+    }
+}
+
+#[test]
+fn inspect_reports_what_the_files_hold() {
+    let out = marrow(&["inspect", shared("Fox/glTF-Binary/Fox.glb").to_str().unwrap(), "--json"]);
+    let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(v["nodes"].as_array().unwrap().len(), 26);
+    assert_eq!(v["skins"][0]["joints"].as_array().unwrap().len(), 24);
+    let clips: Vec<&str> = v["clips"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(clips, ["Survey", "Walk", "Run"]);
+    assert_eq!(v["clips"][1]["channels"], 21);
+    assert_eq!(v["clips"][1]["interpolation"][0], "LINEAR");
+    assert_eq!(v["meshes"][0]["primitives"][0]["vertices"], 1728);
+    assert_eq!(v["meshes"][0]["primitives"][0]["max_influences"], 4);
+    let joints = v["nodes"].as_array().unwrap().iter().filter(|n| n["joint"] == true).count();
+    assert_eq!(joints, 24);
+
+    let out = marrow(&["inspect", shared("InterpolationTest/glTF-Binary/InterpolationTest.glb").to_str().unwrap()]);
+    let text = stdout(&out);
+    for mode in ["STEP", "LINEAR", "CUBICSPLINE"] {
+        assert_eq!(text.matches(&format!("({mode})")).count(), 3, "{text}");
+    }
+    let out = marrow(&["inspect", shared("RiggedSimple/glTF-Binary/RiggedSimple.glb").to_str().unwrap()]);
+    assert!(stdout(&out).contains("160 vertices"));
+}
+
+#[test]
+fn inspect_without_a_model_shows_the_bundled_fox() {
+    let out = marrow(&["inspect"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).starts_with("Fox.glb: 26 nodes (24 joints)"));
+    let help = stdout(&marrow(&["inspect", "--help"]));
+    assert!(help.contains("bundled Fox.glb"));
+}
+
+#[test]
+fn pose_json_has_the_documented_shape_on_every_shared_model() {
+    for model in shared_models() {
+        let path = model.to_str().unwrap();
+        let out = marrow(&["pose", path, "--time", "0.5", "--json"]);
+        assert!(out.status.success(), "{path}: {}", stderr(&out));
+        let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
+        let inspect: Value = serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
+        let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+        assert_eq!(keys.len(), 5, "{path}: {keys:?}");
+        assert_eq!(v["model"], model.file_name().unwrap().to_str().unwrap());
+        assert_eq!(v["time"], 0.5);
+        let nodes = v["nodes"].as_array().unwrap();
+        assert_eq!(nodes.len(), inspect["nodes"].as_array().unwrap().len());
+        for (i, n) in nodes.iter().enumerate() {
+            assert_eq!(n["index"], i);
+            assert_eq!(n["world"].as_array().unwrap().len(), 16);
+            assert_eq!(n["parent"], inspect["nodes"][i]["parent"]);
+            assert_eq!(n.as_object().unwrap().len(), 4);
+        }
+        for m in v["meshes"].as_array().unwrap() {
+            let node = m["node"].as_u64().unwrap() as usize;
+            let mesh = inspect["nodes"][node]["mesh"].as_u64().unwrap() as usize;
+            let p = m["primitive"].as_u64().unwrap() as usize;
+            let vertices = &inspect["meshes"][mesh]["primitives"][p]["vertices"];
+            assert_eq!(m["positions"].as_array().unwrap().len() as u64, vertices.as_u64().unwrap());
+            assert_eq!(m["skinned"], inspect["nodes"][node]["skin"].is_number());
+            assert_eq!(m.as_object().unwrap().len(), 5);
+        }
+    }
+}
+
+fn pose(args: &[&str]) -> Value {
+    let out = marrow(args);
+    assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+    serde_json::from_str(&stdout(&out)).unwrap()
+}
+
+#[test]
+fn pose_clamps_instead_of_wrapping() {
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = fox.to_str().unwrap();
+    let inspect: Value = serde_json::from_str(&stdout(&marrow(&["inspect", fox, "--json"]))).unwrap();
+    let duration = inspect["clips"][1]["duration"].as_f64().unwrap();
+    let at = |t: String| pose(&["pose", fox, "--clip", "Walk", "--time", &t, "--json"]);
+    // Later times hold the last key, earlier ones the first; a wrapped time would not.
+    let end = at(duration.to_string());
+    let late = at("100".into());
+    let once_more = at((1.5 * duration).to_string());
+    assert!(end["nodes"] == late["nodes"] && end["meshes"] == late["meshes"], "after the end");
+    assert!(end["meshes"] == once_more["meshes"], "half a period later is still the end");
+    let start = at("0".into());
+    let early = at("-3".into());
+    assert!(start["meshes"] == early["meshes"], "before the start");
+    // Walk is a cycle, so its ends match; the middle differs.
+    assert!(start["meshes"] != at((duration / 2.0).to_string())["meshes"], "the clip moves");
+}
+
+#[test]
+fn pose_picks_clips_by_name_or_index() {
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = fox.to_str().unwrap();
+    let by_name = pose(&["pose", fox, "--clip", "Run", "--time", "0.3", "--json"]);
+    let by_index = pose(&["pose", fox, "--clip", "2", "--time", "0.3", "--json"]);
+    assert_eq!(by_name, by_index);
+    assert_eq!(by_name["clip"], "Run");
+    let first = pose(&["pose", fox, "--time", "0.3", "--json"]);
+    assert_eq!(first["clip"], "Survey");
+    let bad = marrow(&["pose", fox, "--clip", "Swim", "--time", "0"]);
+    assert_one_line_error(&bad, 1, "Fox.glb", "no clip 'Swim' (clips: Survey, Walk, Run)");
+}
+
+#[test]
+fn pose_of_a_model_without_clips_is_the_rest_pose() {
+    let dir = scratch("noclips");
+    let src = std::fs::read_to_string(shared("SimpleSkin/glTF-Embedded/SimpleSkin.gltf")).unwrap();
+    let mut v: Value = serde_json::from_str(&src).unwrap();
+    v.as_object_mut().unwrap().remove("animations");
+    let path = dir.join("Still.gltf");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let p = pose(&["pose", path.to_str().unwrap(), "--time", "2", "--json"]);
+    assert_eq!(p["clip"], Value::Null);
+    // At rest the skin reproduces the bind pose: the file's own positions.
+    let positions = p["meshes"][0]["positions"].as_array().unwrap();
+    assert_eq!(positions[2], serde_json::json!([-0.5, 0.5, 0.0]));
+}
+
+#[test]
+fn pose_text_summarises_nodes() {
+    let out = marrow(&["pose", "--time", "0.2", "--clip", "Walk"]);
+    assert!(out.status.success());
+    let text = stdout(&out);
+    assert!(text.starts_with("Fox.glb, clip Walk, t = 0.2 s"));
+    assert!(text.contains("b_Head_05"));
+}
+
+#[test]
+fn bad_command_lines_exit_2_with_one_line() {
+    for args in [
+        &["pose", "--time"][..],
+        &["pose"],
+        &["pose", "--time", "soon"],
+        &["inspect", "--frobnicate"],
+        &["dance"],
+    ] {
+        let out = marrow(args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("marrow: "), "{err}");
+    }
+    let out = marrow(&["pose", "--time", "NaN"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("--time must be a finite number"));
+}
+
+#[test]
+fn missing_folders_and_unsupported_files_are_refused() {
+    let dir = scratch("refuse");
+    let missing = dir.join("nope.glb");
+    for cmd in [&["inspect"][..], &["pose", "--time", "0"]] {
+        let mut args = cmd.to_vec();
+        let m = missing.to_str().unwrap();
+        args.insert(1, m);
+        assert_one_line_error(&marrow(&args), 1, "nope.glb", "no such file");
+        let d = dir.to_str().unwrap();
+        args[1] = d;
+        assert_one_line_error(&marrow(&args), 1, "marrow-test", "is a directory");
+        let dae = shared("RiggedSimple/COLLADA/riggedSimple.dae");
+        args[1] = dae.to_str().unwrap();
+        assert_one_line_error(&marrow(&args), 1, "riggedSimple.dae", "COLLADA (.dae) files are not supported yet");
+    }
+}
+
+#[test]
+fn readme_quick_start_matches_ci() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let ci = std::fs::read_to_string(".ci/run").unwrap();
+    let blocks: Vec<&str> = readme.split("```sh\n").skip(1).map(|b| b.split("```").next().unwrap().trim()).collect();
+    assert_eq!(blocks.len(), 2, "two quick-start commands");
+    assert!(blocks[0].contains("inspect"));
+    assert!(ci.lines().any(|l| l.trim() == blocks[1]), "CI runs the README's test command '{}'", blocks[1]);
+}

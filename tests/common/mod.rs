@@ -1,0 +1,68 @@
+//! Helpers shared by the integration tests: running the `marrow` binary and finding models.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn marrow(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args(args)
+        .output()
+        .expect("marrow runs")
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every glTF model in `../shared/assets`.
+pub fn shared_models() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for model in std::fs::read_dir("../shared/assets").expect("../shared/assets") {
+        let model = model.unwrap().path();
+        if !model.is_dir() {
+            continue;
+        }
+        for variant in std::fs::read_dir(&model).unwrap() {
+            let variant = variant.unwrap().path();
+            if !variant.is_dir() {
+                continue;
+            }
+            for file in std::fs::read_dir(&variant).unwrap() {
+                let file = file.unwrap().path();
+                if matches!(file.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")) {
+                    out.push(file);
+                }
+            }
+        }
+    }
+    out.sort();
+    assert!(out.len() >= 10, "expected the shared glTF assets");
+    out
+}
+
+pub fn shared(relative: &str) -> PathBuf {
+    Path::new("../shared/assets").join(relative)
+}
+
+/// A fresh, empty folder for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("marrow-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Asserts a failed run printed exactly one line, naming `file` and containing `problem`.
+pub fn assert_one_line_error(o: &Output, code: i32, file: &str, problem: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "exit status; stderr: {err}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line, got: {err}");
+    assert!(err.contains(file), "names {file}: {err}");
+    assert!(err.contains(problem), "says '{problem}': {err}");
+}
