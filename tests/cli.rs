@@ -22,25 +22,49 @@ fn inspect_every_shared_model_as_text_and_json() {
 
 #[test]
 fn inspect_reports_what_the_files_hold() {
-    let out = marrow(&["inspect", shared("Fox/glTF-Binary/Fox.glb").to_str().unwrap(), "--json"]);
+    let out = marrow(&[
+        "inspect",
+        shared("Fox/glTF-Binary/Fox.glb").to_str().unwrap(),
+        "--json",
+    ]);
     let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
     assert_eq!(v["nodes"].as_array().unwrap().len(), 26);
     assert_eq!(v["skins"][0]["joints"].as_array().unwrap().len(), 24);
-    let clips: Vec<&str> = v["clips"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let clips: Vec<&str> = v["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
     assert_eq!(clips, ["Survey", "Walk", "Run"]);
     assert_eq!(v["clips"][1]["channels"], 21);
     assert_eq!(v["clips"][1]["interpolation"][0], "LINEAR");
     assert_eq!(v["meshes"][0]["primitives"][0]["vertices"], 1728);
     assert_eq!(v["meshes"][0]["primitives"][0]["max_influences"], 4);
-    let joints = v["nodes"].as_array().unwrap().iter().filter(|n| n["joint"] == true).count();
+    let joints = v["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["joint"] == true)
+        .count();
     assert_eq!(joints, 24);
 
-    let out = marrow(&["inspect", shared("InterpolationTest/glTF-Binary/InterpolationTest.glb").to_str().unwrap()]);
+    let out = marrow(&[
+        "inspect",
+        shared("InterpolationTest/glTF-Binary/InterpolationTest.glb")
+            .to_str()
+            .unwrap(),
+    ]);
     let text = stdout(&out);
     for mode in ["STEP", "LINEAR", "CUBICSPLINE"] {
         assert_eq!(text.matches(&format!("({mode})")).count(), 3, "{text}");
     }
-    let out = marrow(&["inspect", shared("RiggedSimple/glTF-Binary/RiggedSimple.glb").to_str().unwrap()]);
+    let out = marrow(&[
+        "inspect",
+        shared("RiggedSimple/glTF-Binary/RiggedSimple.glb")
+            .to_str()
+            .unwrap(),
+    ]);
     assert!(stdout(&out).contains("160 vertices"));
 }
 
@@ -60,7 +84,8 @@ fn pose_json_has_the_documented_shape_on_every_shared_model() {
         let out = marrow(&["pose", path, "--time", "0.5", "--json"]);
         assert!(out.status.success(), "{path}: {}", stderr(&out));
         let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
-        let inspect: Value = serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
+        let inspect: Value =
+            serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
         let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
         assert_eq!(keys.len(), 5, "{path}: {keys:?}");
         assert_eq!(v["model"], model.file_name().unwrap().to_str().unwrap());
@@ -78,7 +103,10 @@ fn pose_json_has_the_documented_shape_on_every_shared_model() {
             let mesh = inspect["nodes"][node]["mesh"].as_u64().unwrap() as usize;
             let p = m["primitive"].as_u64().unwrap() as usize;
             let vertices = &inspect["meshes"][mesh]["primitives"][p]["vertices"];
-            assert_eq!(m["positions"].as_array().unwrap().len() as u64, vertices.as_u64().unwrap());
+            assert_eq!(
+                m["positions"].as_array().unwrap().len() as u64,
+                vertices.as_u64().unwrap()
+            );
             assert_eq!(m["skinned"], inspect["nodes"][node]["skin"].is_number());
             assert_eq!(m.as_object().unwrap().len(), 5);
         }
@@ -95,20 +123,30 @@ fn pose(args: &[&str]) -> Value {
 fn pose_clamps_instead_of_wrapping() {
     let fox = shared("Fox/glTF-Binary/Fox.glb");
     let fox = fox.to_str().unwrap();
-    let inspect: Value = serde_json::from_str(&stdout(&marrow(&["inspect", fox, "--json"]))).unwrap();
+    let inspect: Value =
+        serde_json::from_str(&stdout(&marrow(&["inspect", fox, "--json"]))).unwrap();
     let duration = inspect["clips"][1]["duration"].as_f64().unwrap();
     let at = |t: String| pose(&["pose", fox, "--clip", "Walk", "--time", &t, "--json"]);
     // Later times hold the last key, earlier ones the first; a wrapped time would not.
     let end = at(duration.to_string());
     let late = at("100".into());
     let once_more = at((1.5 * duration).to_string());
-    assert!(end["nodes"] == late["nodes"] && end["meshes"] == late["meshes"], "after the end");
-    assert!(end["meshes"] == once_more["meshes"], "half a period later is still the end");
+    assert!(
+        end["nodes"] == late["nodes"] && end["meshes"] == late["meshes"],
+        "after the end"
+    );
+    assert!(
+        end["meshes"] == once_more["meshes"],
+        "half a period later is still the end"
+    );
     let start = at("0".into());
     let early = at("-3".into());
     assert!(start["meshes"] == early["meshes"], "before the start");
     // Walk is a cycle, so its ends match; the middle differs.
-    assert!(start["meshes"] != at((duration / 2.0).to_string())["meshes"], "the clip moves");
+    assert!(
+        start["meshes"] != at((duration / 2.0).to_string())["meshes"],
+        "the clip moves"
+    );
 }
 
 #[test]
@@ -122,7 +160,12 @@ fn pose_picks_clips_by_name_or_index() {
     let first = pose(&["pose", fox, "--time", "0.3", "--json"]);
     assert_eq!(first["clip"], "Survey");
     let bad = marrow(&["pose", fox, "--clip", "Swim", "--time", "0"]);
-    assert_one_line_error(&bad, 1, "Fox.glb", "no clip 'Swim' (clips: Survey, Walk, Run)");
+    assert_one_line_error(
+        &bad,
+        1,
+        "Fox.glb",
+        "no clip 'Swim' (clips: Survey, Walk, Run)",
+    );
 }
 
 #[test]
@@ -183,7 +226,12 @@ fn missing_folders_and_unsupported_files_are_refused() {
         assert_one_line_error(&marrow(&args), 1, "marrow-test", "is a directory");
         let dae = shared("RiggedSimple/COLLADA/riggedSimple.dae");
         args[1] = dae.to_str().unwrap();
-        assert_one_line_error(&marrow(&args), 1, "riggedSimple.dae", "COLLADA (.dae) files are not supported yet");
+        assert_one_line_error(
+            &marrow(&args),
+            1,
+            "riggedSimple.dae",
+            "COLLADA (.dae) files are not supported yet",
+        );
     }
 }
 
@@ -191,8 +239,16 @@ fn missing_folders_and_unsupported_files_are_refused() {
 fn readme_quick_start_matches_ci() {
     let readme = std::fs::read_to_string("README.md").unwrap();
     let ci = std::fs::read_to_string(".ci/run").unwrap();
-    let blocks: Vec<&str> = readme.split("```sh\n").skip(1).map(|b| b.split("```").next().unwrap().trim()).collect();
+    let blocks: Vec<&str> = readme
+        .split("```sh\n")
+        .skip(1)
+        .map(|b| b.split("```").next().unwrap().trim())
+        .collect();
     assert_eq!(blocks.len(), 2, "two quick-start commands");
     assert!(blocks[0].contains("inspect"));
-    assert!(ci.lines().any(|l| l.trim() == blocks[1]), "CI runs the README's test command '{}'", blocks[1]);
+    assert!(
+        ci.lines().any(|l| l.trim() == blocks[1]),
+        "CI runs the README's test command '{}'",
+        blocks[1]
+    );
 }

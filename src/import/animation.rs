@@ -32,12 +32,42 @@ fn check_rotation_keys(values: &[Quat], interpolation: Interpolation, place: &st
     Ok(())
 }
 
+/// Checks what the `gltf` crate's validation leaves out for channel targets, before the typed
+/// API (which would panic) touches them.
+fn check_targets(root: &gltf::json::Root, a: usize) -> Result<()> {
+    for (c, channel) in root.animations[a].channels.iter().enumerate() {
+        let place = format!("animations[{a}].channels[{c}].target");
+        if channel.target.node.value() >= root.nodes.len() {
+            return Err(Fault::new(
+                format!("{place}.node"),
+                format!(
+                    "nodes[{}] does not exist ({} nodes)",
+                    channel.target.node.value(),
+                    root.nodes.len()
+                ),
+            ));
+        }
+        if matches!(
+            channel.target.path,
+            gltf::json::validation::Checked::Invalid
+        ) {
+            return Err(Fault::new(
+                format!("{place}.path"),
+                "is not translation, rotation, scale or weights",
+            ));
+        }
+    }
+    Ok(())
+}
+
 pub(super) fn build(
     data: &Data,
+    document: &gltf::Document,
     animation: &gltf::Animation,
     hierarchy: &Hierarchy,
 ) -> Result<Clip> {
     let a = animation.index();
+    check_targets(document.as_json(), a)?;
     let mut timelines = Vec::new();
     let mut timeline_of = HashMap::new();
     let (mut translations, mut rotations, mut scales, mut weights) =

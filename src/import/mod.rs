@@ -149,7 +149,7 @@ fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
     let clips = document
         .animations()
-        .map(|a| animation::build(&data, &a, &hierarchy))
+        .map(|a| animation::build(&data, &document, &a, &hierarchy))
         .collect::<Result<Vec<_>>>()?;
 
     Ok(Model {

@@ -34,7 +34,10 @@ pub fn shared_models() -> Vec<PathBuf> {
             }
             for file in std::fs::read_dir(&variant).unwrap() {
                 let file = file.unwrap().path();
-                if matches!(file.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")) {
+                if matches!(
+                    file.extension().and_then(|e| e.to_str()),
+                    Some("gltf" | "glb")
+                ) {
                     out.push(file);
                 }
             }
