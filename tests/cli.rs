@@ -16,7 +16,7 @@ fn inspect_every_shared_model_as_text_and_json() {
         assert!(json.status.success(), "{path}: {}", stderr(&json));
         let v: Value = serde_json::from_str(&stdout(&json)).unwrap();
         assert_eq!(v["model"], name);
-        assert!(v["nodes"].as_array().unwrap().len() >= 1);
+        assert!(!v["nodes"].as_array().unwrap().is_empty());
     }
 }
 

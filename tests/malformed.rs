@@ -8,6 +8,7 @@ mod common;
 use base64::Engine;
 use common::*;
 use serde_json::{json, Value};
+use std::f32::consts::FRAC_1_SQRT_2;
 use std::path::Path;
 
 /// Byte offsets of the sections of the valid model's buffer.
@@ -65,7 +66,7 @@ fn valid() -> (Value, Vec<u8>) {
     put(
         &mut b,
         ROTATIONS,
-        &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.7071068, 0.7071068],
+        &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, FRAC_1_SQRT_2, FRAC_1_SQRT_2],
     );
     put(
         &mut b,
