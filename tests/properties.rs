@@ -1,6 +1,6 @@
 //! Properties of the animation core over random inputs.
 
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{Affine3A, Quat, Vec3, Vec4};
 use marrow::anim::{
     local_to_world, sample, Clip, ClipCursor, Interpolation, Timeline, Track, Transform, NO_PARENT,
 };
@@ -75,9 +75,9 @@ proptest! {
     #[test]
     fn a_roots_world_is_its_local(t in proptest::array::uniform3(-100.0f32..100.0), r in unit_quat(), s in proptest::array::uniform3(0.01f32..10.0)) {
         let local = Transform { translation: Vec3::from(t), rotation: r, scale: Vec3::from(s) };
-        let mut worlds = [Mat4::ZERO; 2];
+        let mut worlds = [Affine3A::ZERO; 2];
         local_to_world(&[NO_PARENT, 0], &[local, Transform::IDENTITY], &mut worlds);
-        prop_assert_eq!(worlds[0], local.to_mat4());
+        prop_assert_eq!(worlds[0], local.to_affine());
         prop_assert_eq!(worlds[1], worlds[0]);
     }
 }

@@ -1,7 +1,10 @@
 //! Local to world: one forward pass over nodes stored parent before child.
+//!
+//! World transforms are affine (TRS products never project), so they are kept as 3×4
+//! [`Affine3A`]: a quarter fewer multiplies per node than full 4×4 matrices.
 
 use super::transform::Transform;
-use glam::Mat4;
+use glam::Affine3A;
 
 /// The parent index of a root node.
 pub const NO_PARENT: u32 = u32::MAX;
@@ -10,10 +13,10 @@ pub const NO_PARENT: u32 = u32::MAX;
 ///
 /// Every parent index must be smaller than its child's (the importer orders nodes so); the three
 /// slices have one entry per node.
-pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Mat4]) {
+pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
     assert!(locals.len() == parents.len() && worlds.len() == parents.len());
     for i in 0..parents.len() {
-        let local = locals[i].to_mat4();
+        let local = locals[i].to_affine();
         worlds[i] = match parents[i] {
             NO_PARENT => local,
             p => {
@@ -47,13 +50,13 @@ mod tests {
                 ..Transform::IDENTITY
             },
         ];
-        let mut worlds = [Mat4::ZERO; 3];
+        let mut worlds = [Affine3A::ZERO; 3];
         local_to_world(&parents, &locals, &mut worlds);
         // The child's +2 x is turned by the root's quarter turn into +2 y.
         let origin = worlds[1].transform_point3(Vec3::ZERO);
         assert!(origin.abs_diff_eq(Vec3::new(1.0, 2.0, 0.0), 1e-6));
         let tip = worlds[2].transform_point3(Vec3::X);
         assert!(tip.abs_diff_eq(Vec3::new(1.0, 5.0, 0.0), 1e-5));
-        assert_eq!(worlds[0], locals[0].to_mat4());
+        assert_eq!(worlds[0], locals[0].to_affine());
     }
 }

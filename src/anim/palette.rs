@@ -1,13 +1,13 @@
 //! The joint palette: one skinning matrix per joint of a skin.
 
-use glam::Mat4;
+use glam::{Affine3A, Mat4};
 
 /// `out[i] = worlds[joints[i]] × inverse_bind[i]` (glTF §3.7.3.2: the skinned mesh node's own
-/// transform takes no part).
-pub fn palette(joints: &[u32], inverse_bind: &[Mat4], worlds: &[Mat4], out: &mut [Mat4]) {
+/// transform takes no part), as 4×4 matrices ready for the GPU.
+pub fn palette(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
     assert!(inverse_bind.len() == joints.len() && out.len() == joints.len());
     for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {
-        *out = worlds[joint as usize] * *ibm;
+        *out = Mat4::from(worlds[joint as usize] * *ibm);
     }
 }
 
@@ -19,10 +19,10 @@ mod tests {
     #[test]
     fn bind_pose_gives_identity() {
         let worlds = [
-            Mat4::from_translation(Vec3::new(0.0, 1.0, 0.0)),
-            Mat4::from_rotation_x(0.7) * Mat4::from_translation(Vec3::new(0.0, 2.0, 0.0)),
+            Affine3A::from_translation(Vec3::new(0.0, 1.0, 0.0)),
+            Affine3A::from_rotation_x(0.7) * Affine3A::from_translation(Vec3::new(0.0, 2.0, 0.0)),
         ];
-        let inverse_bind: Vec<Mat4> = worlds.iter().rev().map(Mat4::inverse).collect();
+        let inverse_bind: Vec<Affine3A> = worlds.iter().rev().map(Affine3A::inverse).collect();
         let mut out = [Mat4::ZERO; 2];
         palette(&[1, 0], &inverse_bind, &worlds, &mut out);
         for m in out {

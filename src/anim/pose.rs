@@ -6,7 +6,7 @@ use super::palette::palette;
 use super::sample::{sample, ClipCursor};
 use super::skeleton::{Skeleton, Skin};
 use super::transform::Transform;
-use glam::Mat4;
+use glam::{Affine3A, Mat4};
 
 /// Per-instance animation state: a key cursor per clip, local transforms, world matrices and a
 /// joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
@@ -15,7 +15,7 @@ use glam::Mat4;
 pub struct Pose {
     cursors: Vec<ClipCursor>,
     locals: Vec<Transform>,
-    worlds: Vec<Mat4>,
+    worlds: Vec<Affine3A>,
     palettes: Vec<Vec<Mat4>>,
 }
 
@@ -35,7 +35,7 @@ impl Pose {
         Self {
             cursors: clips.iter().map(ClipCursor::new).collect(),
             locals: skeleton.rest.clone(),
-            worlds: vec![Mat4::IDENTITY; nodes],
+            worlds: vec![Affine3A::IDENTITY; nodes],
             palettes: skins
                 .iter()
                 .map(|s| vec![Mat4::IDENTITY; s.joints.len()])
@@ -67,7 +67,7 @@ impl Pose {
         &self.locals
     }
 
-    pub fn worlds(&self) -> &[Mat4] {
+    pub fn worlds(&self) -> &[Affine3A] {
         &self.worlds
     }
 

@@ -2,7 +2,7 @@
 
 use super::hierarchy::NO_PARENT;
 use super::transform::Transform;
-use glam::Mat4;
+use glam::Affine3A;
 
 /// Nodes in parent-before-child order: `parents[i] < i` or [`NO_PARENT`].
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -32,10 +32,11 @@ impl Skeleton {
     }
 }
 
-/// A skin: the nodes that act as its joints and one inverse bind matrix per joint.
+/// A skin: the nodes that act as its joints and one inverse bind matrix per joint (affine, as
+/// every bind pose built from node transforms is).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Skin {
     pub name: Option<String>,
     pub joints: Vec<u32>,
-    pub inverse_bind: Vec<Mat4>,
+    pub inverse_bind: Vec<Affine3A>,
 }

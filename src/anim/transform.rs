@@ -1,6 +1,6 @@
 //! A node's local transform as translation, rotation and scale, composed T·R·S.
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{Affine3A, Mat4, Quat, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transform {
@@ -20,6 +20,12 @@ impl Transform {
     #[inline]
     pub fn to_mat4(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+
+    /// The same T·R·S as a 3×4 affine transform.
+    #[inline]
+    pub fn to_affine(&self) -> Affine3A {
+        Affine3A::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
 }
 

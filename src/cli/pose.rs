@@ -5,7 +5,7 @@ use crate::anim::{skin_vertices, Influences, Pose, NO_PARENT};
 use crate::model::Model;
 use anyhow::{bail, Result};
 use clap::Args;
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -65,7 +65,7 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
                 index: node.source,
                 name: node.name.clone(),
                 parent: (parent != NO_PARENT).then(|| model.nodes[parent as usize].source),
-                world: worlds[i as usize].to_cols_array(),
+                world: Mat4::from(worlds[i as usize]).to_cols_array(),
             }
         })
         .collect();

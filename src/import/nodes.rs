@@ -4,7 +4,7 @@ use super::accessor::{Accept, Data};
 use super::{Fault, Result};
 use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
 use crate::model::{Mesh, Node};
-use glam::{Mat4, Quat, Vec3};
+use glam::{Affine3A, Mat4, Quat, Vec3, Vec4};
 
 /// The node order marrow uses, and how it maps to the file's.
 pub(super) struct Hierarchy {
@@ -190,7 +190,7 @@ pub(super) fn skins(
                 ));
             }
             let inverse_bind = match skin.inverse_bind_matrices() {
-                None => vec![Mat4::IDENTITY; joints.len()],
+                None => vec![Affine3A::IDENTITY; joints.len()],
                 Some(accessor) => {
                     let ibm_place = format!("{place}.inverseBindMatrices");
                     let matrices = data.floats::<16>(
@@ -208,8 +208,21 @@ pub(super) fn skins(
                     matrices
                         .iter()
                         .take(joints.len())
-                        .map(Mat4::from_cols_array)
-                        .collect()
+                        .enumerate()
+                        .map(|(i, m)| {
+                            let m = Mat4::from_cols_array(m);
+                            if !m.row(3).abs_diff_eq(Vec4::W, 1e-5) {
+                                return Err(Fault::new(
+                                    format!("{ibm_place} (accessors[{}])", accessor.index()),
+                                    format!(
+                                        "matrix {i} is not affine: its last row is {}",
+                                        m.row(3)
+                                    ),
+                                ));
+                            }
+                            Ok(Affine3A::from_mat4(m))
+                        })
+                        .collect::<Result<Vec<_>>>()?
                 }
             };
             Ok(Skin {
