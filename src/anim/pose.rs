@@ -17,6 +17,8 @@ pub struct Pose {
     locals: Vec<Transform>,
     worlds: Vec<Affine3A>,
     palettes: Vec<Vec<Mat4>>,
+    /// The clip whose tracks last overwrote `locals`; `None` while they hold the rest pose.
+    sampled: Option<usize>,
 }
 
 impl Pose {
@@ -40,6 +42,7 @@ impl Pose {
                 .iter()
                 .map(|s| vec![Mat4::IDENTITY; s.joints.len()])
                 .collect(),
+            sampled: None,
         }
     }
 
@@ -53,10 +56,15 @@ impl Pose {
         clip: Option<usize>,
         time: f32,
     ) {
-        self.locals.copy_from_slice(&skeleton.rest);
+        // A clip overwrites the same properties every frame, so the rest pose is restored only
+        // when the clip changes.
+        if self.sampled.is_some() && self.sampled != clip {
+            self.locals.copy_from_slice(&skeleton.rest);
+        }
         if let Some(c) = clip {
             sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
         }
+        self.sampled = clip;
         local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
         for (skin, out) in skins.iter().zip(&mut self.palettes) {
             palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
@@ -73,5 +81,54 @@ impl Pose {
 
     pub fn palette(&self, skin: usize) -> &[Mat4] {
         &self.palettes[skin]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::{Interpolation, Timeline, Track};
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn switching_clips_restores_what_the_new_clip_does_not_drive() {
+        let skeleton = Skeleton {
+            parents: vec![crate::anim::NO_PARENT],
+            rest: vec![Transform {
+                translation: Vec3::new(1.0, 2.0, 3.0),
+                ..Transform::IDENTITY
+            }],
+        };
+        let tl = || Timeline::new(vec![0.0, 1.0]).unwrap();
+        let moves = Track::new(
+            0,
+            0,
+            &tl(),
+            Interpolation::Linear,
+            1,
+            vec![Vec3::ZERO, Vec3::X],
+        )
+        .unwrap();
+        let turns = Track::new(
+            0,
+            0,
+            &tl(),
+            Interpolation::Step,
+            1,
+            vec![Quat::from_rotation_y(1.0); 2],
+        )
+        .unwrap();
+        let clips = [
+            Clip::new(None, vec![tl()], vec![moves], vec![], vec![], vec![]).unwrap(),
+            Clip::new(None, vec![tl()], vec![], vec![turns], vec![], vec![]).unwrap(),
+        ];
+        let mut pose = Pose::new(&skeleton, &[], &clips);
+        pose.evaluate(&skeleton, &[], &clips, Some(0), 1.0);
+        assert_eq!(pose.locals()[0].translation, Vec3::X);
+        pose.evaluate(&skeleton, &[], &clips, Some(1), 0.5);
+        assert_eq!(pose.locals()[0].translation, Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(pose.locals()[0].rotation, Quat::from_rotation_y(1.0));
+        pose.evaluate(&skeleton, &[], &clips, None, 0.5);
+        assert_eq!(pose.locals()[0], skeleton.rest[0]);
     }
 }
