@@ -6,7 +6,6 @@ use crate::model::{ImageSource, Model};
 use anyhow::Result;
 use clap::Args;
 use serde_json::{json, Value};
-use std::collections::BTreeSet;
 use std::fmt::Write;
 
 #[derive(Args, Debug)]
@@ -30,19 +29,16 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     print_out(&text)
 }
 
+/// The interpolation modes a clip uses, in a fixed order.
 fn interpolations(clip: &crate::anim::Clip) -> Vec<Interpolation> {
-    let set: BTreeSet<&'static str> = clip
-        .channels()
-        .iter()
-        .map(|c| c.interpolation.name())
-        .collect();
+    let used: Vec<Interpolation> = clip.channels().iter().map(|c| c.interpolation).collect();
     [
         Interpolation::Step,
         Interpolation::Linear,
         Interpolation::CubicSpline,
     ]
     .into_iter()
-    .filter(|i| set.contains(i.name()))
+    .filter(|i| used.contains(i))
     .collect()
 }
 

@@ -10,7 +10,7 @@ use crate::import;
 use crate::model::Model;
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The model used when none is given: Fox, CC0 mesh with CC-BY 4.0 rigging and animation
 /// (see `assets/LICENSES.md`).
@@ -142,11 +142,4 @@ pub fn print_out(text: &str) -> Result<()> {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
         _ => Ok(()),
     }
-}
-
-pub fn display_name(path: &Path) -> String {
-    path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    )
 }

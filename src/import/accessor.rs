@@ -7,6 +7,11 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
 use std::cell::Cell;
 
+/// `place (accessors[i])`: where an accessor's data is used, and which accessor it is.
+pub(super) fn accessor_place(place: &str, accessor: &Accessor) -> String {
+    format!("{place} (accessors[{}])", accessor.index())
+}
+
 /// Elements an accessor without a buffer view (all zeros, maybe sparse) may claim.
 const MAX_ZERO_FILLED: usize = 1 << 24;
 
@@ -162,7 +167,7 @@ impl<'a> Data<'a> {
         convert: impl Fn(f64) -> T,
     ) -> Result<Vec<[T; N]>> {
         debug_assert_eq!(width(dims), N);
-        let place = format!("{place} (accessors[{}])", accessor.index());
+        let place = accessor_place(place, accessor);
         let fail = |problem: String| Fault::new(place.clone(), problem);
         let ty = accessor.data_type();
         let normalized = accessor.normalized();
@@ -291,7 +296,7 @@ impl<'a> Data<'a> {
             .find(|(_, e)| e.iter().any(|x| !x.is_finite()))
         {
             return Err(Fault::new(
-                format!("{place} (accessors[{}])", accessor.index()),
+                accessor_place(place, accessor),
                 format!("element {i} is not finite: {e:?}"),
             ));
         }

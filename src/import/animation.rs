@@ -1,6 +1,6 @@
 //! Animations: each becomes a [`Clip`], with one timeline per distinct input accessor.
 
-use super::accessor::{Accept, Data};
+use super::accessor::{accessor_place, Accept, Data};
 use super::nodes::Hierarchy;
 use super::{Fault, Result};
 use crate::anim::{Clip, ClipError, Interpolation, Property, Timeline, Track};
@@ -82,10 +82,8 @@ pub(super) fn build(
             None => {
                 let iplace = format!("{place}.input");
                 let times = data.floats::<1>(&input, &iplace, Dimensions::Scalar, Accept::Float)?;
-                let timeline =
-                    Timeline::new(times.into_iter().map(|t| t[0]).collect()).map_err(|e| {
-                        Fault::new(format!("{iplace} (accessors[{}])", input.index()), e)
-                    })?;
+                let timeline = Timeline::new(times.into_iter().map(|t| t[0]).collect())
+                    .map_err(|e| Fault::new(accessor_place(&iplace, &input), e))?;
                 timelines.push(timeline);
                 timeline_of.insert(input.index(), timelines.len() - 1);
                 timelines.len() - 1

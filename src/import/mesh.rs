@@ -1,6 +1,6 @@
 //! Meshes: vertex streams, influences, indices and topology, validated and normalised.
 
-use super::accessor::{Accept, Data};
+use super::accessor::{accessor_place, Accept, Data};
 use super::{Fault, Result};
 use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3};
@@ -10,7 +10,7 @@ use gltf::mesh::{Mode, Semantic};
 /// Influence sets marrow reads: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
 const MAX_INFLUENCE_SETS: u32 = 2;
 
-pub(super) fn build(data: &Data, mesh: &gltf::Mesh, material_count: usize) -> Result<Mesh> {
+pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
     let primitives = mesh
         .primitives()
         .map(|p| {
@@ -18,7 +18,6 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh, material_count: usize) -> Re
                 data,
                 &p,
                 &format!("meshes[{}].primitives[{}]", mesh.index(), p.index()),
-                material_count,
             )
         })
         .collect::<Result<Vec<_>>>()?;
@@ -28,12 +27,7 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh, material_count: usize) -> Re
     })
 }
 
-fn primitive(
-    data: &Data,
-    primitive: &gltf::Primitive,
-    place: &str,
-    material_count: usize,
-) -> Result<Primitive> {
+fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Primitive> {
     let attribute = |name: &str| format!("{place}.attributes.{name}");
     let position_accessor = primitive
         .get(&Semantic::Positions)
@@ -151,7 +145,7 @@ fn primitive(
                     .find(|(_, x)| x[0] as usize >= vertices)
                 {
                     return Err(Fault::new(
-                        format!("{iplace} (accessors[{}])", a.index()),
+                        accessor_place(&iplace, &a),
                         format!("index {i} is {}, but there are {vertices} vertices", bad[0]),
                     ));
                 }
@@ -168,7 +162,6 @@ fn primitive(
         None => (face_normals(&positions, topology, indices.as_deref()), true),
     };
     let material = primitive.material().index().map(|m| m as u32);
-    debug_assert!(material.is_none_or(|m| (m as usize) < material_count));
     let (min, max) = positions
         .iter()
         .fold(None, |acc: Option<(Vec3, Vec3)>, &p| {

@@ -143,7 +143,7 @@ fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     let images = source::images(&document, &buffers, base);
     let meshes = document
         .meshes()
-        .map(|m| mesh::build(&data, &m, materials.len()))
+        .map(|m| mesh::build(&data, &m))
         .collect::<Result<Vec<_>>>()?;
     let skins = nodes::skins(&document, &data, &hierarchy)?;
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;

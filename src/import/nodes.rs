@@ -1,6 +1,6 @@
 //! The node hierarchy (reordered parent before child), rest transforms, scenes and skins.
 
-use super::accessor::{Accept, Data};
+use super::accessor::{accessor_place, Accept, Data};
 use super::{Fault, Result};
 use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
 use crate::model::{Mesh, Node};
@@ -213,7 +213,7 @@ pub(super) fn skins(
                             let m = Mat4::from_cols_array(m);
                             if !m.row(3).abs_diff_eq(Vec4::W, 1e-5) {
                                 return Err(Fault::new(
-                                    format!("{ibm_place} (accessors[{}])", accessor.index()),
+                                    accessor_place(&ibm_place, &accessor),
                                     format!(
                                         "matrix {i} is not affine: its last row is {}",
                                         m.row(3)
