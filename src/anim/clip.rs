@@ -270,6 +270,9 @@ impl Clip {
             check(t.timeline())?;
             claim(t.node, Property::Weights)?;
         }
+        // LINEAR rotations first, so the sampler can take them four at a time.
+        let mut rotations = rotations;
+        rotations.sort_by_key(|t| t.interpolation != Interpolation::Linear);
         // Every timeline is used by some track, so the clip lasts until the latest last key.
         let duration = timelines.iter().map(Timeline::end).fold(0.0, f32::max);
         Ok(Self {

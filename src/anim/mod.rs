@@ -29,5 +29,5 @@ pub use pose::Pose;
 pub use sample::{sample, ClipCursor};
 pub use skeleton::{Skeleton, Skin};
 pub use skin_cpu::{skin_vertices, Influences};
-pub use slerp::slerp;
+pub use slerp::{slerp, slerp4};
 pub use transform::Transform;

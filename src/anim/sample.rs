@@ -6,9 +6,9 @@
 //! rotations are normalised.
 
 use super::clip::{Clip, Interpolation, Timeline, Track};
-use super::slerp::slerp;
+use super::slerp::{slerp, slerp4};
 use super::transform::Transform;
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec3, Vec4};
 
 /// Where a time falls on one timeline: between keys `k0` and `k0 + 1` at fraction `u`.
 /// At an exact key, or outside the keyed range, `u` is 0 and `k0` is the key that holds.
@@ -138,6 +138,52 @@ fn sample_track<T: Keyed>(track: &Track<T>, span: Span) -> T {
     }
 }
 
+/// Rotation tracks, four LINEAR ones at a time where they come in fours (the clip keeps them
+/// first), the rest one by one.
+#[inline]
+fn sample_rotations(tracks: &[Track<Quat>], spans: &[Span], locals: &mut [Transform]) {
+    let mut chunks = tracks.chunks_exact(4);
+    for four in &mut chunks {
+        if !four
+            .iter()
+            .all(|t| t.interpolation() == Interpolation::Linear)
+            || !linear4(four, spans, locals)
+        {
+            for track in four {
+                locals[track.node() as usize].rotation =
+                    sample_track(track, spans[track.timeline()]);
+            }
+        }
+    }
+    for track in chunks.remainder() {
+        locals[track.node() as usize].rotation = sample_track(track, spans[track.timeline()]);
+    }
+}
+
+/// Four LINEAR rotation tracks through [`slerp4`]; false (nothing written) when a key pair is
+/// too wide for it. Lanes at an exact key keep the key untouched.
+#[inline]
+fn linear4(four: &[Track<Quat>], spans: &[Span], locals: &mut [Transform]) -> bool {
+    let mut a = [Quat::IDENTITY; 4];
+    let mut b = [Quat::IDENTITY; 4];
+    let mut u = [0.0; 4];
+    for (i, track) in four.iter().enumerate() {
+        let span = spans[track.timeline()];
+        let k = span.k0 as usize;
+        let v = track.values();
+        a[i] = v[k];
+        b[i] = if span.u == 0.0 { v[k] } else { v[k + 1] };
+        u[i] = span.u;
+    }
+    let Some(r) = slerp4(a, b, Vec4::from(u)) else {
+        return false;
+    };
+    for (i, track) in four.iter().enumerate() {
+        locals[track.node() as usize].rotation = if u[i] == 0.0 { a[i] } else { r[i] };
+    }
+    true
+}
+
 /// Samples `clip` at `time` seconds into `locals` (indexed by node): every node a track drives
 /// gets that property overwritten; everything else in `locals` is left as it was.
 ///
@@ -151,9 +197,7 @@ pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Tra
     for track in clip.translations() {
         locals[track.node() as usize].translation = sample_track(track, spans[track.timeline()]);
     }
-    for track in clip.rotations() {
-        locals[track.node() as usize].rotation = sample_track(track, spans[track.timeline()]);
-    }
+    sample_rotations(clip.rotations(), spans, locals);
     for track in clip.scales() {
         locals[track.node() as usize].scale = sample_track(track, spans[track.timeline()]);
     }

@@ -8,7 +8,7 @@
 //! Wider pairs take the trigonometric formula. Both weights are computed in one vector, so a
 //! rotation costs a few multiply-adds instead of acos and two sines.
 
-use glam::{Quat, Vec4};
+use glam::{Mat4, Quat, Vec4};
 
 /// Eberly's coefficients u_k = 1 / (k (2k + 1)) and v_k = k / (2k + 1), k = 1..N, with the
 /// last pair scaled by `tail` to stand in for the terms left out.
@@ -34,24 +34,17 @@ const NEAR_FROM: f32 = 0.97;
 const WIDE: ([f32; 4], [f32; 4]) = coefficients::<4>(1.0928);
 const WIDE_FROM: f32 = 0.8;
 
-/// `(sin((1-u)θ)/sin θ, sin(uθ)/sin θ)` for cos θ = `cos_theta`, by the series.
+/// `s · Σ`, the series for sin(sθ)/sin θ, lane by lane, with `xm1` = cos θ - 1 per lane.
 #[inline(always)]
-fn polynomial_weights<const N: usize>(
-    terms: &([f32; N], [f32; N]),
-    u: f32,
-    cos_theta: f32,
-) -> (f32, f32) {
-    let s = Vec4::new(1.0 - u, u, 0.0, 0.0);
+fn series<const N: usize>(terms: &([f32; N], [f32; N]), s: Vec4, xm1: Vec4) -> Vec4 {
     let s2 = s * s;
-    let xm1 = cos_theta - 1.0;
     let mut acc = Vec4::ONE;
     let mut i = N;
     while i > 0 {
         i -= 1;
-        acc = Vec4::ONE + (s2 * (terms.0[i] * xm1) - Vec4::splat(terms.1[i] * xm1)) * acc;
+        acc = Vec4::ONE + (s2 * terms.0[i] - Vec4::splat(terms.1[i])) * xm1 * acc;
     }
-    let w = s * acc;
-    (w.x, w.y)
+    s * acc
 }
 
 /// Short-path slerp from `a` (u = 0) to `b` (u = 1), normalised.
@@ -64,10 +57,15 @@ pub fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
         b = -b;
         cos_theta = -cos_theta;
     }
+    // Both weights at once: lane x is 1 - u, lane y is u.
+    let s = Vec4::new(1.0 - u, u, 0.0, 0.0);
+    let xm1 = Vec4::splat(cos_theta - 1.0);
     let (wa, wb) = if cos_theta >= NEAR_FROM {
-        polynomial_weights(&NEAR, u, cos_theta)
+        let w = series(&NEAR, s, xm1);
+        (w.x, w.y)
     } else if cos_theta >= WIDE_FROM {
-        polynomial_weights(&WIDE, u, cos_theta)
+        let w = series(&WIDE, s, xm1);
+        (w.x, w.y)
     } else {
         let theta = cos_theta.acos();
         let inv_sin = 1.0 / theta.sin();
@@ -77,6 +75,41 @@ pub fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
         )
     };
     Quat::from_vec4((a * wa + b * wb).normalize())
+}
+
+/// Four slerps at once, one per lane of `u`, laid out across lanes as ozz-animation does, so
+/// one pass of the series serves four tracks. `None` when a pair is too far apart for the
+/// polynomial; the caller then takes [`slerp`] lane by lane.
+#[inline]
+pub fn slerp4(a: [Quat; 4], b: [Quat; 4], u: Vec4) -> Option<[Quat; 4]> {
+    let a = Mat4::from_cols(a[0].into(), a[1].into(), a[2].into(), a[3].into()).transpose();
+    let b = Mat4::from_cols(b[0].into(), b[1].into(), b[2].into(), b[3].into()).transpose();
+    // Rows of the transposes: x, y, z and w of the four quaternions.
+    let dot = a.x_axis * b.x_axis + a.y_axis * b.y_axis + a.z_axis * b.z_axis + a.w_axis * b.w_axis;
+    let sign = Vec4::select(dot.cmplt(Vec4::ZERO), Vec4::NEG_ONE, Vec4::ONE);
+    let cos_theta = dot * sign;
+    let xm1 = cos_theta - Vec4::ONE;
+    let nearest = cos_theta.min_element();
+    let (wa, wb) = if nearest >= NEAR_FROM {
+        (series(&NEAR, Vec4::ONE - u, xm1), series(&NEAR, u, xm1))
+    } else if nearest >= WIDE_FROM {
+        (series(&WIDE, Vec4::ONE - u, xm1), series(&WIDE, u, xm1))
+    } else {
+        return None;
+    };
+    let wb = wb * sign;
+    let x = a.x_axis * wa + b.x_axis * wb;
+    let y = a.y_axis * wa + b.y_axis * wb;
+    let z = a.z_axis * wa + b.z_axis * wb;
+    let w = a.w_axis * wa + b.w_axis * wb;
+    let inv_len = (x * x + y * y + z * z + w * w).sqrt().recip();
+    let r = Mat4::from_cols(x * inv_len, y * inv_len, z * inv_len, w * inv_len).transpose();
+    Some([
+        Quat::from_vec4(r.x_axis),
+        Quat::from_vec4(r.y_axis),
+        Quat::from_vec4(r.z_axis),
+        Quat::from_vec4(r.w_axis),
+    ])
 }
 
 #[cfg(test)]
@@ -124,6 +157,38 @@ mod tests {
                         "angle {angle} u {u}: {got:?} vs {want:?}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn four_lanes_match_one_at_a_time() {
+        let axis = Vec3::new(-0.2, 0.9, 0.4).normalize();
+        for step in 0..60 {
+            let base = Quat::from_axis_angle(Vec3::X, step as f32 * 0.1);
+            let a = [base, -base, base, Quat::from_rotation_z(0.3)];
+            let b = [
+                Quat::from_axis_angle(axis, 0.01 * step as f32) * base,
+                Quat::from_axis_angle(axis, 0.02 * step as f32) * base,
+                -(Quat::from_axis_angle(axis, 0.005 * step as f32) * base),
+                Quat::from_rotation_z(0.3 + 0.01 * step as f32),
+            ];
+            let u = Vec4::new(0.1, 0.5, 0.9, 0.33);
+            match slerp4(a, b, u) {
+                Some(four) => {
+                    for i in 0..4 {
+                        let one = slerp(a[i], b[i], u[i]);
+                        assert!(
+                            four[i].abs_diff_eq(one, 2e-6),
+                            "{step} {i}: {} vs {one}",
+                            four[i]
+                        );
+                    }
+                }
+                None => assert!(
+                    step as f32 * 0.02 > 0.6,
+                    "{step}: fell back though keys are close"
+                ),
             }
         }
     }
