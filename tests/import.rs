@@ -1,0 +1,95 @@
+//! Import paths the shared assets do not reach: eight influences from two sets with UNSIGNED_BYTE
+//! joints and normalized UNSIGNED_SHORT weights, and a model whose nodes are listed children first.
+
+use base64::Engine;
+use marrow::cli::cpu_pose;
+use serde_json::json;
+
+/// Eight joints under one root, joint i at x = i with identity inverse bind matrices, so joint
+/// i's palette entry is a translation by i along x.
+fn eight_joint_model() -> Vec<u8> {
+    let mut b: Vec<u8> = Vec::new();
+    // Two vertices at the origin.
+    b.extend([0.0f32; 6].iter().flat_map(|x| x.to_le_bytes()));
+    // JOINTS_0 / JOINTS_1 as bytes: vertex 0 uses all eight joints, vertex 1 joint 7 alone.
+    b.extend([0u8, 1, 2, 3, 0, 0, 0, 0]);
+    b.extend([4u8, 5, 6, 7, 7, 0, 0, 0]);
+    // WEIGHTS_0 / WEIGHTS_1 as normalized shorts, deliberately not summing to 1: vertex 0 has
+    // eight equal weights, 0.125 each after renormalisation; vertex 1 one weight, in set 1.
+    let w = |v: [u16; 8]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    b.extend(w([3000, 3000, 3000, 3000, 0, 0, 0, 0]));
+    b.extend(w([3000, 3000, 3000, 3000, 40000, 0, 0, 0]));
+    let view = |offset: usize, length: usize| json!({"buffer": 0, "byteOffset": offset, "byteLength": length});
+    let mut nodes = vec![json!({"name": "mesh", "mesh": 0, "skin": 0})];
+    for i in 0..8 {
+        nodes.push(json!({"name": format!("j{i}"), "translation": [i as f32, 0.0, 0.0]}));
+    }
+    // The root comes last, after the children it lists.
+    nodes.push(json!({"name": "root", "children": [1, 2, 3, 4, 5, 6, 7, 8]}));
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0, 9]}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "JOINTS_0": 1, "JOINTS_1": 2, "WEIGHTS_0": 3, "WEIGHTS_1": 4}, "mode": 0}]}],
+        "skins": [{"joints": [1, 2, 3, 4, 5, 6, 7, 8]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]},
+            {"bufferView": 1, "byteOffset": 0, "componentType": 5121, "count": 2, "type": "VEC4"},
+            {"bufferView": 1, "byteOffset": 8, "componentType": 5121, "count": 2, "type": "VEC4"},
+            {"bufferView": 2, "byteOffset": 0, "componentType": 5123, "normalized": true, "count": 2, "type": "VEC4"},
+            {"bufferView": 2, "byteOffset": 16, "componentType": 5123, "normalized": true, "count": 2, "type": "VEC4"}
+        ],
+        "bufferViews": [view(0, 24), view(24, 16), view(40, 32)],
+        "buffers": [{"byteLength": b.len(), "uri": format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&b))}]
+    });
+    serde_json::to_vec(&gltf).unwrap()
+}
+
+#[test]
+fn two_influence_sets_give_eight_influences() {
+    let model = marrow::import::from_bytes("Eight.gltf", &eight_joint_model(), None).unwrap();
+    let prim = &model.meshes[0].primitives[0];
+    assert_eq!(prim.influences.len(), 2);
+    assert_eq!(prim.max_influences(), 8);
+    // 3000 / 65535 each, renormalised over both sets: exactly 1/8.
+    for set in &prim.influences {
+        for w in &set.weights[0] {
+            assert!((w - 0.125).abs() < 1e-6, "{w}");
+        }
+    }
+    let pose = cpu_pose(&model, None, 0.0);
+    let p = &pose.meshes[0].positions;
+    // Vertex 0: the mean of joints 0..7 along x, 3.5; vertex 1: joint 7 alone, from the second
+    // set only (its first set is all zero), with its weight 40000/65535 renormalised to 1.
+    assert!((p[0][0] - 3.5).abs() < 1e-5, "{p:?}");
+    assert!((p[1][0] - 7.0).abs() < 1e-5, "{p:?}");
+    assert!(pose.meshes[0].skinned);
+}
+
+#[test]
+fn nodes_listed_children_first_still_pose_parent_first() {
+    let model = marrow::import::from_bytes("Eight.gltf", &eight_joint_model(), None).unwrap();
+    let pose = cpu_pose(&model, None, 0.0);
+    // Output keeps the file's order and indices.
+    assert_eq!(pose.nodes[9].name.as_deref(), Some("root"));
+    assert_eq!(pose.nodes[3].parent, Some(9));
+    assert_eq!(pose.nodes[3].world[12], 2.0);
+    // Internally every parent precedes its children.
+    assert!(model.skeleton.is_ordered());
+    assert_eq!(
+        model.nodes[model.scene_roots[1] as usize].name.as_deref(),
+        Some("root")
+    );
+}
+
+#[test]
+fn external_files_need_a_folder() {
+    let mut gltf: serde_json::Value = serde_json::from_slice(&eight_joint_model()).unwrap();
+    gltf["buffers"][0]["uri"] = json!("data.bin");
+    let err = marrow::import::from_bytes("Eight.gltf", &serde_json::to_vec(&gltf).unwrap(), None)
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "Eight.gltf: buffers[0]: refers to an external file, which this source cannot resolve"
+    );
+}
