@@ -105,43 +105,46 @@ pub(super) fn load_buffers(
 }
 
 /// Image references; an image that cannot be found is kept as such for the renderer to report.
+/// Read from the JSON itself: the `gltf` crate's typed API unwraps a missing `mimeType` or a
+/// missing source.
 pub(super) fn images(
     document: &gltf::Document,
     buffers: &[Vec<u8>],
     base: Option<&Path>,
 ) -> Vec<Image> {
+    let views: Vec<gltf::buffer::View> = document.views().collect();
     document
-        .images()
+        .as_json()
+        .images
+        .iter()
         .map(|image| {
-            let (mime_type, source) = match image.source() {
-                gltf::image::Source::View { view, mime_type } => {
+            let source = match (&image.buffer_view, &image.uri) {
+                (Some(view), _) => {
+                    let view = &views[view.value()];
                     let bytes = buffers.get(view.buffer().index()).and_then(|b| {
                         b.get(view.offset()..view.offset().checked_add(view.length())?)
                     });
-                    let source = match bytes {
+                    match bytes {
                         Some(b) => ImageSource::Embedded(Arc::from(b)),
                         None => ImageSource::Unreadable(format!(
                             "bufferViews[{}] lies outside its buffer",
                             view.index()
                         )),
-                    };
-                    (Some(mime_type.to_string()), source)
+                    }
                 }
-                gltf::image::Source::Uri { uri, mime_type } => {
-                    let source = match data_uri(uri) {
-                        Some(Ok(bytes)) => ImageSource::Embedded(Arc::from(bytes)),
-                        Some(Err(problem)) => ImageSource::Unreadable(problem),
-                        None => match relative_path(uri, base) {
-                            Ok(path) => ImageSource::File(path),
-                            Err(problem) => ImageSource::Unreadable(problem),
-                        },
-                    };
-                    (mime_type.map(str::to_string), source)
-                }
+                (None, Some(uri)) => match data_uri(uri) {
+                    Some(Ok(bytes)) => ImageSource::Embedded(Arc::from(bytes)),
+                    Some(Err(problem)) => ImageSource::Unreadable(problem),
+                    None => match relative_path(uri, base) {
+                        Ok(path) => ImageSource::File(path),
+                        Err(problem) => ImageSource::Unreadable(problem),
+                    },
+                },
+                (None, None) => ImageSource::Unreadable("has neither uri nor bufferView".into()),
             };
             Image {
-                name: image.name().map(str::to_string),
-                mime_type,
+                name: image.name.clone(),
+                mime_type: image.mime_type.as_ref().map(|m| m.0.clone()),
                 source,
             }
         })
