@@ -141,6 +141,7 @@ fn json_cases() -> Vec<(&'static str, Mutation, &'static str)> {
         ("version1.gltf", |g, _| g["asset"]["version"] = json!("1.0"), "asset.version: version 1.0 is not glTF 2"),
         ("draco.gltf", |g, _| g["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]), "extensionsRequired[0]: required extension KHR_draco_mesh_compression is not supported"),
         ("missing_bin.gltf", |g, _| g["buffers"][0]["uri"] = json!("missing.bin"), "buffers[0]: missing.bin: no such file"),
+        ("absolute_bin.gltf", |g, _| g["buffers"][0]["uri"] = json!("/dev/zero"), "buffers[0]: absolute path '/dev/zero' is not a relative URI"),
         ("http_bin.gltf", |g, _| g["buffers"][0]["uri"] = json!("https://example.com/a.bin"), "buffers[0]: URI scheme 'https:' is not supported"),
         ("bad_base64.gltf", |g, _| g["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@@"), "buffers[0]: data URI is not valid base64"),
         ("short_buffer.gltf", |g, _| g["buffers"][0]["byteLength"] = json!(4000), "buffers[0]: byteLength is 4000, but the data has 392 bytes"),
@@ -183,6 +184,7 @@ fn json_cases() -> Vec<(&'static str, Mutation, &'static str)> {
         ("rotation_vec3.gltf", |g, _| g["accessors"][7]["type"] = json!("VEC3"), "animations[0].samplers[0].output (accessors[7]): is VEC3 of FLOAT, need VEC4"),
         ("same_target.gltf", |g, _| g["animations"][0]["channels"][1] = json!({"sampler": 0, "target": {"node": 2, "path": "rotation"}}), "animations[0]: two channels animate nodes[2].rotation"),
         ("weights_no_morph.gltf", |g, _| g["animations"][0]["channels"][0]["target"]["path"] = json!("weights"), "animations[0].channels[0]: animates the weights of nodes[2], which has no morph targets"),
+        ("shear_far_away.gltf", |g, _| g["nodes"][1]["matrix"] = json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 10000, 1, 0, 1]), "nodes[1].matrix: cannot be decomposed"),
         ("shear_matrix.gltf", |g, _| g["nodes"][1]["matrix"] = json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]), "nodes[1].matrix: cannot be decomposed into translation, rotation and scale"),
         ("zero_node_rotation.gltf", |g, _| g["nodes"][2]["rotation"] = json!([0, 0, 0, 0]), "nodes[2].rotation: is a zero quaternion"),
         ("sparse_outside.gltf", |g, b| { b[INDICES..INDICES + 2].copy_from_slice(&99u16.to_le_bytes()); g["accessors"][0]["sparse"] = json!({"count": 1, "indices": {"bufferView": 4, "componentType": 5123}, "values": {"bufferView": 0}}); }, "sparse index 0 is 99: indices must increase and stay below 3"),
@@ -231,6 +233,42 @@ fn the_valid_base_model_loads_and_poses() {
     };
     assert!(close(&p[0], [1.0, 0.0, 0.0]), "{p}");
     assert!(close(&p[2], [1.0, 1.0, 0.0]), "{p}");
+}
+
+#[test]
+fn odd_but_valid_inputs_load() {
+    let dir = scratch("odd");
+    let pose_of = |name: &str, g: Value, b: &[u8]| -> Value {
+        let path = dir.join(name);
+        std::fs::write(&path, encode(g, b)).unwrap();
+        let out = marrow(&["pose", path.to_str().unwrap(), "--time", "1", "--json"]);
+        assert!(out.status.success(), "{name}: {}", stderr(&out));
+        serde_json::from_str(&stdout(&out)).unwrap()
+    };
+    // A node matrix that scales to nothing hides the node: accepted like scale [0, 0, 0].
+    let (mut g, b) = valid();
+    g["nodes"][1]["matrix"] = json!([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 2, 3, 4, 1]);
+    g["animations"][0]["channels"].as_array_mut().unwrap().pop();
+    let p = pose_of("hidden.gltf", g, &b);
+    assert_eq!(p["meshes"][0]["positions"][0], json!([2.0, 3.0, 4.0]));
+    // A rotation key far from unit length is normalised: (0.5, 0, 0, 0) is a half turn about x.
+    let (g, mut b) = valid();
+    put(&mut b, ROTATIONS + 16, &[0.5, 0.0, 0.0, 0.0]);
+    let p = pose_of("long_key.gltf", g, &b);
+    let knee = &p["nodes"][2]["world"];
+    assert_eq!(
+        (knee[5].as_f64().unwrap(), knee[10].as_f64().unwrap()),
+        (-1.0, -1.0),
+        "{knee}"
+    );
+    // Weights near f32::MAX still normalise instead of collapsing to zero.
+    let (g, mut b) = valid();
+    put(&mut b, WEIGHTS + 16, &[3e38, 3e38]);
+    let model = marrow::import::from_bytes("big.gltf", &encode(g, &b), None).unwrap();
+    assert_eq!(
+        model.meshes[0].primitives[0].influences[0].weights[1],
+        [0.5, 0.5, 0.0, 0.0]
+    );
 }
 
 #[test]

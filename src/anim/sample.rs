@@ -111,10 +111,15 @@ impl Keyed for Quat {
         slerp(a, b, u)
     }
 
+    /// Normalised; where the curve passes through zero (keys q and -q with flat tangents) it
+    /// has no direction, and the short-path slerp between the keys stands in.
     #[inline(always)]
     fn hermite(v0: Self, out0: Self, in1: Self, v1: Self, u: f32, dt: f32) -> Self {
         let [h00, h10, h01, h11] = hermite_weights(u);
-        (v0 * h00 + out0 * (h10 * dt) + v1 * h01 + in1 * (h11 * dt)).normalize()
+        let p = v0 * h00 + out0 * (h10 * dt) + v1 * h01 + in1 * (h11 * dt);
+        Vec4::from(p)
+            .try_normalize()
+            .map_or_else(|| slerp(v0, v1, u), Quat::from_vec4)
     }
 }
 
@@ -316,6 +321,17 @@ mod tests {
             let r = at(&clip, i as f32 / 10.0).rotation;
             assert!((r.length() - 1.0).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn cubic_rotation_through_zero_stays_finite() {
+        let tl = timeline(&[0.0, 1.0]);
+        let zero = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+        let values = vec![zero, Quat::IDENTITY, zero, zero, -Quat::IDENTITY, zero];
+        let track = Track::new(0, 0, &tl, Interpolation::CubicSpline, 1, values).unwrap();
+        let clip = Clip::new(None, vec![tl], vec![], vec![track], vec![], vec![]).unwrap();
+        let r = at(&clip, 0.5).rotation;
+        assert!(r.is_finite() && (r.length() - 1.0).abs() < 1e-6, "{r}");
     }
 
     #[test]

@@ -17,16 +17,28 @@ fn interpolation(i: gltf::animation::Interpolation) -> Interpolation {
     }
 }
 
-/// Key values (not tangents) of a rotation track must be usable rotations.
-fn check_rotation_keys(values: &[Quat], interpolation: Interpolation, place: &str) -> Result<()> {
+/// Keys whose length is this close to 1 differ from unit only by rounding in the file; they are
+/// kept as stored, so exact key times return the file's values.
+const UNIT_TOLERANCE: f32 = 1e-3;
+
+/// Makes the key values (not the tangents) of a rotation track unit quaternions.
+fn normalise_rotation_keys(
+    values: &mut [Quat],
+    interpolation: Interpolation,
+    place: &str,
+) -> Result<()> {
     let per_key = interpolation.values_per_key();
     let middle = per_key / 2;
-    for (k, q) in values.iter().skip(middle).step_by(per_key).enumerate() {
-        if q.length() < 1e-6 {
+    for (k, q) in values.iter_mut().skip(middle).step_by(per_key).enumerate() {
+        let length = q.length();
+        if length < 1e-6 {
             return Err(Fault::new(
                 place,
                 format!("rotation key {k} is a zero quaternion"),
             ));
+        }
+        if (length - 1.0).abs() > UNIT_TOLERANCE {
+            *q /= length;
         }
     }
     Ok(())
@@ -112,14 +124,16 @@ pub(super) fn build(
                 }
             }
             GltfProperty::Rotation => {
-                let values: Vec<Quat> = data
+                let mut values: Vec<Quat> = data
                     .floats::<4>(&output, &oplace, Dimensions::Vec4, Accept::FloatOrNorm)?
                     .into_iter()
                     .map(Quat::from_array)
                     .collect();
+                if values.len() == keys.times().len() * mode.values_per_key() {
+                    normalise_rotation_keys(&mut values, mode, &oplace)?;
+                }
                 let track = Track::new(node, timeline as u32, keys, mode, 1, values)
                     .map_err(track_error)?;
-                check_rotation_keys(track.values(), mode, &oplace)?;
                 rotations.push(track);
             }
             GltfProperty::MorphTargetWeights => {

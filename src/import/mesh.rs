@@ -21,6 +21,18 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
             )
         })
         .collect::<Result<Vec<_>>>()?;
+    if let Some(p) = primitives
+        .iter()
+        .position(|p| p.morph_targets != primitives[0].morph_targets)
+    {
+        return Err(Fault::new(
+            format!("meshes[{}].primitives[{p}]", mesh.index()),
+            format!(
+                "{} morph targets, but primitive 0 has {} (all primitives of a mesh need the same number)",
+                primitives[p].morph_targets, primitives[0].morph_targets
+            ),
+        ));
+    }
     Ok(Mesh {
         name: mesh.name().map(str::to_string),
         primitives,
@@ -190,7 +202,8 @@ fn normalise_weights(sets: &mut [InfluenceSet], place: &str) -> Result<()> {
         return Ok(());
     };
     for v in 0..vertices {
-        let sum: f32 = sets.iter().map(|s| s.weights[v].iter().sum::<f32>()).sum();
+        // In f64: weights near f32::MAX must not sum to infinity.
+        let sum: f64 = sets.iter().flat_map(|s| s.weights[v]).map(f64::from).sum();
         if sum <= 0.0 {
             return Err(Fault::new(
                 place,
@@ -199,7 +212,7 @@ fn normalise_weights(sets: &mut [InfluenceSet], place: &str) -> Result<()> {
         }
         for set in sets.iter_mut() {
             for k in 0..4 {
-                set.weights[v][k] /= sum;
+                set.weights[v][k] = (f64::from(set.weights[v][k]) / sum) as f32;
                 if set.weights[v][k] == 0.0 {
                     set.joints[v][k] = 0;
                 }

@@ -3,6 +3,7 @@
 use super::{io_problem, Fault, Result};
 use crate::model::{Image, ImageSource};
 use base64::Engine;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -32,6 +33,9 @@ fn relative_path(uri: &str, base: Option<&Path>) -> std::result::Result<PathBuf,
         {
             return Err(format!("URI scheme '{scheme}:' is not supported (only files beside the model and data URIs)"));
         }
+    }
+    if uri.starts_with('/') || uri.starts_with('\\') {
+        return Err(format!("absolute path '{uri}' is not a relative URI"));
     }
     let base = base.ok_or("refers to an external file, which this source cannot resolve")?;
     Ok(base.join(percent_decode(uri)?))
@@ -79,17 +83,23 @@ pub(super) fn load_buffers(
                     Some(decoded) => decoded.map_err(fail)?,
                     None => {
                         let path = relative_path(uri, base).map_err(fail)?;
-                        let shown = uri.to_string();
-                        let size = std::fs::metadata(&path)
-                            .map_err(|e| fail(format!("{shown}: {}", io_problem(&e))))?
-                            .len();
-                        if size < declared as u64 {
+                        let io = |e: std::io::Error| fail(format!("{uri}: {}", io_problem(&e)));
+                        let metadata = std::fs::metadata(&path).map_err(io)?;
+                        if !metadata.is_file() {
+                            return Err(fail(format!("{uri} is not a regular file")));
+                        }
+                        if metadata.len() < declared as u64 {
                             return Err(fail(format!(
-                                "{shown} has {size} bytes, but byteLength is {declared}"
+                                "{uri} has {} bytes, but byteLength is {declared}",
+                                metadata.len()
                             )));
                         }
-                        std::fs::read(&path)
-                            .map_err(|e| fail(format!("{shown}: {}", io_problem(&e))))?
+                        // Only the declared bytes: a file may be shared by many buffers.
+                        let mut data = Vec::with_capacity(declared);
+                        std::fs::File::open(&path)
+                            .and_then(|f| f.take(declared as u64).read_to_end(&mut data))
+                            .map_err(io)?;
+                        data
                     }
                 },
             };
@@ -180,5 +190,6 @@ mod tests {
         assert!(relative_path("https://example.com/a.bin", Some(base)).is_err());
         assert!(relative_path("a.bin", None).is_err());
         assert!(relative_path("bad%zz", Some(base)).is_err());
+        assert!(relative_path("/dev/zero", Some(base)).is_err());
     }
 }
