@@ -1,6 +1,7 @@
 #version 450
 // Skins bind-pose vertices into a storage buffer: the GPU twin of the CPU reference skinning,
-// read back by `pose --gpu` and the GPU = CPU tests.
+// read back by `pose --gpu` and the GPU = CPU tests. With no influence sets the vertices are
+// rigid and take palette[palette_base] whole (a node's world matrix).
 
 layout(local_size_x = 64) in;
 
@@ -23,7 +24,7 @@ void main() {
     if (v >= push.vertex_count) {
         return;
     }
-    mat4 m = mat4(0.0);
+    mat4 m = push.influence_sets == 0 ? palette.joints[push.palette_base] : mat4(0.0);
     for (uint s = 0; s < push.influence_sets; ++s) {
         uint i = v * push.influence_sets + s;
         m += skin_matrix(push.palette_base, joints.sets[i], weights.sets[i]);

@@ -5,6 +5,8 @@
 
 pub mod anim;
 pub mod cli;
+pub mod gpu;
 pub mod import;
 pub mod model;
+pub mod render;
 pub mod shaders;

@@ -4,7 +4,7 @@
 mod inspect;
 mod pose;
 
-pub use pose::{cpu_pose, MeshPose, NodePose, PoseReport};
+pub use pose::{cpu_pose, gpu_pose, MeshPose, NodePose, PoseReport};
 
 use crate::import;
 use crate::model::Model;
@@ -34,6 +34,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Print the pose (node world matrices and skinned positions) at one clip time
     Pose(pose::PoseArgs),
+    /// List the Vulkan devices and which one marrow would use
+    Devices,
 }
 
 /// A model argument: a file, or the bundled default when absent.
@@ -114,6 +116,7 @@ pub fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::Pose(args) => pose::run(&args),
+        Command::Devices => devices(),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -122,6 +125,33 @@ pub fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+fn devices() -> Result<()> {
+    let devices = crate::gpu::list_devices()?;
+    let preferred = crate::gpu::Context::new(&crate::gpu::ContextOptions::default())
+        .ok()
+        .map(|c| c.info.index);
+    let mut text = String::new();
+    for d in &devices {
+        let mark = if Some(d.index) == preferred { "*" } else { " " };
+        text.push_str(&format!(
+            "{mark} {}: {} ({}, Vulkan {}, {}){}\n",
+            d.index,
+            d.name,
+            d.kind,
+            d.api_version,
+            d.driver,
+            d.unsuitable
+                .as_ref()
+                .map_or(String::new(), |why| format!(": unusable, {why}"))
+        ));
+    }
+    if devices.is_empty() {
+        bail!("{}", crate::gpu::GpuError::NoDevice);
+    }
+    text.push_str("* = used by default; choose another with --device INDEX\n");
+    print_out(&text)
 }
 
 /// The error and its causes on one line.

@@ -2,12 +2,15 @@
 
 use super::{choose_clip, print_out, ModelArg};
 use crate::anim::{skin_vertices, Influences, Pose, NO_PARENT};
-use crate::model::Model;
+use crate::gpu::{Context, ContextOptions, GpuError};
+use crate::model::{Model, Primitive};
+use crate::render::{Placement, SkinReadback};
 use anyhow::{bail, Result};
 use clap::Args;
 use glam::{Mat4, Vec3};
 use serde::Serialize;
 use std::fmt::Write;
+use std::sync::Arc;
 
 #[derive(Args, Debug)]
 pub struct PoseArgs {
@@ -22,6 +25,12 @@ pub struct PoseArgs {
     /// Print the full pose as JSON (otherwise a summary of node positions)
     #[arg(long)]
     json: bool,
+    /// Skin on the GPU, with the renderer's skinning shader, and read the positions back
+    #[arg(long)]
+    gpu: bool,
+    /// Vulkan device to use with --gpu (an index from 'marrow devices')
+    #[arg(long, value_name = "INDEX", requires = "gpu")]
+    device: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -50,8 +59,14 @@ pub struct MeshPose {
     pub positions: Vec<[f32; 3]>,
 }
 
-/// The CPU pose of `model` at `time` seconds of `clip`, in the file's node order.
-pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
+/// The pose of `model` at `time` seconds of `clip`, in the file's node order, with each
+/// primitive's world-space positions from `place` (the CPU or the GPU path).
+fn report<E>(
+    model: &Model,
+    clip: Option<usize>,
+    time: f32,
+    mut place: impl FnMut(&Primitive, Placement) -> Result<Vec<Vec3>, E>,
+) -> Result<PoseReport, E> {
     let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
     pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, time);
     let worlds = pose.worlds();
@@ -75,50 +90,82 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
         let Some(mesh) = node.mesh else { continue };
         let mesh = &model.meshes[mesh as usize];
         for (p, prim) in mesh.primitives.iter().enumerate() {
-            let positions: Vec<Vec3> = match node.skin {
-                Some(skin) => {
-                    let sets: Vec<Influences> = prim
-                        .influences
-                        .iter()
-                        .map(|s| Influences {
-                            joints: &s.joints,
-                            weights: &s.weights,
-                        })
-                        .collect();
-                    let mut out = vec![Vec3::ZERO; prim.vertex_count()];
-                    let mut normals = vec![Vec3::ZERO; prim.vertex_count()];
-                    skin_vertices(
-                        pose.palette(skin as usize),
-                        &sets,
-                        &prim.positions,
-                        &prim.normals,
-                        &mut out,
-                        &mut normals,
-                    );
-                    out
-                }
-                None => prim
-                    .positions
-                    .iter()
-                    .map(|&v| worlds[i as usize].transform_point3(v))
-                    .collect(),
+            let placement = match node.skin {
+                Some(skin) => Placement::Skinned(pose.palette(skin as usize)),
+                None => Placement::Rigid(Mat4::from(worlds[i as usize])),
             };
             meshes.push(MeshPose {
                 node: node.source,
                 name: mesh.name.clone(),
                 primitive: p,
                 skinned: node.skin.is_some(),
-                positions: positions.iter().map(|v| v.to_array()).collect(),
+                positions: place(prim, placement)?
+                    .iter()
+                    .map(|v| v.to_array())
+                    .collect(),
             });
         }
     }
-    PoseReport {
+    Ok(PoseReport {
         model: model.name.clone(),
         clip: clip.and_then(|c| model.clips[c].name().map(str::to_string)),
         time,
         nodes,
         meshes,
+    })
+}
+
+/// The CPU pose: positions from the reference skinning in [`crate::anim`].
+pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
+    let placed = report(model, clip, time, |prim, placement| {
+        Ok::<_, std::convert::Infallible>(match placement {
+            Placement::Skinned(palette) => {
+                let sets: Vec<Influences> = prim
+                    .influences
+                    .iter()
+                    .map(|s| Influences {
+                        joints: &s.joints,
+                        weights: &s.weights,
+                    })
+                    .collect();
+                let mut out = vec![Vec3::ZERO; prim.vertex_count()];
+                let mut normals = vec![Vec3::ZERO; prim.vertex_count()];
+                skin_vertices(
+                    palette,
+                    &sets,
+                    &prim.positions,
+                    &prim.normals,
+                    &mut out,
+                    &mut normals,
+                );
+                out
+            }
+            Placement::Rigid(world) => prim
+                .positions
+                .iter()
+                .map(|&v| world.transform_point3(v))
+                .collect(),
+        })
+    });
+    match placed {
+        Ok(r) => r,
+        Err(never) => match never {},
     }
+}
+
+/// The same pose with positions skinned by the GPU through `skinning.glsl` and read back.
+pub fn gpu_pose(
+    ctx: &Arc<Context>,
+    model: &Model,
+    clip: Option<usize>,
+    time: f32,
+) -> Result<PoseReport, GpuError> {
+    let readback = SkinReadback::new(ctx)?;
+    let report = report(model, clip, time, |prim, placement| {
+        readback.positions(prim, placement)
+    })?;
+    ctx.check_validation()?;
+    Ok(report)
 }
 
 pub fn run(args: &PoseArgs) -> Result<()> {
@@ -130,7 +177,12 @@ pub fn run(args: &PoseArgs) -> Result<()> {
     }
     let model = args.model.load()?;
     let clip = choose_clip(&model, args.clip.as_deref())?;
-    let report = cpu_pose(&model, clip, args.time);
+    let report = if args.gpu {
+        let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+        gpu_pose(&ctx, &model, clip, args.time)?
+    } else {
+        cpu_pose(&model, clip, args.time)
+    };
     let mut text = if args.json {
         serde_json::to_string(&report)?
     } else {

@@ -1,0 +1,366 @@
+//! Instance, physical device choice, logical device, queue and allocator.
+
+use super::{Check, GpuError};
+use ash::{ext, vk};
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::{c_void, CStr};
+use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+#[derive(Clone, Debug, Default)]
+pub struct ContextOptions {
+    /// Enable the Khronos validation layer (with synchronization validation) and count its errors.
+    pub validation: bool,
+    /// Use this device (its index in `marrow devices`) instead of the preferred one.
+    pub device: Option<usize>,
+}
+
+impl ContextOptions {
+    /// Validation on when `MARROW_VALIDATION` is set to anything but `0`.
+    pub fn from_env(device: Option<usize>) -> Self {
+        Self {
+            validation: std::env::var("MARROW_VALIDATION").is_ok_and(|v| v != "0"),
+            device,
+        }
+    }
+}
+
+/// A physical device as `marrow devices` lists it.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub kind: &'static str,
+    pub api_version: String,
+    pub driver: String,
+    /// Why it cannot be used, if it cannot.
+    pub unsuitable: Option<String>,
+    rank: u32,
+    queue_family: u32,
+}
+
+fn kind_and_rank(t: vk::PhysicalDeviceType) -> (&'static str, u32) {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => ("discrete GPU", 4),
+        vk::PhysicalDeviceType::INTEGRATED_GPU => ("integrated GPU", 3),
+        vk::PhysicalDeviceType::VIRTUAL_GPU => ("virtual GPU", 2),
+        vk::PhysicalDeviceType::CPU => ("CPU", 1),
+        _ => ("other", 0),
+    }
+}
+
+fn version(v: u32) -> String {
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
+}
+
+fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) -> DeviceInfo {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    unsafe { instance.get_physical_device_properties2(device, &mut props2) };
+    let props = props2.properties;
+    let name = props
+        .device_name_as_c_str()
+        .map_or("?".into(), |n| n.to_string_lossy().into_owned());
+    let driver_name = driver
+        .driver_name_as_c_str()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let driver_info = driver
+        .driver_info_as_c_str()
+        .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+    let (kind, rank) = kind_and_rank(props.device_type);
+    let families = unsafe { instance.get_physical_device_queue_family_properties(device) };
+    let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+    let family = families.iter().position(|f| f.queue_flags.contains(wanted));
+    let mut features13 = vk::PhysicalDeviceVulkan13Features::default();
+    let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut features13);
+    unsafe { instance.get_physical_device_features2(device, &mut features) };
+    let unsuitable = if props.api_version < vk::API_VERSION_1_3 {
+        Some(format!(
+            "it supports Vulkan {}, marrow needs 1.3",
+            version(props.api_version)
+        ))
+    } else if family.is_none() {
+        Some("it has no queue with graphics and compute".into())
+    } else if features13.dynamic_rendering == 0 || features13.synchronization2 == 0 {
+        Some("it lacks dynamic rendering or synchronization2".into())
+    } else {
+        None
+    };
+    DeviceInfo {
+        index,
+        name,
+        kind,
+        api_version: version(props.api_version),
+        driver: format!("{driver_name} {driver_info}").trim().to_string(),
+        unsuitable,
+        rank,
+        queue_family: family.unwrap_or(0) as u32,
+    }
+}
+
+fn load_entry() -> Result<ash::Entry, GpuError> {
+    unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))
+}
+
+fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance, GpuError> {
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"marrow")
+        .engine_name(c"marrow")
+        .api_version(vk::API_VERSION_1_3);
+    let mut layers = Vec::new();
+    let mut extensions = Vec::new();
+    if validation {
+        let available = unsafe { entry.enumerate_instance_layer_properties() }
+            .check("listing instance layers")?;
+        if !available
+            .iter()
+            .any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER))
+        {
+            return Err(GpuError::NoValidationLayer);
+        }
+        layers.push(VALIDATION_LAYER.as_ptr());
+        extensions.push(ext::debug_utils::NAME.as_ptr());
+    }
+    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    let mut info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&extensions);
+    if validation {
+        info = info.push_next(&mut features);
+    }
+    unsafe { entry.create_instance(&info, None) }.check("creating the Vulkan instance")
+}
+
+/// Every physical device, in the loader's order, with why any cannot be used.
+pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
+    let entry = load_entry()?;
+    let instance = create_instance(&entry, false)?;
+    let devices =
+        unsafe { instance.enumerate_physical_devices() }.check("listing physical devices");
+    let infos = devices.map(|d| {
+        d.iter()
+            .enumerate()
+            .map(|(i, &p)| describe(&instance, i, p))
+            .collect()
+    });
+    unsafe { instance.destroy_instance(None) };
+    infos
+}
+
+unsafe extern "system" fn on_message(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    errors: *mut c_void,
+) -> vk::Bool32 {
+    let message = unsafe { data.as_ref().and_then(|d| d.message_as_c_str()) }
+        .map_or("(no message)".into(), |m| m.to_string_lossy());
+    if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
+        // `errors` is the context's counter, alive as long as the messenger.
+        unsafe { &*(errors as *const AtomicUsize) }.fetch_add(1, Ordering::Relaxed);
+        eprintln!("marrow: validation error: {message}");
+    } else {
+        eprintln!("marrow: validation warning: {message}");
+    }
+    vk::FALSE
+}
+
+/// The device marrow renders with, shared by everything that holds Vulkan objects.
+pub struct Context {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family: u32,
+    pub info: DeviceInfo,
+    pub limits: vk::PhysicalDeviceLimits,
+    allocator: ManuallyDrop<Mutex<Allocator>>,
+    debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    validation_errors: Arc<AtomicUsize>,
+}
+
+impl Context {
+    pub fn new(options: &ContextOptions) -> Result<Arc<Self>, GpuError> {
+        let entry = load_entry()?;
+        let instance = create_instance(&entry, options.validation)?;
+        // From here on, a failure must not leak the instance; `entry` keeps the loader
+        // library loaded until the instance is gone.
+        match Self::with_instance(entry.clone(), instance.clone(), options) {
+            Ok(ctx) => Ok(Arc::new(ctx)),
+            Err(e) => {
+                unsafe { instance.destroy_instance(None) };
+                Err(e)
+            }
+        }
+    }
+
+    fn with_instance(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        options: &ContextOptions,
+    ) -> Result<Self, GpuError> {
+        let validation_errors = Arc::new(AtomicUsize::new(0));
+        let debug = if options.validation {
+            let loader = ext::debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(on_message))
+                .user_data(Arc::as_ptr(&validation_errors) as *mut c_void);
+            let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }
+                .check("creating the debug messenger")?;
+            Some((loader, messenger))
+        } else {
+            None
+        };
+        let destroy_debug =
+            |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
+                if let Some((loader, messenger)) = debug {
+                    unsafe { loader.destroy_debug_utils_messenger(*messenger, None) };
+                }
+            };
+        let chosen = (|| {
+            let physical = unsafe { instance.enumerate_physical_devices() }
+                .check("listing physical devices")?;
+            let infos: Vec<DeviceInfo> = physical
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| describe(&instance, i, p))
+                .collect();
+            let info = match options.device {
+                Some(index) => {
+                    let info = infos.get(index).ok_or(GpuError::NoSuchDevice {
+                        index,
+                        count: infos.len(),
+                    })?;
+                    if let Some(why) = &info.unsuitable {
+                        return Err(GpuError::Unsuitable {
+                            index,
+                            name: info.name.clone(),
+                            why: why.clone(),
+                        });
+                    }
+                    info.clone()
+                }
+                None => infos
+                    .iter()
+                    .filter(|i| i.unsuitable.is_none())
+                    .max_by_key(|i| (i.rank, std::cmp::Reverse(i.index)))
+                    .cloned()
+                    .ok_or(GpuError::NoDevice)?,
+            };
+            Ok((physical[info.index], info))
+        })();
+        let (physical, info) = match chosen {
+            Ok(c) => c,
+            Err(e) => {
+                destroy_debug(&debug);
+                return Err(e);
+            }
+        };
+        let priorities = [1.0];
+        let queues = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(info.queue_family)
+            .queue_priorities(&priorities)];
+        let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
+            .dynamic_rendering(true)
+            .synchronization2(true);
+        let device_info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queues)
+            .push_next(&mut features13);
+        let device = match unsafe { instance.create_device(physical, &device_info, None) }
+            .check("creating the logical device")
+        {
+            Ok(d) => d,
+            Err(e) => {
+                destroy_debug(&debug);
+                return Err(e);
+            }
+        };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(source) => {
+                unsafe { device.destroy_device(None) };
+                destroy_debug(&debug);
+                return Err(GpuError::Allocation {
+                    name: "the allocator".into(),
+                    source,
+                });
+            }
+        };
+        let queue = unsafe { device.get_device_queue(info.queue_family, 0) };
+        let limits = unsafe { instance.get_physical_device_properties(physical) }.limits;
+        Ok(Self {
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            queue_family: info.queue_family,
+            info,
+            limits,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            debug,
+            validation_errors,
+        })
+    }
+
+    pub(crate) fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
+        // A poisoned lock only means another thread panicked mid-allocation; the allocator's
+        // bookkeeping is still consistent for freeing.
+        self.allocator.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Validation errors reported so far (always 0 without validation).
+    pub fn validation_errors(&self) -> usize {
+        self.validation_errors.load(Ordering::Relaxed)
+    }
+
+    /// Fails when validation reported errors, so tests and scripts notice them.
+    pub fn check_validation(&self) -> Result<(), GpuError> {
+        match self.validation_errors() {
+            0 => Ok(()),
+            n => Err(GpuError::Validation(n)),
+        }
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! Buffers with named allocations, freed by their owner.
+
+use super::{Check, Context, GpuError};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// A buffer and its memory; `raw` is the Vulkan handle.
+pub struct Buffer {
+    ctx: Arc<Context>,
+    pub raw: vk::Buffer,
+    pub size: u64,
+    allocation: Option<Allocation>,
+    name: String,
+}
+
+impl Buffer {
+    /// A buffer of `size` bytes (at least 1) named `name` in the allocator's reports.
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Self, GpuError> {
+        let size = size.max(1);
+        let device = &ctx.device;
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let raw = unsafe { device.create_buffer(&info, None) }
+            .check(format!("creating buffer {name}"))?;
+        let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
+        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location,
+            linear: true,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(source) => {
+                unsafe { device.destroy_buffer(raw, None) };
+                return Err(GpuError::Allocation {
+                    name: name.into(),
+                    source,
+                });
+            }
+        };
+        if let Err(e) =
+            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
+                .check(format!("binding memory to {name}"))
+        {
+            let _ = ctx.allocator().free(allocation);
+            unsafe { device.destroy_buffer(raw, None) };
+            return Err(e);
+        }
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+            size,
+            allocation: Some(allocation),
+            name: name.into(),
+        })
+    }
+
+    /// A host-visible buffer holding `data`.
+    pub fn with_data<T: bytemuck::Pod>(
+        ctx: &Arc<Context>,
+        name: &str,
+        usage: vk::BufferUsageFlags,
+        data: &[T],
+    ) -> Result<Self, GpuError> {
+        let mut buffer = Self::new(
+            ctx,
+            name,
+            std::mem::size_of_val(data) as u64,
+            usage,
+            MemoryLocation::CpuToGpu,
+        )?;
+        buffer.write(data)?;
+        Ok(buffer)
+    }
+
+    fn mapped(&mut self) -> Result<&mut [u8], GpuError> {
+        let name = &self.name;
+        self.allocation
+            .as_mut()
+            .and_then(Allocation::mapped_slice_mut)
+            .ok_or_else(|| GpuError::Vulkan {
+                what: format!("mapping {name} (not host-visible)"),
+                result: vk::Result::ERROR_MEMORY_MAP_FAILED,
+            })
+    }
+
+    /// Copies `data` to the start of a host-visible buffer.
+    pub fn write<T: bytemuck::Pod>(&mut self, data: &[T]) -> Result<(), GpuError> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        self.mapped()?[..bytes.len()].copy_from_slice(bytes);
+        Ok(())
+    }
+
+    /// Reads `count` elements from the start of a host-visible buffer.
+    pub fn read<T: bytemuck::Pod>(&mut self, count: usize) -> Result<Vec<T>, GpuError> {
+        let bytes = &self.mapped()?[..count * std::mem::size_of::<T>()];
+        Ok(bytes
+            .chunks_exact(std::mem::size_of::<T>())
+            .map(bytemuck::pod_read_unaligned)
+            .collect())
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(allocation) = self.allocation.take() {
+            let _ = self.ctx.allocator().free(allocation);
+        }
+        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
+    }
+}

@@ -1,0 +1,61 @@
+//! The Vulkan layer, on ash: instance and device (with validation when asked), memory through
+//! gpu-allocator with named allocations, RAII buffers, compute pipelines from the build's
+//! SPIR-V, and one-shot command submission.
+//!
+//! Owns every Vulkan handle and its lifetime: each object has one owner whose `Drop` destroys
+//! it, and the [`Context`] (shared as `Arc`) outlives them all. Knows nothing of animation,
+//! models or files.
+
+mod compute;
+mod context;
+mod memory;
+
+pub use compute::{ComputePipeline, Dispatch};
+pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
+pub use memory::Buffer;
+
+use ash::vk;
+
+/// What went wrong on the GPU side, naming the object or step concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no Vulkan loader ({0}); install libvulkan1, and mesa-vulkan-drivers for a CPU device"
+    )]
+    Loader(String),
+    #[error("no Vulkan 1.3 device with a graphics and compute queue; install mesa-vulkan-drivers for lavapipe, a CPU device")]
+    NoDevice,
+    #[error("--device {index}: there are {count} Vulkan devices (see 'marrow devices')")]
+    NoSuchDevice { index: usize, count: usize },
+    #[error("device {index} ({name}) cannot be used: {why}")]
+    Unsuitable {
+        index: usize,
+        name: String,
+        why: String,
+    },
+    #[error("validation was asked for, but VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)")]
+    NoValidationLayer,
+    #[error("{what}: {result}")]
+    Vulkan { what: String, result: vk::Result },
+    #[error("allocating {name}: {source}")]
+    Allocation {
+        name: String,
+        source: gpu_allocator::AllocationError,
+    },
+    #[error("the GPU reported {0} validation errors")]
+    Validation(usize),
+}
+
+/// Attaches what was being done to a raw Vulkan result.
+pub(crate) trait Check<T> {
+    fn check(self, what: impl Into<String>) -> Result<T, GpuError>;
+}
+
+impl<T> Check<T> for Result<T, vk::Result> {
+    fn check(self, what: impl Into<String>) -> Result<T, GpuError> {
+        self.map_err(|result| GpuError::Vulkan {
+            what: what.into(),
+            result,
+        })
+    }
+}

@@ -1,0 +1,123 @@
+//! GPU = CPU: positions skinned by `skinning.glsl` on the Vulkan device (lavapipe in CI) and
+//! read back equal the CPU reference skinning within 1e-5 of the model's size, with the
+//! validation layer on and no validation error.
+
+mod common;
+use common::*;
+use marrow::cli::{cpu_pose, gpu_pose};
+use marrow::gpu::{Context, ContextOptions};
+use std::path::PathBuf;
+
+fn models() -> Vec<PathBuf> {
+    let mut m = shared_models();
+    m.push("tests/models/Tentacle.gltf".into());
+    m.push("tests/models/millipede_64.glb".into());
+    m
+}
+
+#[test]
+fn gpu_skinning_equals_cpu_skinning() {
+    let ctx = Context::new(&ContextOptions {
+        validation: true,
+        device: None,
+    })
+    .expect("a Vulkan device (lavapipe)");
+    for path in models() {
+        let model = marrow::import::load(&path).unwrap();
+        let clips: Vec<Option<usize>> = if model.clips.is_empty() {
+            vec![None]
+        } else {
+            (0..model.clips.len()).map(Some).collect()
+        };
+        for clip in clips {
+            let d = clip.map_or(0.0, |c| model.clips[c].duration());
+            for t in [0.0, d * 0.3, d * 0.77] {
+                let cpu = cpu_pose(&model, clip, t);
+                let gpu = gpu_pose(&ctx, &model, clip, t)
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
+                for m in &cpu.meshes {
+                    for p in &m.positions {
+                        lo = lo.min(glam::Vec3::from(*p));
+                        hi = hi.max(glam::Vec3::from(*p));
+                    }
+                }
+                let size = (hi - lo).length().max(1e-6);
+                for (c, g) in cpu.meshes.iter().zip(&gpu.meshes) {
+                    assert_eq!((c.node, c.primitive), (g.node, g.primitive));
+                    for (i, (a, b)) in c.positions.iter().zip(&g.positions).enumerate() {
+                        let err = (glam::Vec3::from(*a) - glam::Vec3::from(*b)).length() / size;
+                        assert!(
+                            err <= 1e-5,
+                            "{} clip {clip:?} t {t}: vertex {i} cpu {a:?} gpu {b:?}",
+                            path.display()
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(ctx.validation_errors(), 0);
+}
+
+#[test]
+fn pose_gpu_on_the_command_line() {
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = fox.to_str().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args([
+            "pose", fox, "--clip", "Run", "--time", "0.4", "--json", "--gpu",
+        ])
+        .env("MARROW_VALIDATION", "1")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!stderr(&out).contains("validation"), "{}", stderr(&out));
+    let gpu: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cpu: serde_json::Value = serde_json::from_str(&stdout(&marrow(&[
+        "pose", fox, "--clip", "Run", "--time", "0.4", "--json",
+    ])))
+    .unwrap();
+    assert_eq!(gpu["nodes"], cpu["nodes"]);
+    assert_eq!(
+        gpu["meshes"][0]["positions"].as_array().unwrap().len(),
+        1728
+    );
+}
+
+#[test]
+fn devices_are_listed_and_bad_choices_refused() {
+    let out = marrow(&["devices"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).lines().any(|l| l.starts_with("* ")),
+        "{}",
+        stdout(&out)
+    );
+    let bad = marrow(&["pose", "--time", "0", "--gpu", "--device", "99"]);
+    assert_eq!(bad.status.code(), Some(1));
+    let err = stderr(&bad);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("--device 99: there are"), "{err}");
+    let without_gpu = marrow(&["pose", "--time", "0", "--device", "0"]);
+    assert_eq!(without_gpu.status.code(), Some(2));
+}
+
+#[test]
+fn validation_errors_are_counted() {
+    // Proves the layer and the messenger are live: a zero-sized buffer breaks a valid-usage rule.
+    let ctx = Context::new(&ContextOptions {
+        validation: true,
+        device: None,
+    })
+    .unwrap();
+    assert_eq!(ctx.validation_errors(), 0);
+    let info = ash::vk::BufferCreateInfo::default()
+        .size(0)
+        .usage(ash::vk::BufferUsageFlags::STORAGE_BUFFER);
+    if let Ok(buffer) = unsafe { ctx.device.create_buffer(&info, None) } {
+        unsafe { ctx.device.destroy_buffer(buffer, None) };
+    }
+    assert!(ctx.validation_errors() > 0);
+    assert!(ctx.check_validation().is_err());
+}
