@@ -9,6 +9,9 @@ macro_rules! spirv {
 
 /// Compute shader that skins vertices into a storage buffer (`skin_pose.comp`).
 pub const SKIN_POSE_COMP: &[u8] = spirv!("skin_pose.comp");
+/// The skinned mesh pass (`mesh.vert`, `mesh.frag`).
+pub const MESH_VERT: &[u8] = spirv!("mesh.vert");
+pub const MESH_FRAG: &[u8] = spirv!("mesh.frag");
 
 /// SPIR-V bytes as words; `None` when the length is not a multiple of four or the magic number
 /// is missing.
@@ -27,7 +30,9 @@ pub fn words(spirv: &[u8]) -> Option<Vec<u32>> {
 mod tests {
     #[test]
     fn shaders_are_spirv() {
-        let words = super::words(super::SKIN_POSE_COMP).expect("SPIR-V magic");
-        assert!(words.len() > 5);
+        for spirv in [super::SKIN_POSE_COMP, super::MESH_VERT, super::MESH_FRAG] {
+            let words = super::words(spirv).expect("SPIR-V magic");
+            assert!(words.len() > 5);
+        }
     }
 }

@@ -245,7 +245,7 @@ fn readme_quick_start_matches_ci() {
         .map(|b| b.split("```").next().unwrap().trim())
         .collect();
     assert_eq!(blocks.len(), 2, "two quick-start commands");
-    assert!(blocks[0].contains("inspect"));
+    assert!(blocks[0].contains("capture"));
     assert!(
         ci.lines().any(|l| l.trim() == blocks[1]),
         "CI runs the README's test command '{}'",

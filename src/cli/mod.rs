@@ -1,6 +1,7 @@
 //! The `marrow` command line: argument parsing and the subcommands that wire the library
 //! together. Owns what is printed and the exit codes; holds no animation or import logic.
 
+mod capture;
 mod inspect;
 mod pose;
 
@@ -34,6 +35,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Print the pose (node world matrices and skinned positions) at one clip time
     Pose(pose::PoseArgs),
+    /// Render frames of the animation headlessly to PNG files (the bundled Fox without MODEL)
+    Capture(capture::CaptureArgs),
     /// List the Vulkan devices and which one marrow would use
     Devices,
 }
@@ -116,6 +119,7 @@ pub fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::Pose(args) => pose::run(&args),
+        Command::Capture(args) => capture::run(&args),
         Command::Devices => devices(),
     };
     match result {

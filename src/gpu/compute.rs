@@ -1,5 +1,7 @@
 //! Compute pipelines over storage buffers, and a one-shot dispatch that waits for the result.
 
+use super::commands::submit_once;
+use super::pipeline::shader_module;
 use super::{Buffer, Check, Context, GpuError};
 use ash::vk;
 use std::sync::Arc;
@@ -23,14 +25,7 @@ impl ComputePipeline {
         push_bytes: u32,
     ) -> Result<Self, GpuError> {
         let device = &ctx.device;
-        let words = crate::shaders::words(spirv).ok_or_else(|| GpuError::Vulkan {
-            what: format!("{name}: the shader is not SPIR-V"),
-            result: vk::Result::ERROR_INVALID_SHADER_NV,
-        })?;
-        let module = unsafe {
-            device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
-        }
-        .check(format!("creating shader module {name}"))?;
+        let module = shader_module(ctx, name, spirv)?;
         let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..bindings)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
@@ -94,7 +89,34 @@ impl ComputePipeline {
             "{}: one buffer per binding",
             self.name
         );
-        Dispatch::new(&self.ctx)?.run(self, buffers, push, groups)
+        let pool = DescriptorPool::new(&self.ctx, 1, self.bindings)?;
+        let set = pool.storage_set(self.set_layout, buffers)?;
+        let device = &self.ctx.device;
+        submit_once(&self.ctx, |cmd| unsafe {
+            // Host writes before the submission are visible to it without a barrier.
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout,
+                0,
+                &[set],
+                &[],
+            );
+            if !push.is_empty() {
+                device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            }
+            device.cmd_dispatch(cmd, groups, 1, 1);
+            let to_host = [vk::MemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
+                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ)];
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().memory_barriers(&to_host),
+            );
+        })
     }
 }
 
@@ -109,65 +131,48 @@ impl Drop for ComputePipeline {
     }
 }
 
-/// Transient objects of one submission: command pool and buffer, descriptor pool, fence.
-pub struct Dispatch {
+/// A descriptor pool for sets of storage buffers.
+pub struct DescriptorPool {
     ctx: Arc<Context>,
-    command_pool: vk::CommandPool,
-    descriptor_pool: vk::DescriptorPool,
-    fence: vk::Fence,
+    pool: vk::DescriptorPool,
 }
 
-impl Dispatch {
-    pub fn new(ctx: &Arc<Context>) -> Result<Self, GpuError> {
-        let device = &ctx.device;
-        let mut d = Self {
-            ctx: ctx.clone(),
-            command_pool: vk::CommandPool::null(),
-            descriptor_pool: vk::DescriptorPool::null(),
-            fence: vk::Fence::null(),
-        };
-        d.command_pool = unsafe {
-            device.create_command_pool(
-                &vk::CommandPoolCreateInfo::default().queue_family_index(ctx.queue_family),
-                None,
-            )
-        }
-        .check("creating a command pool")?;
+impl DescriptorPool {
+    pub fn new(ctx: &Arc<Context>, sets: u32, buffers_per_set: u32) -> Result<Self, GpuError> {
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(16)];
-        d.descriptor_pool = unsafe {
-            device.create_descriptor_pool(
+            .descriptor_count(sets * buffers_per_set)];
+        let pool = unsafe {
+            ctx.device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
+                    .max_sets(sets)
                     .pool_sizes(&sizes),
                 None,
             )
         }
         .check("creating a descriptor pool")?;
-        d.fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .check("creating a fence")?;
-        Ok(d)
+        Ok(Self {
+            ctx: ctx.clone(),
+            pool,
+        })
     }
 
-    fn run(
-        self,
-        pipeline: &ComputePipeline,
+    /// A set of `layout` with `buffers` at bindings 0, 1, …
+    pub fn storage_set(
+        &self,
+        layout: vk::DescriptorSetLayout,
         buffers: &[&Buffer],
-        push: &[u8],
-        groups: u32,
-    ) -> Result<(), GpuError> {
+    ) -> Result<vk::DescriptorSet, GpuError> {
         let device = &self.ctx.device;
-        let name = &pipeline.name;
-        let layouts = [pipeline.set_layout];
+        let layouts = [layout];
         let set = unsafe {
             device.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(self.descriptor_pool)
+                    .descriptor_pool(self.pool)
                     .set_layouts(&layouts),
             )
         }
-        .check(format!("allocating the descriptor set of {name}"))?[0];
+        .check("allocating a descriptor set")?[0];
         let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
             .iter()
             .map(|b| {
@@ -188,75 +193,12 @@ impl Dispatch {
             })
             .collect();
         unsafe { device.update_descriptor_sets(&writes, &[]) };
-        let cmd = unsafe {
-            device.allocate_command_buffers(
-                &vk::CommandBufferAllocateInfo::default()
-                    .command_pool(self.command_pool)
-                    .level(vk::CommandBufferLevel::PRIMARY)
-                    .command_buffer_count(1),
-            )
-        }
-        .check("allocating a command buffer")?[0];
-        unsafe {
-            device
-                .begin_command_buffer(
-                    cmd,
-                    &vk::CommandBufferBeginInfo::default()
-                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                )
-                .check("beginning a command buffer")?;
-            // Host writes before the dispatch are made visible by the submission itself.
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.pipeline);
-            device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                pipeline.layout,
-                0,
-                &[set],
-                &[],
-            );
-            if !push.is_empty() {
-                device.cmd_push_constants(
-                    cmd,
-                    pipeline.layout,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    push,
-                );
-            }
-            device.cmd_dispatch(cmd, groups, 1, 1);
-            let to_host = [vk::MemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)];
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().memory_barriers(&to_host),
-            );
-            device
-                .end_command_buffer(cmd)
-                .check("ending a command buffer")?;
-            let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-            let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
-            device
-                .queue_submit2(self.ctx.queue, &submit, self.fence)
-                .check(format!("submitting {name}"))?;
-            device
-                .wait_for_fences(&[self.fence], true, u64::MAX)
-                .check(format!("waiting for {name}"))?;
-        }
-        Ok(())
+        Ok(set)
     }
 }
 
-impl Drop for Dispatch {
+impl Drop for DescriptorPool {
     fn drop(&mut self) {
-        let device = &self.ctx.device;
-        unsafe {
-            device.destroy_fence(self.fence, None);
-            device.destroy_descriptor_pool(self.descriptor_pool, None);
-            device.destroy_command_pool(self.command_pool, None);
-        }
+        unsafe { self.ctx.device.destroy_descriptor_pool(self.pool, None) };
     }
 }

@@ -125,3 +125,34 @@ impl Drop for Buffer {
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
     }
 }
+
+impl Buffer {
+    /// A device-local buffer filled with `data` through a staging copy.
+    pub fn upload<T: bytemuck::Pod>(
+        ctx: &Arc<Context>,
+        name: &str,
+        usage: vk::BufferUsageFlags,
+        data: &[T],
+    ) -> Result<Self, GpuError> {
+        let size = std::mem::size_of_val(data) as u64;
+        let staging = Self::with_data(
+            ctx,
+            &format!("{name} (staging)"),
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            data,
+        )?;
+        let buffer = Self::new(
+            ctx,
+            name,
+            size,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+        )?;
+        super::submit_once(ctx, |cmd| unsafe {
+            let region = [vk::BufferCopy::default().size(size.max(1))];
+            ctx.device
+                .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region);
+        })?;
+        Ok(buffer)
+    }
+}

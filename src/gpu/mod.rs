@@ -6,13 +6,19 @@
 //! it, and the [`Context`] (shared as `Arc`) outlives them all. Knows nothing of animation,
 //! models or files.
 
+mod commands;
 mod compute;
 mod context;
+mod image;
 mod memory;
+mod pipeline;
 
-pub use compute::{ComputePipeline, Dispatch};
+pub use commands::{submit_once, FrameCommands};
+pub use compute::{ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
+pub use image::{transition, Image};
 pub use memory::Buffer;
+pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
 
 use ash::vk;
 

@@ -4,6 +4,30 @@
 //! Owns the mapping from model data to GPU buffers and shaders. Parses no files, opens no
 //! windows, and leaves animation to [`crate::anim`].
 
+mod camera;
+mod offscreen;
+mod scene;
 mod skin_readback;
 
+pub use camera::{animated_bounds, Camera};
+pub use offscreen::{Frame, Offscreen};
+pub use scene::{FrameView, SceneRenderer, COLOR_FORMAT, DEPTH_FORMAT};
 pub use skin_readback::{Placement, SkinReadback};
+
+use crate::model::Model;
+
+/// Nodes the default scene draws: its roots and everything below them.
+pub fn drawn_nodes(model: &Model) -> Vec<bool> {
+    let mut drawn = vec![false; model.nodes.len()];
+    for &r in &model.scene_roots {
+        drawn[r as usize] = true;
+    }
+    // Parents come first, so one forward pass reaches every descendant.
+    for i in 0..model.nodes.len() {
+        let p = model.skeleton.parents[i];
+        if p != crate::anim::NO_PARENT && drawn[p as usize] {
+            drawn[i] = true;
+        }
+    }
+    drawn
+}

@@ -1,0 +1,24 @@
+#version 450
+// The skinned mesh pass: every vertex is placed by its palette slice through skinning.glsl.
+// Rigid meshes use a one-entry slice (their node's world matrix) and weight (1, 0, 0, 0).
+
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+layout(location = 2) in uvec4 in_joints0;
+layout(location = 3) in vec4 in_weights0;
+layout(location = 4) in uvec4 in_joints1;
+layout(location = 5) in vec4 in_weights1;
+
+layout(std430, set = 0, binding = 0) readonly buffer Palette { mat4 joints[]; } palette;
+
+#include "mesh_push.glsl"
+#include "skinning.glsl"
+
+layout(location = 0) out vec3 out_normal;
+
+void main() {
+    mat4 m = skin_matrix(push.palette_base, in_joints0, in_weights0)
+           + skin_matrix(push.palette_base, in_joints1, in_weights1);
+    gl_Position = push.view_proj * (m * vec4(in_position, 1.0));
+    out_normal = normal_matrix(m) * in_normal;
+}

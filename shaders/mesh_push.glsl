@@ -1,0 +1,7 @@
+// Push constants of the mesh pass; src/render/scene.rs `MeshPush` is the same layout.
+layout(push_constant) uniform Push {
+    mat4 view_proj;
+    vec4 base_color;       // linear RGBA
+    vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
+    uint palette_base;     // first palette entry of this draw
+} push;

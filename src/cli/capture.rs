@@ -1,0 +1,302 @@
+//! `marrow capture`: headless frames of an animated model to PNG files.
+
+use super::{choose_clip, ModelArg};
+use crate::anim::Pose;
+use crate::gpu::{Context, ContextOptions};
+use crate::render::{animated_bounds, Camera, FrameView, Offscreen, SceneRenderer};
+use anyhow::{bail, Context as _, Result};
+use ash::vk;
+use clap::Args;
+use glam::Mat4;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct CaptureArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// Clip name or index (default: the first clip)
+    #[arg(long, value_name = "NAME|INDEX")]
+    clip: Option<String>,
+    /// Number of frames (default: the whole clip once at --fps)
+    #[arg(long, value_name = "N")]
+    frames: Option<u32>,
+    /// Frames per second of clip time
+    #[arg(long, value_name = "F", default_value_t = 30.0)]
+    fps: f32,
+    /// Clip time of the first frame, in seconds; later frames loop over the clip
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    start: f32,
+    /// Render one frame at this clip time (clamped to the keys, like pose)
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["frames", "start"], allow_negative_numbers = true)]
+    time: Option<f32>,
+    /// Image size
+    #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Folder for frame_0000.png, frame_0001.png, … (created if missing)
+    #[arg(long, value_name = "DIR", default_value = "frames")]
+    out: PathBuf,
+    /// Camera angle around the vertical axis in degrees (default 30, framed on the clip)
+    #[arg(long, allow_negative_numbers = true)]
+    yaw: Option<f32>,
+    /// Camera angle above the horizon in degrees (default 15)
+    #[arg(long, allow_negative_numbers = true)]
+    pitch: Option<f32>,
+    /// Camera distance from the model's centre (default: the whole clip in view)
+    #[arg(long)]
+    distance: Option<f32>,
+    /// Background colour, #RRGGBB (sRGB)
+    #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
+    background: [f32; 4],
+    /// Vulkan device (an index from 'marrow devices')
+    #[arg(long, value_name = "INDEX")]
+    device: Option<usize>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("'{s}' is not WIDTHxHEIGHT, e.g. 1280x720 (1 to 16384 each)");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u32 = w.parse().map_err(|_| bad())?;
+    let h: u32 = h.parse().map_err(|_| bad())?;
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+/// `#RRGGBB` in sRGB, as a linear clear colour.
+fn parse_color(s: &str) -> Result<[f32; 4], String> {
+    let hex = s.strip_prefix('#').unwrap_or(s);
+    let bad = || format!("'{s}' is not a colour like #303038");
+    if hex.len() != 6 {
+        return Err(bad());
+    }
+    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).map_err(|_| bad());
+    let linear = |c: u8| {
+        let c = c as f32 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    Ok([linear(byte(0)?), linear(byte(2)?), linear(byte(4)?), 1.0])
+}
+
+/// Makes sure `dir` exists and takes files, before anything is rendered.
+fn prepare_folder(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
+    let probe = dir.join(".marrow-write-test");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{}: cannot write to the output folder", dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// Writes one frame whole or not at all: a hidden temporary file, renamed into place.
+fn write_png(dir: &Path, index: usize, (width, height): (u32, u32), rgba: &[u8]) -> Result<()> {
+    let name = format!("frame_{index:04}.png");
+    let temporary = dir.join(format!(".{name}.tmp"));
+    let result = (|| -> Result<()> {
+        let file = std::io::BufWriter::new(std::fs::File::create(&temporary)?);
+        let mut encoder = png::Encoder::new(file, width, height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(rgba)?;
+        writer.finish()?;
+        std::fs::rename(&temporary, dir.join(&name))?;
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result.with_context(|| format!("{}: writing {name}", dir.display()))
+}
+
+/// PNG encoding on worker threads, so rendering never waits for compression.
+struct Encoders {
+    sender: Option<mpsc::SyncSender<(usize, Vec<u8>)>>,
+    workers: Vec<std::thread::JoinHandle<()>>,
+    error: Arc<Mutex<Option<anyhow::Error>>>,
+}
+
+impl Encoders {
+    fn new(dir: &Path, size: (u32, u32)) -> Self {
+        let threads = std::thread::available_parallelism()
+            .map_or(2, |n| n.get())
+            .clamp(1, 4);
+        let (sender, receiver) = mpsc::sync_channel::<(usize, Vec<u8>)>(threads * 2);
+        let receiver = Arc::new(Mutex::new(receiver));
+        let error = Arc::new(Mutex::new(None));
+        let workers = (0..threads)
+            .map(|_| {
+                let receiver = receiver.clone();
+                let error = error.clone();
+                let dir = dir.to_path_buf();
+                std::thread::spawn(move || loop {
+                    let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
+                    let Ok((index, rgba)) = job else { break };
+                    if let Err(e) = write_png(&dir, index, size, &rgba) {
+                        error
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
+                    }
+                })
+            })
+            .collect();
+        Self {
+            sender: Some(sender),
+            workers,
+            error,
+        }
+    }
+
+    fn failed(&self) -> bool {
+        self.error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .is_some()
+    }
+
+    fn send(&self, index: usize, rgba: Vec<u8>) {
+        if let Some(s) = &self.sender {
+            let _ = s.send((index, rgba));
+        }
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.sender = None;
+        for w in self.workers.drain(..) {
+            let _ = w.join();
+        }
+        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+pub fn run(args: &CaptureArgs) -> Result<()> {
+    for (name, value) in [
+        ("--fps", Some(args.fps)),
+        ("--start", Some(args.start)),
+        ("--time", args.time),
+        ("--yaw", args.yaw),
+        ("--pitch", args.pitch),
+        ("--distance", args.distance),
+    ] {
+        if value.is_some_and(|v| !v.is_finite()) {
+            bail!("{name} must be a finite number");
+        }
+    }
+    if args.fps <= 0.0 {
+        bail!("--fps must be above 0, not {}", args.fps);
+    }
+    if args.distance.is_some_and(|d| d <= 0.0) {
+        bail!("--distance must be above 0");
+    }
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    let model = args.model.load()?;
+    let clip = choose_clip(&model, args.clip.as_deref())?;
+    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+    let times: Vec<f32> = match args.time {
+        Some(t) => vec![t],
+        None => {
+            let frames = args
+                .frames
+                .unwrap_or_else(|| ((duration * args.fps).ceil() as u32).max(1));
+            (0..frames)
+                .map(|i| {
+                    let t = args.start + i as f32 / args.fps;
+                    if duration > 0.0 {
+                        t.rem_euclid(duration)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        }
+    };
+    prepare_folder(&args.out)?;
+
+    let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+    let (width, height) = args.size;
+    let aspect = width as f32 / height as f32;
+    let (lo, hi) = animated_bounds(&model, clip, 48);
+    let mut camera = Camera::framing(lo, hi, aspect);
+    camera.yaw = args.yaw.unwrap_or(camera.yaw);
+    camera.pitch = args.pitch.unwrap_or(camera.pitch).clamp(-90.0, 90.0);
+    camera.distance = args.distance.unwrap_or(camera.distance);
+    // The light comes from above, behind the camera's left shoulder.
+    let right = camera
+        .forward()
+        .cross(glam::Vec3::Y)
+        .normalize_or(glam::Vec3::X);
+    let view = FrameView {
+        view_proj: camera.view_projection(aspect),
+        light_direction: (camera.forward() + right * 0.4 - glam::Vec3::Y * 0.8).normalize(),
+        clear: args.background,
+    };
+
+    let renderer = SceneRenderer::new(&ctx, &model)?;
+    let mut target = Offscreen::new(&ctx, &renderer, vk::Extent2D { width, height }, 2)?;
+    let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+    let mut palette = vec![Mat4::IDENTITY; renderer.palette.len];
+    let encoders = Encoders::new(&args.out, args.size);
+    let progress = times.len() > 1 && std::io::stderr().is_terminal();
+    let started = Instant::now();
+    let slots = target.in_flight();
+    // Frame i renders in slot i % slots; its pixels are collected when the slot comes round
+    // again, so the GPU draws one frame while the CPU poses the next and workers encode.
+    for (i, &t) in times.iter().enumerate() {
+        let slot = i % slots;
+        if let Some(rgba) = target.take_pixels(slot)? {
+            encoders.send(i - slots, rgba);
+        }
+        if encoders.failed() {
+            break;
+        }
+        pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, t);
+        renderer.palette.fill(&pose, &mut palette);
+        target.draw(slot, &renderer, &palette, &view)?;
+        if progress {
+            eprint!("\rframe {}/{}", i + 1, times.len());
+        }
+    }
+    for i in times.len().saturating_sub(slots)..times.len() {
+        if let Some(rgba) = target.take_pixels(i % slots)? {
+            encoders.send(i, rgba);
+        }
+    }
+    encoders.finish()?;
+    if progress {
+        eprint!("\r\x1b[K");
+    }
+    ctx.check_validation()?;
+    let seconds = started.elapsed().as_secs_f64();
+    println!(
+        "{} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
+        times.len(),
+        times.len() as f64 / seconds.max(1e-9),
+        args.out
+            .join("frame_0000.png")
+            .parent()
+            .unwrap_or(&args.out)
+            .display()
+    );
+    Ok(())
+}

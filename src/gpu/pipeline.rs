@@ -1,0 +1,188 @@
+//! Shader modules and graphics pipelines for dynamic rendering.
+
+use super::{Check, Context, GpuError};
+use ash::vk;
+use std::sync::Arc;
+
+/// A shader module from SPIR-V bytes; the caller destroys it once pipelines are built.
+pub(crate) fn shader_module(
+    ctx: &Context,
+    name: &str,
+    spirv: &[u8],
+) -> Result<vk::ShaderModule, GpuError> {
+    let words = crate::shaders::words(spirv).ok_or_else(|| GpuError::Vulkan {
+        what: format!("{name}: the shader is not SPIR-V"),
+        result: vk::Result::ERROR_INITIALIZATION_FAILED,
+    })?;
+    unsafe {
+        ctx.device
+            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+    }
+    .check(format!("creating shader module {name}"))
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct VertexAttribute {
+    pub location: u32,
+    pub format: vk::Format,
+    pub offset: u32,
+}
+
+/// One interleaved vertex buffer, storage buffers at bindings 0.. of set 0 for the vertex
+/// stage, push constants for both stages, depth testing, viewport and scissor set per frame.
+pub struct GraphicsPipelineDesc<'a> {
+    pub name: &'a str,
+    pub vertex: &'a [u8],
+    pub fragment: &'a [u8],
+    pub stride: u32,
+    pub attributes: &'a [VertexAttribute],
+    pub storage_buffers: u32,
+    pub push_bytes: u32,
+    pub color_format: vk::Format,
+    pub depth_format: vk::Format,
+}
+
+pub struct GraphicsPipeline {
+    ctx: Arc<Context>,
+    pub set_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub raw: vk::Pipeline,
+}
+
+impl GraphicsPipeline {
+    pub fn new(ctx: &Arc<Context>, desc: &GraphicsPipelineDesc) -> Result<Self, GpuError> {
+        let device = &ctx.device;
+        let name = desc.name;
+        let mut me = Self {
+            ctx: ctx.clone(),
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            raw: vk::Pipeline::null(),
+        };
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..desc.storage_buffers)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::VERTEX)
+            })
+            .collect();
+        me.set_layout = unsafe {
+            device.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .check(format!("creating the descriptor set layout of {name}"))?;
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(desc.push_bytes)];
+        let set_layouts = [me.set_layout];
+        me.layout = unsafe {
+            device.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default()
+                    .set_layouts(&set_layouts)
+                    .push_constant_ranges(&ranges),
+                None,
+            )
+        }
+        .check(format!("creating the layout of {name}"))?;
+
+        let vertex = shader_module(ctx, &format!("{name} vertex shader"), desc.vertex)?;
+        let fragment = match shader_module(ctx, &format!("{name} fragment shader"), desc.fragment) {
+            Ok(f) => f,
+            Err(e) => {
+                unsafe { device.destroy_shader_module(vertex, None) };
+                return Err(e);
+            }
+        };
+        let stages = [
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::VERTEX)
+                .module(vertex)
+                .name(c"main"),
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::FRAGMENT)
+                .module(fragment)
+                .name(c"main"),
+        ];
+        let binding = [vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(desc.stride)
+            .input_rate(vk::VertexInputRate::VERTEX)];
+        let attributes: Vec<vk::VertexInputAttributeDescription> = desc
+            .attributes
+            .iter()
+            .map(|a| {
+                vk::VertexInputAttributeDescription::default()
+                    .location(a.location)
+                    .binding(0)
+                    .format(a.format)
+                    .offset(a.offset)
+            })
+            .collect();
+        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&binding)
+            .vertex_attribute_descriptions(&attributes);
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .polygon_mode(vk::PolygonMode::FILL)
+            .cull_mode(vk::CullModeFlags::NONE)
+            .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+            .line_width(1.0);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+            .depth_test_enable(true)
+            .depth_write_enable(true)
+            .depth_compare_op(vk::CompareOp::LESS);
+        let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+            .color_write_mask(vk::ColorComponentFlags::RGBA)];
+        let blend =
+            vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let color_formats = [desc.color_format];
+        let mut rendering = vk::PipelineRenderingCreateInfo::default()
+            .color_attachment_formats(&color_formats)
+            .depth_attachment_format(desc.depth_format);
+        let info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stages)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(me.layout)
+            .push_next(&mut rendering);
+        let result =
+            unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        unsafe {
+            device.destroy_shader_module(vertex, None);
+            device.destroy_shader_module(fragment, None);
+        }
+        me.raw = result
+            .map_err(|(_, r)| r)
+            .check(format!("creating graphics pipeline {name}"))?[0];
+        Ok(me)
+    }
+}
+
+impl Drop for GraphicsPipeline {
+    fn drop(&mut self) {
+        let device = &self.ctx.device;
+        unsafe {
+            device.destroy_pipeline(self.raw, None);
+            device.destroy_pipeline_layout(self.layout, None);
+            device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}

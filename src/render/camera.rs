@@ -1,0 +1,126 @@
+//! The camera: an orbit around a target, framed on a model's animated bounds.
+
+use crate::anim::{skin_vertices, Influences, Pose};
+use crate::model::Model;
+use glam::{Mat4, Vec3};
+
+/// Orbit camera: looks at `target` from `distance`, `yaw` degrees around +Y (0 = from +Z),
+/// `pitch` degrees above the horizon.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub target: Vec3,
+    pub distance: f32,
+    pub yaw: f32,
+    pub pitch: f32,
+    /// Vertical field of view in degrees.
+    pub fov_y: f32,
+}
+
+impl Camera {
+    pub fn eye(&self) -> Vec3 {
+        let (yaw, pitch) = (self.yaw.to_radians(), self.pitch.to_radians());
+        let dir = Vec3::new(
+            yaw.sin() * pitch.cos(),
+            pitch.sin(),
+            yaw.cos() * pitch.cos(),
+        );
+        self.target + dir * self.distance
+    }
+
+    pub fn forward(&self) -> Vec3 {
+        (self.target - self.eye()).normalize_or(Vec3::NEG_Z)
+    }
+
+    /// Projection × view in Vulkan's conventions (y down, depth 0..1), right-handed, +Y up.
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        use glam::camera::rh::{proj::vulkan::perspective, view::look_at_mat4};
+        let up = if self.pitch.abs() > 89.9 {
+            Vec3::Z
+        } else {
+            Vec3::Y
+        };
+        let view = look_at_mat4(self.eye(), self.target, up);
+        let near = (self.distance * 0.01).max(1e-4);
+        let far = self.distance * 10.0 + near;
+        perspective(self.fov_y.to_radians(), aspect, near, far) * view
+    }
+
+    /// A camera that keeps a sphere around `min`..`max` in view at `aspect`, from the front and
+    /// a little above.
+    pub fn framing(min: Vec3, max: Vec3, aspect: f32) -> Self {
+        let fov_y: f32 = 40.0;
+        let radius = ((max - min).length() * 0.5).max(1e-3);
+        let half_y = (fov_y * 0.5).to_radians();
+        let half_x = (half_y.tan() * aspect).atan();
+        let distance = radius / half_y.min(half_x).sin() * 1.05;
+        Self {
+            target: (min + max) * 0.5,
+            distance,
+            yaw: 30.0,
+            pitch: 15.0,
+            fov_y,
+        }
+    }
+}
+
+/// Bounds of every drawn vertex over the whole clip (`samples` evenly spaced times), so a camera
+/// framed on them keeps the model in view all through. Without a clip, the rest pose.
+pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (Vec3, Vec3) {
+    let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+    let steps = if duration > 0.0 { samples.max(2) } else { 1 };
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    let mut skinned = Vec::new();
+    let mut normals = Vec::new();
+    let drawn = super::drawn_nodes(model);
+    for s in 0..steps {
+        let t = duration * s as f32 / (steps - 1).max(1) as f32;
+        pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, t);
+        for (i, node) in model.nodes.iter().enumerate() {
+            let (Some(mesh), true) = (node.mesh, drawn[i]) else {
+                continue;
+            };
+            for prim in &model.meshes[mesh as usize].primitives {
+                let n = prim.vertex_count();
+                match node.skin {
+                    Some(skin) => {
+                        let sets: Vec<Influences> = prim
+                            .influences
+                            .iter()
+                            .map(|s| Influences {
+                                joints: &s.joints,
+                                weights: &s.weights,
+                            })
+                            .collect();
+                        skinned.resize(n, Vec3::ZERO);
+                        normals.resize(n, Vec3::ZERO);
+                        skin_vertices(
+                            pose.palette(skin as usize),
+                            &sets,
+                            &prim.positions,
+                            &prim.normals,
+                            &mut skinned,
+                            &mut normals,
+                        );
+                        for &p in &skinned {
+                            lo = lo.min(p);
+                            hi = hi.max(p);
+                        }
+                    }
+                    None => {
+                        let world = pose.worlds()[i];
+                        for &p in &prim.positions {
+                            let p = world.transform_point3(p);
+                            lo = lo.min(p);
+                            hi = hi.max(p);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if lo.x > hi.x {
+        return (Vec3::splat(-1.0), Vec3::splat(1.0));
+    }
+    (lo, hi)
+}

@@ -1,0 +1,307 @@
+//! The skinned mesh pass: a model's primitives uploaded once, one palette slice per skin and per
+//! rigid node, and the commands that draw them into a colour and depth target.
+
+use crate::anim::Pose;
+use crate::gpu::{
+    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, VertexAttribute,
+};
+use crate::model::{Model, Topology};
+use ash::vk;
+use glam::{Mat4, Vec3, Vec4};
+use std::sync::Arc;
+
+/// The vertex layout of `mesh.vert`: 72 bytes, interleaved.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Vertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    joints0: [u16; 4],
+    weights0: [f32; 4],
+    joints1: [u16; 4],
+    weights1: [f32; 4],
+}
+
+/// `mesh_push.glsl`, byte for byte.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct MeshPush {
+    view_proj: [f32; 16],
+    base_color: [f32; 4],
+    light_direction: [f32; 4],
+    palette_base: u32,
+}
+
+pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+struct PrimitiveBuffers {
+    vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+}
+
+struct Draw {
+    primitive: usize,
+    palette_base: u32,
+    base_color: Vec4,
+}
+
+/// Where each skin's and each rigid node's matrices sit in the frame's palette.
+pub struct PaletteLayout {
+    skin_base: Vec<u32>,
+    /// (node, entry) for mesh nodes drawn without a skin.
+    rigid: Vec<(usize, u32)>,
+    pub len: usize,
+}
+
+impl PaletteLayout {
+    fn new(model: &Model, drawn: &[bool]) -> Self {
+        let mut len = 0u32;
+        let skin_base = model
+            .skins
+            .iter()
+            .map(|s| {
+                let base = len;
+                len += s.joints.len() as u32;
+                base
+            })
+            .collect();
+        let rigid = model
+            .nodes
+            .iter()
+            .enumerate()
+            .filter(|(i, n)| drawn[*i] && n.mesh.is_some() && n.skin.is_none())
+            .map(|(i, _)| {
+                len += 1;
+                (i, len - 1)
+            })
+            .collect();
+        Self {
+            skin_base,
+            rigid,
+            len: len as usize,
+        }
+    }
+
+    /// Fills `out` (`len` entries) from an evaluated pose.
+    pub fn fill(&self, pose: &Pose, out: &mut [Mat4]) {
+        for (skin, &base) in self.skin_base.iter().enumerate() {
+            let p = pose.palette(skin);
+            out[base as usize..base as usize + p.len()].copy_from_slice(p);
+        }
+        for &(node, entry) in &self.rigid {
+            out[entry as usize] = Mat4::from(pose.worlds()[node]);
+        }
+    }
+}
+
+/// What a frame is seen with: camera, light and background.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameView {
+    pub view_proj: Mat4,
+    /// The direction the light travels, world space.
+    pub light_direction: Vec3,
+    /// Linear RGBA.
+    pub clear: [f32; 4],
+}
+
+pub struct SceneRenderer {
+    ctx: Arc<Context>,
+    pub pipeline: GraphicsPipeline,
+    primitives: Vec<PrimitiveBuffers>,
+    draws: Vec<Draw>,
+    pub palette: PaletteLayout,
+}
+
+impl SceneRenderer {
+    pub fn new(ctx: &Arc<Context>, model: &Model) -> Result<Self, GpuError> {
+        let f = |location, format, offset| VertexAttribute {
+            location,
+            format,
+            offset,
+        };
+        let attributes = [
+            f(0, vk::Format::R32G32B32_SFLOAT, 0),
+            f(1, vk::Format::R32G32B32_SFLOAT, 12),
+            f(2, vk::Format::R16G16B16A16_UINT, 24),
+            f(3, vk::Format::R32G32B32A32_SFLOAT, 32),
+            f(4, vk::Format::R16G16B16A16_UINT, 48),
+            f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
+        ];
+        let pipeline = GraphicsPipeline::new(
+            ctx,
+            &GraphicsPipelineDesc {
+                name: "mesh",
+                vertex: crate::shaders::MESH_VERT,
+                fragment: crate::shaders::MESH_FRAG,
+                stride: std::mem::size_of::<Vertex>() as u32,
+                attributes: &attributes,
+                storage_buffers: 1,
+                push_bytes: std::mem::size_of::<MeshPush>() as u32,
+                color_format: COLOR_FORMAT,
+                depth_format: DEPTH_FORMAT,
+            },
+        )?;
+        let drawn = super::drawn_nodes(model);
+        let palette = PaletteLayout::new(model, &drawn);
+        let mut primitives = Vec::new();
+        let mut first_of_mesh = Vec::new();
+        for (m, mesh) in model.meshes.iter().enumerate() {
+            first_of_mesh.push(primitives.len());
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                let set = |s: usize| prim.influences.get(s);
+                let vertices: Vec<Vertex> = (0..prim.vertex_count())
+                    .map(|v| Vertex {
+                        position: prim.positions[v].to_array(),
+                        normal: prim.normals[v].to_array(),
+                        joints0: set(0).map_or([0; 4], |s| s.joints[v]),
+                        // A mesh without influences is placed whole by palette entry 0.
+                        weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
+                        joints1: set(1).map_or([0; 4], |s| s.joints[v]),
+                        weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
+                    })
+                    .collect();
+                let indices: Vec<u32> = match (&prim.indices, prim.topology) {
+                    (_, Topology::Points | Topology::Lines) => Vec::new(),
+                    (Some(i), Topology::Triangles) => i.clone(),
+                    (None, Topology::Triangles) => (0..prim.vertex_count() as u32).collect(),
+                };
+                let name = format!("meshes[{m}].primitives[{p}]");
+                primitives.push(PrimitiveBuffers {
+                    vertices: Buffer::upload(
+                        ctx,
+                        &format!("{name} vertices"),
+                        vk::BufferUsageFlags::VERTEX_BUFFER,
+                        &vertices,
+                    )?,
+                    indices: Buffer::upload(
+                        ctx,
+                        &format!("{name} indices"),
+                        vk::BufferUsageFlags::INDEX_BUFFER,
+                        &indices,
+                    )?,
+                    index_count: indices.len() as u32,
+                });
+            }
+        }
+        let mut draws = Vec::new();
+        for (i, node) in model.nodes.iter().enumerate() {
+            let (Some(mesh), true) = (node.mesh, drawn[i]) else {
+                continue;
+            };
+            let palette_base = match node.skin {
+                Some(s) => palette.skin_base[s as usize],
+                None => palette
+                    .rigid
+                    .iter()
+                    .find(|(n, _)| *n == i)
+                    .map(|&(_, e)| e)
+                    .expect("rigid node has an entry"),
+            };
+            for (p, prim) in model.meshes[mesh as usize].primitives.iter().enumerate() {
+                let primitive = first_of_mesh[mesh as usize] + p;
+                if primitives[primitive].index_count == 0 {
+                    continue;
+                }
+                let base_color = prim
+                    .material
+                    .map_or(Vec4::ONE, |m| model.materials[m as usize].base_color);
+                draws.push(Draw {
+                    primitive,
+                    palette_base,
+                    base_color,
+                });
+            }
+        }
+        Ok(Self {
+            ctx: ctx.clone(),
+            pipeline,
+            primitives,
+            draws,
+            palette,
+        })
+    }
+
+    /// Records the pass into `cmd`: clears `color` and `depth` (already in attachment layouts),
+    /// draws every primitive with `palette_set` bound, leaves the images in attachment layouts.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        color: &Image,
+        depth: &Image,
+        palette_set: vk::DescriptorSet,
+        view: &FrameView,
+    ) {
+        let device = &self.ctx.device;
+        let extent = color.extent;
+        let color_attachment = [vk::RenderingAttachmentInfo::default()
+            .image_view(color.view)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue {
+                    float32: view.clear,
+                },
+            })];
+        let depth_attachment = vk::RenderingAttachmentInfo::default()
+            .image_view(depth.view)
+            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            });
+        let rendering = vk::RenderingInfo::default()
+            .render_area(extent.into())
+            .layer_count(1)
+            .color_attachments(&color_attachment)
+            .depth_attachment(&depth_attachment);
+        unsafe {
+            device.cmd_begin_rendering(cmd, &rendering);
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            let viewport = vk::Viewport {
+                x: 0.0,
+                y: 0.0,
+                width: extent.width as f32,
+                height: extent.height as f32,
+                min_depth: 0.0,
+                max_depth: 1.0,
+            };
+            device.cmd_set_viewport(cmd, 0, &[viewport]);
+            device.cmd_set_scissor(cmd, 0, &[extent.into()]);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.pipeline.layout,
+                0,
+                &[palette_set],
+                &[],
+            );
+            for draw in &self.draws {
+                let prim = &self.primitives[draw.primitive];
+                let push = MeshPush {
+                    view_proj: view.view_proj.to_cols_array(),
+                    base_color: draw.base_color.to_array(),
+                    light_direction: view.light_direction.extend(0.3).to_array(),
+                    palette_base: draw.palette_base,
+                };
+                device.cmd_push_constants(
+                    cmd,
+                    self.pipeline.layout,
+                    vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                device.cmd_bind_vertex_buffers(cmd, 0, &[prim.vertices.raw], &[0]);
+                device.cmd_bind_index_buffer(cmd, prim.indices.raw, 0, vk::IndexType::UINT32);
+                device.cmd_draw_indexed(cmd, prim.index_count, 1, 0, 0, 0);
+            }
+            device.cmd_end_rendering(cmd);
+        }
+    }
+}

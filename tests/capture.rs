@@ -1,0 +1,254 @@
+//! `marrow capture` on lavapipe with validation on: frames written whole, in order, beside other
+//! files; the bad-input paths; and golden images of Fox and CesiumMan.
+//!
+//! Golden images live in `tests/golden/`; `MARROW_BLESS=1 cargo test --test capture golden`
+//! rewrites them (look at them before committing).
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn capture(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .arg("capture")
+        .args(args)
+        .env("MARROW_VALIDATION", "1")
+        .output()
+        .expect("marrow runs")
+}
+
+fn decode(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgba);
+    pixels.truncate(info.buffer_size());
+    (info.width, info.height, pixels)
+}
+
+fn succeeded(out: &Output) {
+    assert!(out.status.success(), "{}", stderr(out));
+    assert!(!stderr(out).contains("validation"), "{}", stderr(out));
+}
+
+#[test]
+fn writes_numbered_frames_beside_other_files() {
+    let dir = scratch("frames");
+    std::fs::write(dir.join("notes.txt"), "keep me").unwrap();
+    std::fs::write(dir.join("frame_0009.png"), "not touched either").unwrap();
+    let out = capture(&[
+        "--frames",
+        "5",
+        "--size",
+        "320x200",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    succeeded(&out);
+    let summary = stdout(&out);
+    assert!(summary.starts_with("5 frames, 320x200, "), "{summary}");
+    assert!(
+        summary.trim_end().ends_with(dir.to_str().unwrap()),
+        "{summary}"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "frame_0000.png",
+            "frame_0001.png",
+            "frame_0002.png",
+            "frame_0003.png",
+            "frame_0004.png",
+            "frame_0009.png",
+            "notes.txt"
+        ]
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "keep me"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("frame_0009.png")).unwrap(),
+        "not touched either"
+    );
+    let frames: Vec<Vec<u8>> = (0..5)
+        .map(|i| decode(&dir.join(format!("frame_{i:04}.png"))))
+        .map(|(w, h, p)| {
+            assert_eq!((w, h), (320, 200));
+            p
+        })
+        .collect();
+    // The fox moves between frames.
+    assert_ne!(frames[0], frames[4]);
+}
+
+#[test]
+fn a_frame_of_a_sequence_equals_the_same_time_alone() {
+    let dir = scratch("same");
+    let seq = dir.join("seq");
+    let one = dir.join("one");
+    succeeded(&capture(&[
+        "--clip",
+        "Walk",
+        "--fps",
+        "10",
+        "--frames",
+        "4",
+        "--size",
+        "200x150",
+        "--out",
+        seq.to_str().unwrap(),
+    ]));
+    succeeded(&capture(&[
+        "--clip",
+        "Walk",
+        "--time",
+        "0.3",
+        "--size",
+        "200x150",
+        "--out",
+        one.to_str().unwrap(),
+    ]));
+    assert_eq!(
+        decode(&seq.join("frame_0003.png")),
+        decode(&one.join("frame_0000.png"))
+    );
+}
+
+#[test]
+fn every_shared_model_captures_cleanly() {
+    let dir = scratch("shared");
+    for (i, model) in shared_models().iter().enumerate() {
+        let out_dir = dir.join(i.to_string());
+        let out = capture(&[
+            model.to_str().unwrap(),
+            "--time",
+            "0.5",
+            "--size",
+            "160x120",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        succeeded(&out);
+        let (_, _, pixels) = decode(&out_dir.join("frame_0000.png"));
+        // Something is drawn: not every pixel is the background.
+        let background = &pixels[..4];
+        let drawn = pixels.chunks(4).filter(|p| p != &background).count();
+        assert!(
+            drawn > 100,
+            "{}: only {drawn} pixels drawn",
+            model.display()
+        );
+    }
+}
+
+#[test]
+fn bad_inputs_are_refused_before_rendering() {
+    let dir = scratch("bad");
+    let o = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    for size in ["0x10", "10", "axb", "20000x10"] {
+        let out = capture(&["--size", size, "--out", &o("s")]);
+        assert_eq!(out.status.code(), Some(2), "{size}: {}", stderr(&out));
+        assert_eq!(
+            stderr(&out).trim_end().lines().count(),
+            1,
+            "{}",
+            stderr(&out)
+        );
+    }
+    std::fs::write(dir.join("a_file"), "x").unwrap();
+    assert_one_line_error(
+        &capture(&["--out", &o("a_file/inside")]),
+        1,
+        "a_file/inside",
+        "cannot create the output folder",
+    );
+    assert_one_line_error(
+        &capture(&["nope.glb", "--out", &o("m")]),
+        1,
+        "nope.glb",
+        "no such file",
+    );
+    assert_one_line_error(
+        &capture(&["--fps", "0", "--out", &o("f")]),
+        1,
+        "--fps",
+        "must be above 0",
+    );
+    assert_one_line_error(
+        &capture(&["--clip", "Swim", "--out", &o("c")]),
+        1,
+        "Fox.glb",
+        "no clip 'Swim'",
+    );
+    assert!(
+        !dir.join("m").exists() && !dir.join("f").exists(),
+        "nothing is created for a refused capture"
+    );
+}
+
+/// Share of pixels whose largest channel difference exceeds `threshold`.
+fn differing(a: &[u8], b: &[u8], threshold: u8) -> f64 {
+    let n = a
+        .chunks(4)
+        .zip(b.chunks(4))
+        .filter(|(p, q)| {
+            p.iter()
+                .zip(q.iter())
+                .any(|(x, y)| x.abs_diff(*y) > threshold)
+        })
+        .count();
+    n as f64 / (a.len() / 4) as f64
+}
+
+#[test]
+fn golden_images() {
+    let dir = scratch("golden");
+    for (name, model, clip, time) in [
+        ("fox_walk_0.25", "Fox/glTF-Binary/Fox.glb", "Walk", "0.25"),
+        (
+            "cesium_man_1.0",
+            "CesiumMan/glTF-Binary/CesiumMan.glb",
+            "0",
+            "1.0",
+        ),
+    ] {
+        let out = dir.join(name);
+        let path = shared(model);
+        succeeded(&capture(&[
+            path.to_str().unwrap(),
+            "--clip",
+            clip,
+            "--time",
+            time,
+            "--size",
+            "320x240",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let rendered = out.join("frame_0000.png");
+        let golden = Path::new("tests/golden").join(format!("{name}.png"));
+        if std::env::var_os("MARROW_BLESS").is_some() {
+            std::fs::copy(&rendered, &golden).unwrap();
+            continue;
+        }
+        let (w, h, want) = decode(&golden);
+        let (w2, h2, got) = decode(&rendered);
+        assert_eq!((w, h), (w2, h2));
+        // Rasterisers may differ by a level or two at edges; a wrong pose moves whole limbs.
+        let share = differing(&want, &got, 8);
+        assert!(
+            share < 0.005,
+            "{name}: {:.2}% of pixels differ from {}",
+            share * 100.0,
+            golden.display()
+        );
+    }
+}
