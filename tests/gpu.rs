@@ -121,3 +121,26 @@ fn validation_errors_are_counted() {
     assert!(ctx.validation_errors() > 0);
     assert!(ctx.check_validation().is_err());
 }
+
+#[test]
+fn no_vulkan_driver_names_the_package_to_install() {
+    for args in [
+        &["pose", "--time", "0", "--gpu"][..],
+        &["devices"],
+        &["capture", "--out", "/nonexistent/never-created"],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .args(args)
+            .env("VK_DRIVER_FILES", "/nonexistent.json")
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = stderr(&out);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains("no Vulkan 1.3 device") && err.contains("mesa-vulkan-drivers"),
+            "{err}"
+        );
+    }
+}

@@ -231,9 +231,8 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
                 .collect()
         }
     };
-    prepare_folder(&args.out)?;
-
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+    prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
     let (lo, hi) = animated_bounds(&model, clip, 48);

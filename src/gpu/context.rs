@@ -138,7 +138,11 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance
     if validation {
         info = info.push_next(&mut features);
     }
-    unsafe { entry.create_instance(&info, None) }.check("creating the Vulkan instance")
+    match unsafe { entry.create_instance(&info, None) } {
+        // The loader's answer when it finds no driver at all.
+        Err(vk::Result::ERROR_INCOMPATIBLE_DRIVER) => Err(GpuError::NoDevice),
+        other => other.check("creating the Vulkan instance"),
+    }
 }
 
 /// Every physical device, in the loader's order, with why any cannot be used.
