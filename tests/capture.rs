@@ -252,3 +252,77 @@ fn golden_images() {
         );
     }
 }
+
+/// One quad drawn by two skinned nodes with different skins: one joint at x = -2, one at +2.
+fn one_mesh_two_skins() -> Vec<u8> {
+    use base64::Engine;
+    let positions: [f32; 12] = [
+        -0.5, -0.5, 0.0, 0.5, -0.5, 0.0, 0.5, 0.5, 0.0, -0.5, 0.5, 0.0,
+    ];
+    let mut b: Vec<u8> = positions.iter().flat_map(|x| x.to_le_bytes()).collect();
+    b.extend([0u8; 16]); // JOINTS_0: joint 0 for all four vertices
+    b.extend(
+        [1.0f32, 0.0, 0.0, 0.0]
+            .repeat(4)
+            .iter()
+            .flat_map(|x| x.to_le_bytes()),
+    );
+    b.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|x| x.to_le_bytes()));
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0, 1, 2, 3]}],
+        "nodes": [
+            {"mesh": 0, "skin": 0}, {"mesh": 0, "skin": 1},
+            {"name": "left", "translation": [-2.0, 0.0, 0.0]}, {"name": "right", "translation": [2.0, 0.0, 0.0]}
+        ],
+        "skins": [{"joints": [2]}, {"joints": [3]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "JOINTS_0": 1, "WEIGHTS_0": 2}, "indices": 3}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-0.5, -0.5, 0], "max": [0.5, 0.5, 0]},
+            {"bufferView": 1, "componentType": 5121, "count": 4, "type": "VEC4"},
+            {"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC4"},
+            {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 16},
+            {"buffer": 0, "byteOffset": 64, "byteLength": 64}, {"buffer": 0, "byteOffset": 128, "byteLength": 12}
+        ],
+        "buffers": [{"byteLength": b.len(), "uri": format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&b))}]
+    });
+    serde_json::to_vec(&gltf).unwrap()
+}
+
+#[test]
+fn one_mesh_drawn_by_two_skins_appears_twice() {
+    let dir = scratch("two_skins");
+    let model = dir.join("TwoSkins.gltf");
+    std::fs::write(&model, one_mesh_two_skins()).unwrap();
+    let out = dir.join("out");
+    succeeded(&capture(&[
+        model.to_str().unwrap(),
+        "--yaw",
+        "0",
+        "--pitch",
+        "0",
+        "--size",
+        "300x100",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let (w, h, pixels) = decode(&out.join("frame_0000.png"));
+    let background = pixels[..4].to_vec();
+    let drawn_in = |x0: u32, x1: u32| {
+        (0..h)
+            .flat_map(|y| (x0..x1).map(move |x| ((y * w + x) * 4) as usize))
+            .filter(|&i| pixels[i..i + 4] != background[..])
+            .count()
+    };
+    // Quads at x = -2 and +2, seen from the front: the outer thirds hold them, the middle not.
+    assert!(drawn_in(0, w / 3) > 500, "left quad missing");
+    assert!(drawn_in(2 * w / 3, w) > 500, "right quad missing");
+    assert_eq!(
+        drawn_in(w * 4 / 9, w * 5 / 9),
+        0,
+        "something drawn between the quads"
+    );
+}

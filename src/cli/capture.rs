@@ -236,9 +236,9 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
     let (lo, hi) = animated_bounds(&model, clip, 48);
-    let mut camera = Camera::framing(lo, hi, aspect);
-    camera.yaw = args.yaw.unwrap_or(camera.yaw);
-    camera.pitch = args.pitch.unwrap_or(camera.pitch).clamp(-90.0, 90.0);
+    let yaw = args.yaw.unwrap_or(30.0);
+    let pitch = args.pitch.unwrap_or(15.0).clamp(-90.0, 90.0);
+    let mut camera = Camera::framing(lo, hi, aspect, yaw, pitch);
     camera.distance = args.distance.unwrap_or(camera.distance);
     // The light comes from above, behind the camera's left shoulder.
     let right = camera

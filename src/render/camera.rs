@@ -45,21 +45,38 @@ impl Camera {
         perspective(self.fov_y.to_radians(), aspect, near, far) * view
     }
 
-    /// A camera that keeps a sphere around `min`..`max` in view at `aspect`, from the front and
-    /// a little above.
-    pub fn framing(min: Vec3, max: Vec3, aspect: f32) -> Self {
-        let fov_y: f32 = 40.0;
-        let radius = ((max - min).length() * 0.5).max(1e-3);
-        let half_y = (fov_y * 0.5).to_radians();
-        let half_x = (half_y.tan() * aspect).atan();
-        let distance = radius / half_y.min(half_x).sin() * 1.05;
-        Self {
+    /// A camera looking from `yaw`, `pitch` (degrees) at the centre of the box `min`..`max`,
+    /// just far enough back that all eight corners are in view at `aspect`.
+    pub fn framing(min: Vec3, max: Vec3, aspect: f32, yaw: f32, pitch: f32) -> Self {
+        let mut camera = Self {
             target: (min + max) * 0.5,
-            distance,
-            yaw: 30.0,
-            pitch: 15.0,
-            fov_y,
+            distance: 1.0,
+            yaw,
+            pitch,
+            fov_y: 40.0,
+        };
+        let forward = camera.forward();
+        let up_hint = if pitch.abs() > 89.9 { Vec3::Z } else { Vec3::Y };
+        let right = forward.cross(up_hint).normalize();
+        let up = right.cross(forward);
+        let tan_y = (camera.fov_y * 0.5).to_radians().tan();
+        let tan_x = tan_y * aspect;
+        let half = (max - min) * 0.5;
+        let mut distance = half.length().max(1e-3) * 0.1;
+        for i in 0..8 {
+            let corner = Vec3::new(
+                if i & 1 == 0 { -half.x } else { half.x },
+                if i & 2 == 0 { -half.y } else { half.y },
+                if i & 4 == 0 { -half.z } else { half.z },
+            );
+            // Depth of the corner is distance + corner·forward; it must cover both extents.
+            let along = corner.dot(forward);
+            distance = distance
+                .max(corner.dot(right).abs() / tan_x - along)
+                .max(corner.dot(up).abs() / tan_y - along);
         }
+        camera.distance = distance * 1.08;
+        camera
     }
 }
 
