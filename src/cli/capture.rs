@@ -3,11 +3,12 @@
 use super::{choose_clip, ModelArg};
 use crate::anim::Pose;
 use crate::gpu::{Context, ContextOptions};
-use crate::render::{animated_bounds, Camera, FrameView, Offscreen, SceneRenderer};
+use crate::render::{
+    animated_bounds, Camera, FrameView, Offscreen, PaletteRing, SceneRenderer, OFFSCREEN_FORMAT,
+};
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use clap::Args;
-use glam::Mat4;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -248,13 +249,12 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let view = FrameView {
         view_proj: camera.view_projection(aspect),
         light_direction: (camera.forward() + right * 0.4 - glam::Vec3::Y * 0.8).normalize(),
-        clear: args.background,
     };
 
-    let renderer = SceneRenderer::new(&ctx, &model)?;
-    let mut target = Offscreen::new(&ctx, &renderer, vk::Extent2D { width, height }, 2)?;
+    let renderer = SceneRenderer::new(&ctx, &model, OFFSCREEN_FORMAT)?;
+    let mut target = Offscreen::new(&ctx, vk::Extent2D { width, height }, 2)?;
+    let mut palettes = PaletteRing::new(&ctx, &renderer, target.in_flight())?;
     let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
-    let mut palette = vec![Mat4::IDENTITY; renderer.palette.len];
     let encoders = Encoders::new(&args.out, args.size);
     let progress = times.len() > 1 && std::io::stderr().is_terminal();
     let started = Instant::now();
@@ -270,8 +270,10 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
             break;
         }
         pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, t);
-        renderer.palette.fill(&pose, &mut palette);
-        target.draw(slot, &renderer, &palette, &view)?;
+        let set = palettes.update(slot, &renderer, &pose)?;
+        target.draw(slot, args.background, |cmd, extent| {
+            renderer.draw(cmd, extent, set, &view)
+        })?;
         if progress {
             eprint!("\rframe {}/{}", i + 1, times.len());
         }

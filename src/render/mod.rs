@@ -6,12 +6,14 @@
 
 mod camera;
 mod offscreen;
+mod palette;
 mod scene;
 mod skin_readback;
 
 pub use camera::{animated_bounds, Camera};
-pub use offscreen::{Frame, Offscreen};
-pub use scene::{FrameView, SceneRenderer, COLOR_FORMAT, DEPTH_FORMAT};
+pub use offscreen::{depth_to_attachment, Offscreen, OFFSCREEN_FORMAT};
+pub use palette::{PaletteLayout, PaletteRing};
+pub use scene::{begin_pass, end_pass, FrameView, SceneRenderer, DEPTH_FORMAT};
 pub use skin_readback::{Placement, SkinReadback};
 
 use crate::model::Model;

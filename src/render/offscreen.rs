@@ -1,21 +1,19 @@
-//! Headless rendering: colour and depth targets, a readback buffer and a palette buffer per
-//! frame in flight, so the CPU fills frame N+1's palette while the GPU still draws frame N.
+//! Headless rendering: a colour and depth target and a readback buffer per frame in flight, so
+//! one frame is drawn while the previous one is read back and encoded.
 
-use super::scene::{FrameView, SceneRenderer, COLOR_FORMAT, DEPTH_FORMAT};
-use crate::gpu::{transition, Buffer, Context, DescriptorPool, FrameCommands, GpuError, Image};
+use super::scene::{begin_pass, end_pass, DEPTH_FORMAT};
+use crate::gpu::{transition, Buffer, Context, FrameCommands, GpuError, Image};
 use ash::vk;
-use glam::Mat4;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
-/// One frame in flight's resources.
-pub struct Frame {
+/// The colour format offscreen frames are drawn and written in.
+pub const OFFSCREEN_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+
+struct Target {
     color: Image,
     depth: Image,
     readback: Buffer,
-    /// Written by the CPU for this frame only: the GPU may still read the other frame's copy.
-    palette: Buffer,
-    set: vk::DescriptorSet,
     /// True while a submitted frame's pixels have not been read back.
     pending: bool,
 }
@@ -23,26 +21,23 @@ pub struct Frame {
 pub struct Offscreen {
     ctx: Arc<Context>,
     pub extent: vk::Extent2D,
-    frames: Vec<Frame>,
+    targets: Vec<Target>,
     commands: FrameCommands,
-    _descriptors: DescriptorPool,
 }
 
 impl Offscreen {
     pub fn new(
         ctx: &Arc<Context>,
-        renderer: &SceneRenderer,
         extent: vk::Extent2D,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let descriptors = DescriptorPool::new(ctx, in_flight as u32, 1)?;
-        let mut frames = Vec::new();
+        let mut targets = Vec::new();
         for f in 0..in_flight {
             let color = Image::new_2d(
                 ctx,
                 &format!("frame {f} colour"),
                 extent,
-                COLOR_FORMAT,
+                OFFSCREEN_FORMAT,
                 vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
                 vk::ImageAspectFlags::COLOR,
             )?;
@@ -62,70 +57,56 @@ impl Offscreen {
                 vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?;
-            let palette_bytes = (renderer.palette.len.max(1) * std::mem::size_of::<Mat4>()) as u64;
-            let palette = Buffer::new(
-                ctx,
-                &format!("frame {f} joint palette"),
-                palette_bytes,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let set = descriptors.storage_set(renderer.pipeline.set_layout, &[&palette])?;
-            frames.push(Frame {
+            targets.push(Target {
                 color,
                 depth,
                 readback,
-                palette,
-                set,
                 pending: false,
             });
         }
         Ok(Self {
             ctx: ctx.clone(),
             extent,
-            frames,
+            targets,
             commands: FrameCommands::new(ctx, in_flight as u32)?,
-            _descriptors: descriptors,
         })
     }
 
     pub fn in_flight(&self) -> usize {
-        self.frames.len()
+        self.targets.len()
     }
 
     /// Waits for slot `f` and returns the RGBA8 (sRGB) pixels of the frame it last drew, if any.
+    /// Afterwards the slot, and whatever its frame read, is free for the next frame.
     pub fn take_pixels(&mut self, f: usize) -> Result<Option<Vec<u8>>, GpuError> {
         self.commands.wait(f)?;
-        let frame = &mut self.frames[f];
-        if !frame.pending {
+        let target = &mut self.targets[f];
+        if !target.pending {
             return Ok(None);
         }
-        frame.pending = false;
+        target.pending = false;
         let len = self.extent.width as usize * self.extent.height as usize * 4;
-        Ok(Some(frame.readback.read::<u8>(len)?))
+        Ok(Some(target.readback.read::<u8>(len)?))
     }
 
-    /// Draws into slot `f` (whose pixels must have been taken) with `palette` and submits.
+    /// Draws a frame into slot `f` (whose pixels must have been taken): clears to `clear`,
+    /// lets `draw` record its draws inside the pass, then copies the image for readback.
     pub fn draw(
         &mut self,
         f: usize,
-        renderer: &SceneRenderer,
-        palette: &[Mat4],
-        view: &FrameView,
+        clear: [f32; 4],
+        draw: impl FnOnce(vk::CommandBuffer, vk::Extent2D),
     ) -> Result<(), GpuError> {
-        debug_assert!(!self.frames[f].pending);
+        debug_assert!(!self.targets[f].pending);
         self.commands.wait(f)?;
-        let frame = &mut self.frames[f];
-        frame.palette.write(palette)?;
+        let target = &mut self.targets[f];
         let cmd = self.commands.begin(f)?;
         let device = &self.ctx.device;
         let color_aspect = vk::ImageAspectFlags::COLOR;
-        let depth_aspect = vk::ImageAspectFlags::DEPTH;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
-        let depth_stages = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
         let to_attachments = [
             transition(
-                frame.color.raw,
+                target.color.raw,
                 color_aspect,
                 (L::UNDEFINED, S::COPY, A::TRANSFER_READ),
                 (
@@ -134,20 +115,7 @@ impl Offscreen {
                     A::COLOR_ATTACHMENT_WRITE,
                 ),
             ),
-            transition(
-                frame.depth.raw,
-                depth_aspect,
-                (
-                    L::UNDEFINED,
-                    depth_stages,
-                    A::DEPTH_STENCIL_ATTACHMENT_WRITE,
-                ),
-                (
-                    L::DEPTH_ATTACHMENT_OPTIMAL,
-                    depth_stages,
-                    A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ,
-                ),
-            ),
+            depth_to_attachment(target.depth.raw),
         ];
         unsafe {
             device.cmd_pipeline_barrier2(
@@ -155,9 +123,18 @@ impl Offscreen {
                 &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
             )
         };
-        renderer.record(cmd, &frame.color, &frame.depth, frame.set, view);
+        begin_pass(
+            &self.ctx,
+            cmd,
+            target.color.view,
+            target.depth.view,
+            self.extent,
+            clear,
+        );
+        draw(cmd, self.extent);
+        end_pass(&self.ctx, cmd);
         let to_copy = [transition(
-            frame.color.raw,
+            target.color.raw,
             color_aspect,
             (
                 L::COLOR_ATTACHMENT_OPTIMAL,
@@ -189,9 +166,9 @@ impl Offscreen {
             );
             device.cmd_copy_image_to_buffer(
                 cmd,
-                frame.color.raw,
+                target.color.raw,
                 L::TRANSFER_SRC_OPTIMAL,
-                frame.readback.raw,
+                target.readback.raw,
                 &region,
             );
             device.cmd_pipeline_barrier2(
@@ -200,7 +177,23 @@ impl Offscreen {
             );
         }
         self.commands.submit(f)?;
-        frame.pending = true;
+        target.pending = true;
         Ok(())
     }
+}
+
+/// The depth image's transition into a cleared attachment (its old contents are not kept).
+pub fn depth_to_attachment(image: vk::Image) -> vk::ImageMemoryBarrier2<'static> {
+    use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
+    let stages = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
+    transition(
+        image,
+        vk::ImageAspectFlags::DEPTH,
+        (L::UNDEFINED, stages, A::DEPTH_STENCIL_ATTACHMENT_WRITE),
+        (
+            L::DEPTH_ATTACHMENT_OPTIMAL,
+            stages,
+            A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ,
+        ),
+    )
 }

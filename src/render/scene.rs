@@ -1,9 +1,9 @@
 //! The skinned mesh pass: a model's primitives uploaded once, one palette slice per skin and per
 //! rigid node, and the commands that draw them into a colour and depth target.
 
-use crate::anim::Pose;
+use super::palette::PaletteLayout;
 use crate::gpu::{
-    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image, VertexAttribute,
+    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
 };
 use crate::model::{Model, Topology};
 use ash::vk;
@@ -32,7 +32,6 @@ struct MeshPush {
     palette_base: u32,
 }
 
-pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 struct PrimitiveBuffers {
@@ -47,63 +46,12 @@ struct Draw {
     base_color: Vec4,
 }
 
-/// Where each skin's and each rigid node's matrices sit in the frame's palette.
-pub struct PaletteLayout {
-    skin_base: Vec<u32>,
-    /// (node, entry) for mesh nodes drawn without a skin.
-    rigid: Vec<(usize, u32)>,
-    pub len: usize,
-}
-
-impl PaletteLayout {
-    fn new(model: &Model, drawn: &[bool]) -> Self {
-        let mut len = 0u32;
-        let skin_base = model
-            .skins
-            .iter()
-            .map(|s| {
-                let base = len;
-                len += s.joints.len() as u32;
-                base
-            })
-            .collect();
-        let rigid = model
-            .nodes
-            .iter()
-            .enumerate()
-            .filter(|(i, n)| drawn[*i] && n.mesh.is_some() && n.skin.is_none())
-            .map(|(i, _)| {
-                len += 1;
-                (i, len - 1)
-            })
-            .collect();
-        Self {
-            skin_base,
-            rigid,
-            len: len as usize,
-        }
-    }
-
-    /// Fills `out` (`len` entries) from an evaluated pose.
-    pub fn fill(&self, pose: &Pose, out: &mut [Mat4]) {
-        for (skin, &base) in self.skin_base.iter().enumerate() {
-            let p = pose.palette(skin);
-            out[base as usize..base as usize + p.len()].copy_from_slice(p);
-        }
-        for &(node, entry) in &self.rigid {
-            out[entry as usize] = Mat4::from(pose.worlds()[node]);
-        }
-    }
-}
-
-/// What a frame is seen with: camera, light and background.
+/// What a model is seen with: camera (with the model's placement folded in) and light.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameView {
     pub view_proj: Mat4,
     /// The direction the light travels, world space.
     pub light_direction: Vec3,
-    /// Linear RGBA.
-    pub clear: [f32; 4],
 }
 
 pub struct SceneRenderer {
@@ -115,7 +63,11 @@ pub struct SceneRenderer {
 }
 
 impl SceneRenderer {
-    pub fn new(ctx: &Arc<Context>, model: &Model) -> Result<Self, GpuError> {
+    pub fn new(
+        ctx: &Arc<Context>,
+        model: &Model,
+        color_format: vk::Format,
+    ) -> Result<Self, GpuError> {
         let f = |location, format, offset| VertexAttribute {
             location,
             format,
@@ -139,7 +91,7 @@ impl SceneRenderer {
                 attributes: &attributes,
                 storage_buffers: 1,
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
-                color_format: COLOR_FORMAT,
+                color_format,
                 depth_format: DEPTH_FORMAT,
             },
         )?;
@@ -223,46 +175,17 @@ impl SceneRenderer {
         })
     }
 
-    /// Records the pass into `cmd`: clears `color` and `depth` (already in attachment layouts),
-    /// draws every primitive with `palette_set` bound, leaves the images in attachment layouts.
-    pub fn record(
+    /// Records this model's draws into a pass begun with [`begin_pass`], with `palette_set`
+    /// bound and `view` for camera and light.
+    pub fn draw(
         &self,
         cmd: vk::CommandBuffer,
-        color: &Image,
-        depth: &Image,
+        extent: vk::Extent2D,
         palette_set: vk::DescriptorSet,
         view: &FrameView,
     ) {
         let device = &self.ctx.device;
-        let extent = color.extent;
-        let color_attachment = [vk::RenderingAttachmentInfo::default()
-            .image_view(color.view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue {
-                    float32: view.clear,
-                },
-            })];
-        let depth_attachment = vk::RenderingAttachmentInfo::default()
-            .image_view(depth.view)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: 1.0,
-                    stencil: 0,
-                },
-            });
-        let rendering = vk::RenderingInfo::default()
-            .render_area(extent.into())
-            .layer_count(1)
-            .color_attachments(&color_attachment)
-            .depth_attachment(&depth_attachment);
         unsafe {
-            device.cmd_begin_rendering(cmd, &rendering);
             device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
             let viewport = vk::Viewport {
                 x: 0.0,
@@ -301,7 +224,47 @@ impl SceneRenderer {
                 device.cmd_bind_index_buffer(cmd, prim.indices.raw, 0, vk::IndexType::UINT32);
                 device.cmd_draw_indexed(cmd, prim.index_count, 1, 0, 0, 0);
             }
-            device.cmd_end_rendering(cmd);
         }
     }
+}
+
+/// Begins dynamic rendering into `color` and `depth` (already in attachment layouts), cleared
+/// to `clear` and far depth.
+pub fn begin_pass(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    color: vk::ImageView,
+    depth: vk::ImageView,
+    extent: vk::Extent2D,
+    clear: [f32; 4],
+) {
+    let color_attachment = [vk::RenderingAttachmentInfo::default()
+        .image_view(color)
+        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(vk::ClearValue {
+            color: vk::ClearColorValue { float32: clear },
+        })];
+    let depth_attachment = vk::RenderingAttachmentInfo::default()
+        .image_view(depth)
+        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::DONT_CARE)
+        .clear_value(vk::ClearValue {
+            depth_stencil: vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
+        });
+    let rendering = vk::RenderingInfo::default()
+        .render_area(extent.into())
+        .layer_count(1)
+        .color_attachments(&color_attachment)
+        .depth_attachment(&depth_attachment);
+    unsafe { ctx.device.cmd_begin_rendering(cmd, &rendering) };
+}
+
+pub fn end_pass(ctx: &Context, cmd: vk::CommandBuffer) {
+    unsafe { ctx.device.cmd_end_rendering(cmd) };
 }
