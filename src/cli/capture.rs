@@ -62,7 +62,7 @@ pub struct CaptureArgs {
     device: Option<usize>,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(super) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("'{s}' is not WIDTHxHEIGHT, e.g. 1280x720 (1 to 16384 each)");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u32 = w.parse().map_err(|_| bad())?;
@@ -74,7 +74,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 /// `#RRGGBB` in sRGB, as a linear clear colour.
-fn parse_color(s: &str) -> Result<[f32; 4], String> {
+pub(super) fn parse_color(s: &str) -> Result<[f32; 4], String> {
     let hex = s.strip_prefix('#').unwrap_or(s);
     let bad = || format!("'{s}' is not a colour like #303038");
     if hex.len() != 6 {
@@ -103,9 +103,16 @@ fn prepare_folder(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes one frame whole or not at all: a hidden temporary file, renamed into place.
-fn write_png(dir: &Path, index: usize, (width, height): (u32, u32), rgba: &[u8]) -> Result<()> {
-    let name = format!("frame_{index:04}.png");
+/// Writes an RGBA8 sRGB image to `path` whole or not at all: a hidden temporary file beside
+/// it, renamed into place.
+pub(super) fn write_png(path: &Path, (width, height): (u32, u32), rgba: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map_or_else(|| "image.png".into(), |n| n.to_string_lossy().into_owned());
     let temporary = dir.join(format!(".{name}.tmp"));
     let result = (|| -> Result<()> {
         let file = std::io::BufWriter::new(std::fs::File::create(&temporary)?);
@@ -116,13 +123,13 @@ fn write_png(dir: &Path, index: usize, (width, height): (u32, u32), rgba: &[u8])
         let mut writer = encoder.write_header()?;
         writer.write_image_data(rgba)?;
         writer.finish()?;
-        std::fs::rename(&temporary, dir.join(&name))?;
+        std::fs::rename(&temporary, path)?;
         Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&temporary);
     }
-    result.with_context(|| format!("{}: writing {name}", dir.display()))
+    result.with_context(|| format!("{}: cannot write the image", path.display()))
 }
 
 /// PNG encoding on worker threads, so rendering never waits for compression.
@@ -148,7 +155,9 @@ impl Encoders {
                 std::thread::spawn(move || loop {
                     let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
                     let Ok((index, rgba)) = job else { break };
-                    if let Err(e) = write_png(&dir, index, size, &rgba) {
+                    if let Err(e) =
+                        write_png(&dir.join(format!("frame_{index:04}.png")), size, &rgba)
+                    {
                         error
                             .lock()
                             .unwrap_or_else(|p| p.into_inner())
@@ -287,17 +296,15 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if progress {
         eprint!("\r\x1b[K");
     }
+    // Teardown is validated too: check once everything but the context is gone.
+    drop((palettes, target, renderer));
     ctx.check_validation()?;
     let seconds = started.elapsed().as_secs_f64();
     println!(
         "{} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
         times.len(),
         times.len() as f64 / seconds.max(1e-9),
-        args.out
-            .join("frame_0000.png")
-            .parent()
-            .unwrap_or(&args.out)
-            .display()
+        args.out.display()
     );
     Ok(())
 }

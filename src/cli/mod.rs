@@ -4,6 +4,7 @@
 mod capture;
 mod inspect;
 mod pose;
+mod view;
 
 pub use pose::{cpu_pose, gpu_pose, MeshPose, NodePose, PoseReport};
 
@@ -35,6 +36,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Print the pose (node world matrices and skinned positions) at one clip time
     Pose(pose::PoseArgs),
+    /// Open a window on one or more animated models (the bundled Fox without MODEL)
+    View(view::ViewArgs),
     /// Render frames of the animation headlessly to PNG files (the bundled Fox without MODEL)
     Capture(capture::CaptureArgs),
     /// List the Vulkan devices and which one marrow would use
@@ -120,6 +123,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Inspect(args) => inspect::run(&args),
         Command::Pose(args) => pose::run(&args),
         Command::Capture(args) => capture::run(&args),
+        Command::View(args) => view::run(args),
         Command::Devices => devices(),
     };
     match result {

@@ -164,6 +164,7 @@ pub fn gpu_pose(
     let report = report(model, clip, time, |prim, placement| {
         readback.positions(prim, placement)
     })?;
+    drop(readback);
     ctx.check_validation()?;
     Ok(report)
 }

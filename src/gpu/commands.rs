@@ -88,14 +88,44 @@ impl FrameCommands {
 
     /// Ends frame `i`'s recording and submits it, signalling its fence when done.
     pub fn submit(&self, i: usize) -> Result<(), GpuError> {
+        self.submit_waiting(i, &[], &[])
+    }
+
+    /// Like [`FrameCommands::submit`], waiting for `waits` (each before colour output) and
+    /// signalling `signals` when done.
+    pub fn submit_waiting(
+        &self,
+        i: usize,
+        waits: &[vk::Semaphore],
+        signals: &[vk::Semaphore],
+    ) -> Result<(), GpuError> {
         let device = &self.ctx.device;
         let cmd = self.buffers[i];
+        let waits: Vec<vk::SemaphoreSubmitInfo> = waits
+            .iter()
+            .map(|&s| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(s)
+                    .stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
+            })
+            .collect();
+        let signals: Vec<vk::SemaphoreSubmitInfo> = signals
+            .iter()
+            .map(|&s| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(s)
+                    .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            })
+            .collect();
         unsafe {
             device
                 .end_command_buffer(cmd)
                 .check("ending a command buffer")?;
             let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-            let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
+            let submit = [vk::SubmitInfo2::default()
+                .command_buffer_infos(&cmds)
+                .wait_semaphore_infos(&waits)
+                .signal_semaphore_infos(&signals)];
             device
                 .queue_submit2(self.ctx.queue, &submit, self.fences[i])
                 .check("submitting a frame")

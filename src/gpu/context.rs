@@ -110,13 +110,17 @@ fn load_entry() -> Result<ash::Entry, GpuError> {
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))
 }
 
-fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance, GpuError> {
+fn create_instance(
+    entry: &ash::Entry,
+    validation: bool,
+    window_extensions: &[*const std::ffi::c_char],
+) -> Result<ash::Instance, GpuError> {
     let app = vk::ApplicationInfo::default()
         .application_name(c"marrow")
         .engine_name(c"marrow")
         .api_version(vk::API_VERSION_1_3);
     let mut layers = Vec::new();
-    let mut extensions = Vec::new();
+    let mut extensions = window_extensions.to_vec();
     if validation {
         let available = unsafe { entry.enumerate_instance_layer_properties() }
             .check("listing instance layers")?;
@@ -148,7 +152,7 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance
 /// Every physical device, in the loader's order, with why any cannot be used.
 pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
     let entry = load_entry()?;
-    let instance = create_instance(&entry, false)?;
+    let instance = create_instance(&entry, false, &[])?;
     let devices =
         unsafe { instance.enumerate_physical_devices() }.check("listing physical devices");
     let infos = devices.map(|d| {
@@ -191,16 +195,18 @@ pub struct Context {
     pub limits: vk::PhysicalDeviceLimits,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// The window surface, for contexts made with [`Context::with_window`].
+    pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
     validation_errors: Arc<AtomicUsize>,
 }
 
 impl Context {
     pub fn new(options: &ContextOptions) -> Result<Arc<Self>, GpuError> {
         let entry = load_entry()?;
-        let instance = create_instance(&entry, options.validation)?;
+        let instance = create_instance(&entry, options.validation, &[])?;
         // From here on, a failure must not leak the instance; `entry` keeps the loader
         // library loaded until the instance is gone.
-        match Self::with_instance(entry.clone(), instance.clone(), options) {
+        match Self::with_instance(entry.clone(), instance.clone(), None, options) {
             Ok(ctx) => Ok(Arc::new(ctx)),
             Err(e) => {
                 unsafe { instance.destroy_instance(None) };
@@ -209,9 +215,49 @@ impl Context {
         }
     }
 
+    /// A context that presents to `window`: its surface is created first, and only devices
+    /// that can present to it are chosen.
+    pub fn with_window(
+        options: &ContextOptions,
+        display: raw_window_handle::RawDisplayHandle,
+        window: raw_window_handle::RawWindowHandle,
+    ) -> Result<Arc<Self>, GpuError> {
+        let entry = load_entry()?;
+        let extensions = ash_window::enumerate_required_extensions(display)
+            .check("finding the window system's Vulkan extensions")?;
+        let instance = create_instance(&entry, options.validation, extensions)?;
+        let loader = ash::khr::surface::Instance::new(&entry, &instance);
+        let surface =
+            unsafe { ash_window::create_surface(&entry, &instance, display, window, None) }
+                .check("creating the window surface");
+        let surface = match surface {
+            Ok(s) => s,
+            Err(e) => {
+                unsafe { instance.destroy_instance(None) };
+                return Err(e);
+            }
+        };
+        match Self::with_instance(
+            entry.clone(),
+            instance.clone(),
+            Some((loader.clone(), surface)),
+            options,
+        ) {
+            Ok(ctx) => Ok(Arc::new(ctx)),
+            Err(e) => {
+                unsafe {
+                    loader.destroy_surface(surface, None);
+                    instance.destroy_instance(None);
+                }
+                Err(e)
+            }
+        }
+    }
+
     fn with_instance(
         entry: ash::Entry,
         instance: ash::Instance,
+        surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
         options: &ContextOptions,
     ) -> Result<Self, GpuError> {
         let validation_errors = Arc::new(AtomicUsize::new(0));
@@ -244,11 +290,26 @@ impl Context {
         let chosen = (|| {
             let physical = unsafe { instance.enumerate_physical_devices() }
                 .check("listing physical devices")?;
-            let infos: Vec<DeviceInfo> = physical
+            let mut infos: Vec<DeviceInfo> = physical
                 .iter()
                 .enumerate()
                 .map(|(i, &p)| describe(&instance, i, p))
                 .collect();
+            if let Some((loader, surface)) = &surface {
+                for info in infos.iter_mut().filter(|i| i.unsuitable.is_none()) {
+                    let presents = unsafe {
+                        loader.get_physical_device_surface_support(
+                            physical[info.index],
+                            info.queue_family,
+                            *surface,
+                        )
+                    };
+                    if presents != Ok(true) {
+                        info.unsuitable =
+                            Some("its graphics queue cannot present to the window".into());
+                    }
+                }
+            }
             let info = match options.device {
                 Some(index) => {
                     let info = infos.get(index).ok_or(GpuError::NoSuchDevice {
@@ -287,9 +348,13 @@ impl Context {
         let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
             .synchronization2(true);
-        let device_info = vk::DeviceCreateInfo::default()
+        let device_extensions = [ash::khr::swapchain::NAME.as_ptr()];
+        let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
             .push_next(&mut features13);
+        if surface.is_some() {
+            device_info = device_info.enabled_extension_names(&device_extensions);
+        }
         let device = match unsafe { instance.create_device(physical, &device_info, None) }
             .check("creating the logical device")
         {
@@ -331,6 +396,7 @@ impl Context {
             limits,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             debug,
+            surface,
             validation_errors,
         })
     }
@@ -361,6 +427,9 @@ impl Drop for Context {
             let _ = self.device.device_wait_idle();
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
+            if let Some((loader, surface)) = self.surface.take() {
+                loader.destroy_surface(surface, None);
+            }
             if let Some((loader, messenger)) = self.debug.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);
             }

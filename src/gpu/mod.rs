@@ -12,6 +12,7 @@ mod context;
 mod image;
 mod memory;
 mod pipeline;
+mod swapchain;
 
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{ComputePipeline, DescriptorPool};
@@ -19,6 +20,7 @@ pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
 pub use image::{transition, Image};
 pub use memory::Buffer;
 pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
+pub use swapchain::{Acquired, PresentMode, Swapchain};
 
 use ash::vk;
 
@@ -53,7 +55,7 @@ pub enum GpuError {
 }
 
 /// Attaches what was being done to a raw Vulkan result.
-pub(crate) trait Check<T> {
+pub trait Check<T> {
     fn check(self, what: impl Into<String>) -> Result<T, GpuError>;
 }
 

@@ -1,0 +1,768 @@
+//! `marrow view`: a native window (winit) showing one or more animated models side by side,
+//! with an orbit camera and playback keys.
+
+use super::capture::{parse_color, parse_size, write_png};
+use super::{choose_clip, DEFAULT_MODEL, DEFAULT_MODEL_NAME};
+use crate::anim::{LoopMode, Playback, Pose};
+use crate::gpu::{
+    transition, Acquired, Check, Context, ContextOptions, FrameCommands, Image, PresentMode,
+    Swapchain,
+};
+use crate::model::Model;
+use crate::render::{
+    animated_bounds, begin_pass, depth_to_attachment, end_pass, Camera, FrameView, Offscreen,
+    PaletteRing, SceneRenderer, DEPTH_FORMAT, OFFSCREEN_FORMAT,
+};
+use anyhow::{anyhow, Result};
+use ash::vk;
+use clap::Args;
+use glam::{Mat4, Vec2, Vec3};
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{Key, ModifiersState, NamedKey};
+use winit::window::{Window, WindowId};
+
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// glTF 2.0 models, shown side by side; without any, the bundled Fox.glb
+    #[arg(value_name = "MODEL")]
+    models: Vec<PathBuf>,
+    /// Clip name or index to start with, in every model that has it
+    #[arg(long, value_name = "NAME|INDEX")]
+    clip: Option<String>,
+    /// Clip time to start at, in seconds
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    time: f32,
+    /// Start paused
+    #[arg(long)]
+    paused: bool,
+    /// Window size
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Presentation: fifo waits for vertical blank (default); mailbox and immediate do not
+    #[arg(long, value_enum, default_value_t = PresentMode::Fifo)]
+    present_mode: PresentMode,
+    /// Background colour, #RRGGBB (sRGB)
+    #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
+    background: [f32; 4],
+    /// Close after this many frames (for scripts and tests)
+    #[arg(long, value_name = "N")]
+    exit_after_frames: Option<u64>,
+    /// Write the last frame's view to this PNG when the window closes
+    #[arg(long, value_name = "PATH")]
+    screenshot_at_exit: Option<PathBuf>,
+    /// Vulkan device (an index from 'marrow devices')
+    #[arg(long, value_name = "INDEX")]
+    device: Option<usize>,
+}
+
+/// One model on screen: its GPU data, pose, clock and place in the row.
+struct Instance {
+    model: Model,
+    renderer: SceneRenderer,
+    palettes: PaletteRing,
+    pose: Pose,
+    clip: Option<usize>,
+    clock: Playback,
+    offset: Vec3,
+    /// Bounds over the whole clip, in the model's own space.
+    bounds: (Vec3, Vec3),
+}
+
+impl Instance {
+    fn clip_name(&self) -> String {
+        match self.clip {
+            Some(c) => self.model.clips[c]
+                .name()
+                .map_or(format!("clip {c}"), str::to_string),
+            None => "rest pose".into(),
+        }
+    }
+
+    fn set_clip(&mut self, clip: Option<usize>) {
+        self.clip = clip;
+        let mode = self.clock.mode;
+        let speed = self.clock.speed;
+        self.clock = Playback::new(clip.map_or(0.0, |c| self.model.clips[c].duration()), mode);
+        self.clock.speed = speed;
+        self.bounds = animated_bounds(&self.model, clip, 32);
+    }
+}
+
+/// The GPU side of the window: swapchain, depth buffer, frames in flight.
+struct Screen {
+    ctx: Arc<Context>,
+    swapchain: Option<Swapchain>,
+    depth: Option<Image>,
+    commands: FrameCommands,
+    acquired: Vec<vk::Semaphore>,
+    frame: usize,
+    mode: PresentMode,
+    color_format: vk::Format,
+}
+
+const IN_FLIGHT: usize = 2;
+
+impl Screen {
+    fn new(ctx: &Arc<Context>, window: &Window, mode: PresentMode) -> Result<Self> {
+        let mut screen = Self {
+            ctx: ctx.clone(),
+            swapchain: None,
+            depth: None,
+            commands: FrameCommands::new(ctx, IN_FLIGHT as u32)?,
+            acquired: Vec::new(),
+            frame: 0,
+            mode,
+            color_format: vk::Format::B8G8R8A8_SRGB,
+        };
+        for _ in 0..IN_FLIGHT {
+            let s = unsafe {
+                ctx.device
+                    .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
+            }
+            .check("creating a semaphore")?;
+            screen.acquired.push(s);
+        }
+        screen.recreate(window)?;
+        if let Some(s) = &screen.swapchain {
+            screen.color_format = s.format;
+        }
+        Ok(screen)
+    }
+
+    /// (Re)creates the swapchain for the window's size; none while minimised.
+    fn recreate(&mut self, window: &Window) -> Result<()> {
+        let size = window.inner_size();
+        let extent = vk::Extent2D {
+            width: size.width,
+            height: size.height,
+        };
+        // The depth buffer and the old swapchain's images may still be in use by the GPU.
+        unsafe { self.ctx.device.device_wait_idle() }
+            .check("waiting before recreating the swapchain")?;
+        self.depth = None;
+        self.swapchain = Swapchain::new(&self.ctx, extent, self.mode, self.swapchain.take())?;
+        if let Some(s) = &self.swapchain {
+            self.depth = Some(Image::new_2d(
+                &self.ctx,
+                "window depth",
+                s.extent,
+                DEPTH_FORMAT,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                vk::ImageAspectFlags::DEPTH,
+            )?);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Screen {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.ctx.device.device_wait_idle();
+            for &s in &self.acquired {
+                self.ctx.device.destroy_semaphore(s, None);
+            }
+        }
+    }
+}
+
+#[derive(Default)]
+struct Pointer {
+    position: Vec2,
+    orbiting: bool,
+    panning: bool,
+    modifiers: ModifiersState,
+}
+
+struct Viewer {
+    args: ViewArgsCopy,
+    window: Arc<Window>,
+    // Field order is drop order: GPU objects before the context they belong to.
+    instances: Vec<Instance>,
+    screen: Screen,
+    ctx: Arc<Context>,
+    camera: Camera,
+    home: Camera,
+    playing: bool,
+    pointer: Pointer,
+    last: Instant,
+    frames: u64,
+    fps: f32,
+    title_at: Instant,
+    screenshots: u32,
+    /// The window was destroyed from outside: stop as if it had been closed.
+    window_gone: bool,
+}
+
+/// The parts of the arguments the running viewer needs.
+struct ViewArgsCopy {
+    background: [f32; 4],
+    exit_after_frames: Option<u64>,
+}
+
+fn load_models(args: &ViewArgs) -> Vec<Model> {
+    if args.models.is_empty() {
+        return crate::import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)
+            .into_iter()
+            .collect();
+    }
+    args.models
+        .iter()
+        .filter_map(|p| match crate::import::load(p) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                eprintln!("marrow: {e}");
+                None
+            }
+        })
+        .collect()
+}
+
+impl Viewer {
+    fn new(args: &ViewArgs, window: Arc<Window>, models: Vec<Model>) -> Result<Self> {
+        let display = window
+            .display_handle()
+            .map_err(|e| anyhow!("the window has no display handle: {e}"))?
+            .as_raw();
+        let handle = window
+            .window_handle()
+            .map_err(|e| anyhow!("the window has no handle: {e}"))?
+            .as_raw();
+        let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
+        let screen = Screen::new(&ctx, &window, args.present_mode)?;
+        let mut viewer = Self {
+            args: ViewArgsCopy {
+                background: args.background,
+                exit_after_frames: args.exit_after_frames,
+            },
+            window,
+            instances: Vec::new(),
+            screen,
+            ctx,
+            camera: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
+            home: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
+            playing: !args.paused,
+            pointer: Pointer::default(),
+            last: Instant::now(),
+            frames: 0,
+            fps: 0.0,
+            title_at: Instant::now(),
+            screenshots: 0,
+            window_gone: false,
+        };
+        for model in models {
+            if let Err(e) = viewer.add(model, args.clip.as_deref(), args.time) {
+                eprintln!("marrow: {e}");
+            }
+        }
+        if viewer.instances.is_empty() {
+            return Err(anyhow!("no model could be shown"));
+        }
+        viewer.frame_all();
+        viewer.home = viewer.camera;
+        Ok(viewer)
+    }
+
+    fn add(&mut self, model: Model, clip: Option<&str>, time: f32) -> Result<()> {
+        let chosen = match clip {
+            Some(_) => choose_clip(&model, clip).or_else(|_| choose_clip(&model, None))?,
+            None => choose_clip(&model, None)?,
+        };
+        let renderer = SceneRenderer::new(&self.ctx, &model, self.screen.color_format)?;
+        let palettes = PaletteRing::new(&self.ctx, &renderer, IN_FLIGHT)?;
+        let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+        let bounds = animated_bounds(&model, chosen, 32);
+        let mut clock = Playback::new(
+            chosen.map_or(0.0, |c| model.clips[c].duration()),
+            LoopMode::Loop,
+        );
+        clock.seek(time);
+        // Models stand in a row along +x with a gap of a tenth of the larger width.
+        let offset = match self.instances.last() {
+            None => Vec3::ZERO,
+            Some(prev) => {
+                let gap = 0.1
+                    * (prev.bounds.1 - prev.bounds.0)
+                        .max_element()
+                        .max((bounds.1 - bounds.0).max_element());
+                Vec3::new(prev.offset.x + prev.bounds.1.x + gap - bounds.0.x, 0.0, 0.0)
+            }
+        };
+        self.instances.push(Instance {
+            model,
+            renderer,
+            palettes,
+            pose,
+            clip: chosen,
+            clock,
+            offset,
+            bounds,
+        });
+        Ok(())
+    }
+
+    fn aspect(&self) -> f32 {
+        let size = self.window.inner_size();
+        size.width.max(1) as f32 / size.height.max(1) as f32
+    }
+
+    /// Frames every model from the current angles.
+    fn frame_all(&mut self) {
+        let lo = self
+            .instances
+            .iter()
+            .map(|i| i.bounds.0 + i.offset)
+            .fold(Vec3::splat(f32::MAX), Vec3::min);
+        let hi = self
+            .instances
+            .iter()
+            .map(|i| i.bounds.1 + i.offset)
+            .fold(Vec3::splat(f32::MIN), Vec3::max);
+        self.camera = Camera::framing(lo, hi, self.aspect(), self.camera.yaw, self.camera.pitch);
+    }
+
+    fn views(&self, aspect: f32) -> Vec<FrameView> {
+        let view_proj = self.camera.view_projection(aspect);
+        let right = self.camera.forward().cross(Vec3::Y).normalize_or(Vec3::X);
+        let light = (self.camera.forward() + right * 0.4 - Vec3::Y * 0.8).normalize();
+        self.instances
+            .iter()
+            .map(|i| FrameView {
+                view_proj: view_proj * Mat4::from_translation(i.offset),
+                light_direction: light,
+            })
+            .collect()
+    }
+
+    fn advance(&mut self) {
+        let now = Instant::now();
+        let dt = (now - self.last).as_secs_f32().min(0.25);
+        self.last = now;
+        self.fps = if self.fps == 0.0 {
+            1.0 / dt.max(1e-4)
+        } else {
+            self.fps * 0.9 + 0.1 / dt.max(1e-4)
+        };
+        for i in &mut self.instances {
+            if self.playing {
+                i.clock.advance(dt);
+            }
+            i.pose.evaluate(
+                &i.model.skeleton,
+                &i.model.skins,
+                &i.model.clips,
+                i.clip,
+                i.clock.clip_time(),
+            );
+        }
+    }
+
+    /// Draws and presents one frame; minimised windows draw nothing.
+    fn draw(&mut self) -> Result<()> {
+        self.advance();
+        if self.screen.swapchain.is_none() {
+            self.screen.recreate(&self.window)?;
+            if self.screen.swapchain.is_none() {
+                return Ok(());
+            }
+        }
+        let f = self.screen.frame % IN_FLIGHT;
+        self.screen.commands.wait(f)?;
+        let swapchain = self.screen.swapchain.as_ref().expect("checked above");
+        let (index, suboptimal) = match swapchain.acquire(self.screen.acquired[f])? {
+            Acquired::Image { index, suboptimal } => (index, suboptimal),
+            Acquired::OutOfDate => return self.screen.recreate(&self.window),
+            Acquired::SurfaceLost => {
+                self.window_gone = true;
+                return Ok(());
+            }
+        };
+        let extent = swapchain.extent;
+        let image = swapchain.images[index as usize];
+        let image_view = swapchain.views[index as usize];
+        let finished = swapchain.render_finished[index as usize];
+        let depth = self.screen.depth.as_ref().expect("made with the swapchain");
+        let views = self.views(extent.width as f32 / extent.height as f32);
+        let mut sets = Vec::with_capacity(self.instances.len());
+        for i in &mut self.instances {
+            sets.push(i.palettes.update(f, &i.renderer, &i.pose)?);
+        }
+        let cmd = self.screen.commands.begin(f)?;
+        use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
+        let to_attachments = [
+            transition(
+                image,
+                vk::ImageAspectFlags::COLOR,
+                (L::UNDEFINED, S::COLOR_ATTACHMENT_OUTPUT, A::NONE),
+                (
+                    L::COLOR_ATTACHMENT_OPTIMAL,
+                    S::COLOR_ATTACHMENT_OUTPUT,
+                    A::COLOR_ATTACHMENT_WRITE,
+                ),
+            ),
+            depth_to_attachment(depth.raw),
+        ];
+        let device = &self.ctx.device;
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
+            )
+        };
+        begin_pass(
+            &self.ctx,
+            cmd,
+            image_view,
+            depth.view,
+            extent,
+            self.args.background,
+        );
+        for ((i, set), view) in self.instances.iter().zip(&sets).zip(&views) {
+            i.renderer.draw(cmd, extent, *set, view);
+        }
+        end_pass(&self.ctx, cmd);
+        let to_present = [transition(
+            image,
+            vk::ImageAspectFlags::COLOR,
+            (
+                L::COLOR_ATTACHMENT_OPTIMAL,
+                S::COLOR_ATTACHMENT_OUTPUT,
+                A::COLOR_ATTACHMENT_WRITE,
+            ),
+            (L::PRESENT_SRC_KHR, S::NONE, A::NONE),
+        )];
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_present),
+            )
+        };
+        self.screen
+            .commands
+            .submit_waiting(f, &[self.screen.acquired[f]], &[finished])?;
+        let stale = swapchain.present(index)?;
+        self.screen.frame += 1;
+        self.frames += 1;
+        if stale || suboptimal {
+            self.screen.recreate(&self.window)?;
+        }
+        if self.title_at.elapsed().as_secs_f32() > 0.5 {
+            self.title_at = Instant::now();
+            self.window.set_title(&self.title());
+        }
+        Ok(())
+    }
+
+    fn title(&self) -> String {
+        let first = &self.instances[0];
+        let mode = match first.clock.mode {
+            LoopMode::Loop => "loop",
+            LoopMode::Once => "once",
+            LoopMode::PingPong => "ping-pong",
+        };
+        let names: Vec<&str> = self
+            .instances
+            .iter()
+            .map(|i| i.model.name.as_str())
+            .collect();
+        format!(
+            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{} — {:.0} fps",
+            names.join(", "),
+            first.clip_name(),
+            first.clock.clip_time(),
+            first.clock.duration(),
+            first.clock.speed,
+            mode,
+            if self.playing { "" } else { " (paused)" },
+            self.fps
+        )
+    }
+
+    /// Renders the current view offscreen at the window's size and writes it to `path`.
+    fn screenshot(&mut self, path: &std::path::Path) -> Result<()> {
+        let size = self.window.inner_size();
+        let extent = vk::Extent2D {
+            width: size.width.max(1),
+            height: size.height.max(1),
+        };
+        // The window's renderers target the swapchain format; screenshots need their own.
+        let renderers: Vec<SceneRenderer> = self
+            .instances
+            .iter()
+            .map(|i| SceneRenderer::new(&self.ctx, &i.model, OFFSCREEN_FORMAT))
+            .collect::<Result<_, _>>()?;
+        let mut rings: Vec<PaletteRing> = renderers
+            .iter()
+            .map(|r| PaletteRing::new(&self.ctx, r, 1))
+            .collect::<Result<_, _>>()?;
+        let mut sets = Vec::new();
+        for ((ring, r), i) in rings.iter_mut().zip(&renderers).zip(&self.instances) {
+            sets.push(ring.update(0, r, &i.pose)?);
+        }
+        let views = self.views(extent.width as f32 / extent.height as f32);
+        let mut target = Offscreen::new(&self.ctx, extent, 1)?;
+        target.draw(0, self.args.background, |cmd, extent| {
+            for ((r, set), view) in renderers.iter().zip(&sets).zip(&views) {
+                r.draw(cmd, extent, *set, view);
+            }
+        })?;
+        let pixels = target.take_pixels(0)?.expect("just drawn");
+        write_png(path, (extent.width, extent.height), &pixels)
+    }
+
+    fn key(&mut self, key: &Key) -> Result<()> {
+        let step = 1.0 / 30.0;
+        match key {
+            Key::Named(NamedKey::Space) => self.playing = !self.playing,
+            Key::Named(NamedKey::ArrowRight) if !self.playing => self
+                .instances
+                .iter_mut()
+                .for_each(|i| i.clock.advance(step / i.clock.speed.abs().max(1e-3))),
+            Key::Named(NamedKey::ArrowLeft) if !self.playing => self
+                .instances
+                .iter_mut()
+                .for_each(|i| i.clock.advance(-step / i.clock.speed.abs().max(1e-3))),
+            Key::Named(NamedKey::Home) => self.instances.iter_mut().for_each(|i| i.clock.seek(0.0)),
+            Key::Named(NamedKey::F12) => {
+                self.screenshots += 1;
+                let path = PathBuf::from(format!("marrow-screenshot-{:03}.png", self.screenshots));
+                self.screenshot(&path)?;
+                println!("{}", path.display());
+            }
+            Key::Character(c) => match c.as_str() {
+                "f" | "F" => self.frame_all(),
+                "r" | "R" => self.camera = self.home,
+                "l" | "L" => self.instances.iter_mut().for_each(|i| {
+                    i.clock.mode = i.clock.mode.next();
+                    i.clock.seek(i.clock.clip_time());
+                }),
+                "+" | "=" => self
+                    .instances
+                    .iter_mut()
+                    .for_each(|i| i.clock.speed = (i.clock.speed * 1.25).min(4.0)),
+                "-" | "_" => self
+                    .instances
+                    .iter_mut()
+                    .for_each(|i| i.clock.speed = (i.clock.speed / 1.25).max(0.1)),
+                "[" | "]" => {
+                    let forward = c.as_str() == "]";
+                    for i in &mut self.instances {
+                        let n = i.model.clips.len();
+                        if n > 1 {
+                            let c = i.clip.unwrap_or(0);
+                            i.set_clip(Some(if forward {
+                                (c + 1) % n
+                            } else {
+                                (c + n - 1) % n
+                            }));
+                        }
+                    }
+                }
+                _ => {}
+            },
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn pointer_moved(&mut self, to: Vec2) {
+        let delta = to - self.pointer.position;
+        self.pointer.position = to;
+        let pan =
+            self.pointer.panning || (self.pointer.orbiting && self.pointer.modifiers.shift_key());
+        if pan {
+            let forward = self.camera.forward();
+            let right = forward.cross(Vec3::Y).normalize_or(Vec3::X);
+            let up = right.cross(forward);
+            let height = self.window.inner_size().height.max(1) as f32;
+            // One window height of drag moves the target by the visible height at its distance.
+            let scale =
+                2.0 * self.camera.distance * (self.camera.fov_y * 0.5).to_radians().tan() / height;
+            self.camera.target += (-right * delta.x + up * delta.y) * scale;
+        } else if self.pointer.orbiting {
+            self.camera.yaw -= delta.x * 0.3;
+            self.camera.pitch = (self.camera.pitch + delta.y * 0.3).clamp(-89.0, 89.0);
+        }
+    }
+}
+
+impl Drop for Viewer {
+    fn drop(&mut self) {
+        // The models' buffers go first; the GPU must be done with them.
+        unsafe {
+            let _ = self.ctx.device.device_wait_idle();
+        }
+    }
+}
+
+struct App {
+    args: ViewArgs,
+    viewer: Option<Viewer>,
+    error: Option<anyhow::Error>,
+}
+
+impl App {
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        self.error.get_or_insert(e);
+        event_loop.exit();
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.viewer.is_some() {
+            return;
+        }
+        let models = load_models(&self.args);
+        if models.is_empty() {
+            return self.fail(event_loop, anyhow!("no model could be loaded"));
+        }
+        let (w, h) = self.args.size;
+        let attributes = Window::default_attributes()
+            .with_title("marrow")
+            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
+        let window = match event_loop.create_window(attributes) {
+            Ok(w) => Arc::new(w),
+            Err(e) => return self.fail(event_loop, anyhow!("cannot open a window: {e}")),
+        };
+        match Viewer::new(&self.args, window, models) {
+            Ok(v) => self.viewer = Some(v),
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        let Some(viewer) = self.viewer.as_mut() else {
+            return;
+        };
+        let result = match event {
+            WindowEvent::CloseRequested => {
+                event_loop.exit();
+                Ok(())
+            }
+            WindowEvent::Resized(_) => viewer.screen.recreate(&viewer.window),
+            WindowEvent::RedrawRequested => {
+                let r = viewer.draw();
+                if viewer.window_gone
+                    || viewer
+                        .args
+                        .exit_after_frames
+                        .is_some_and(|n| viewer.frames >= n)
+                {
+                    event_loop.exit();
+                }
+                r
+            }
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+                viewer.key(&event.logical_key)
+            }
+            WindowEvent::ModifiersChanged(m) => {
+                viewer.pointer.modifiers = m.state();
+                Ok(())
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                viewer.pointer_moved(Vec2::new(position.x as f32, position.y as f32));
+                Ok(())
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let down = state == ElementState::Pressed;
+                match button {
+                    MouseButton::Left => viewer.pointer.orbiting = down,
+                    MouseButton::Right | MouseButton::Middle => viewer.pointer.panning = down,
+                    _ => {}
+                }
+                Ok(())
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                viewer.camera.distance = (viewer.camera.distance * 0.9f32.powf(lines)).max(1e-4);
+                Ok(())
+            }
+            WindowEvent::DroppedFile(path) => {
+                match crate::import::load(&path) {
+                    Ok(model) => {
+                        if let Err(e) = viewer.add(model, None, 0.0) {
+                            eprintln!("marrow: {e}");
+                        }
+                    }
+                    Err(e) => eprintln!("marrow: {e}"),
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        };
+        if let Err(e) = result {
+            self.fail(event_loop, e);
+        }
+    }
+
+    fn about_to_wait(&mut self, _: &ActiveEventLoop) {
+        if let Some(v) = &self.viewer {
+            v.window.request_redraw();
+        }
+    }
+}
+
+/// Wayland only where a compositor is really there; X11 otherwise (Xvfb sessions often inherit a
+/// stale `WAYLAND_DISPLAY`).
+fn event_loop() -> Result<EventLoop<()>> {
+    let mut builder = EventLoop::builder();
+    #[cfg(target_os = "linux")]
+    {
+        use winit::platform::wayland::EventLoopBuilderExtWayland;
+        use winit::platform::x11::EventLoopBuilderExtX11;
+        let wayland = std::env::var_os("WAYLAND_DISPLAY").is_some_and(|name| {
+            let name = PathBuf::from(name);
+            name.is_absolute() && name.exists()
+                || std::env::var_os("XDG_RUNTIME_DIR")
+                    .is_some_and(|dir| PathBuf::from(dir).join(&name).exists())
+        });
+        if wayland {
+            builder.with_wayland();
+        } else {
+            builder.with_x11();
+        }
+    }
+    builder.build().map_err(|e| {
+        anyhow!("cannot connect to a display (is DISPLAY or WAYLAND_DISPLAY set?): {e}")
+    })
+}
+
+pub fn run(args: ViewArgs) -> Result<()> {
+    let event_loop = event_loop()?;
+    let mut app = App {
+        args,
+        viewer: None,
+        error: None,
+    };
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| anyhow!("the window system failed: {e}"))?;
+    if let Some(e) = app.error.take() {
+        return Err(e);
+    }
+    if let Some(mut viewer) = app.viewer.take() {
+        if let Some(path) = app.args.screenshot_at_exit.clone() {
+            viewer.screenshot(&path)?;
+        }
+        // Teardown is validated too: check once everything but the context is gone.
+        let ctx = viewer.ctx.clone();
+        drop(viewer);
+        ctx.check_validation()?;
+    }
+    Ok(())
+}

@@ -1,0 +1,277 @@
+//! `marrow view` in a real X11 window under Xvfb, with validation on: frames, resizes, unmap
+//! and map, close; its screenshot equals `capture` of the same model, time and camera; X11 is
+//! used even when `WAYLAND_DISPLAY` names no compositor; a model that fails to load leaves the
+//! others running.
+
+mod common;
+use common::*;
+use std::path::PathBuf;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The X display to use: `DISPLAY` when it is live (CI starts Xvfb), else a private Xvfb.
+struct Display {
+    name: String,
+    server: Option<Child>,
+}
+
+impl Display {
+    fn get() -> Display {
+        if let Ok(name) = std::env::var("DISPLAY") {
+            let number = name
+                .trim_start_matches(':')
+                .split('.')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            if PathBuf::from(format!("/tmp/.X11-unix/X{number}")).exists() {
+                return Display { name, server: None };
+            }
+        }
+        let number = 200 + std::process::id() % 500 + rand_offset();
+        let server = Command::new("Xvfb")
+            .args([
+                format!(":{number}"),
+                "-screen".into(),
+                "0".into(),
+                "1600x1000x24".into(),
+                "-nolisten".into(),
+                "tcp".into(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb (apt-get install xvfb)");
+        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
+        let start = Instant::now();
+        while !socket.exists() {
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "Xvfb did not start"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Display {
+            name: format!(":{number}"),
+            server: Some(server),
+        }
+    }
+}
+
+fn rand_offset() -> u32 {
+    (std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos()
+        % 97)
+        * 5
+}
+
+impl Drop for Display {
+    fn drop(&mut self) {
+        if let Some(s) = &mut self.server {
+            let _ = s.kill();
+            let _ = s.wait();
+        }
+    }
+}
+
+fn view(display: &Display, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_marrow"));
+    c.arg("view")
+        .args(args)
+        .env("DISPLAY", &display.name)
+        .env("WAYLAND_DISPLAY", "wayland-nobody-here")
+        .env("MARROW_VALIDATION", "1");
+    c
+}
+
+fn clean(out: &Output) {
+    assert!(out.status.success(), "{}", stderr(out));
+    assert!(!stderr(out).contains("validation"), "{}", stderr(out));
+}
+
+fn pixels(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+#[test]
+fn screenshot_matches_capture_of_the_same_moment() {
+    let display = Display::get();
+    let dir = scratch("view_shot");
+    let shot = dir.join("shot.png");
+    let out = view(
+        &display,
+        &[
+            "--clip",
+            "Walk",
+            "--time",
+            "0.25",
+            "--paused",
+            "--size",
+            "320x240",
+            "--exit-after-frames",
+            "20",
+            "--screenshot-at-exit",
+            shot.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    clean(&out);
+    let frames = dir.join("capture");
+    let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args([
+            "capture",
+            "--clip",
+            "Walk",
+            "--time",
+            "0.25",
+            "--size",
+            "320x240",
+            "--out",
+            frames.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(cap.status.success(), "{}", stderr(&cap));
+    let (a, b) = (pixels(&shot), pixels(&frames.join("frame_0000.png")));
+    assert_eq!((a.0, a.1), (b.0, b.1));
+    let differing =
+        a.2.chunks(4)
+            .zip(b.2.chunks(4))
+            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+            .count();
+    assert!(
+        (differing as f64) < 0.005 * (a.2.len() / 4) as f64,
+        "{differing} pixels differ"
+    );
+}
+
+#[test]
+fn survives_resizes_unmapping_and_closing() {
+    let display = Display::get();
+    let mut child = view(
+        &display,
+        &["--size", "400x300", "--exit-after-frames", "100000"],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let xdotool = |args: &[&str]| {
+        Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &display.name)
+            .output()
+            .expect("xdotool (apt-get install xdotool)")
+    };
+    // Wait for the window.
+    let start = Instant::now();
+    let id = loop {
+        // By process: other tests' windows may be open on the same display.
+        let found = xdotool(&["search", "--pid", &child.id().to_string()]);
+        let text = String::from_utf8_lossy(&found.stdout).trim().to_string();
+        if let Some(id) = text.lines().next().filter(|l| !l.is_empty()) {
+            break id.to_string();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "no marrow window appeared"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    for size in [
+        ["640", "480"],
+        ["200", "500"],
+        ["1", "1"],
+        ["1024", "200"],
+        ["333", "277"],
+    ] {
+        assert!(xdotool(&["windowsize", &id, size[0], size[1]])
+            .status
+            .success());
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    assert!(xdotool(&["windowunmap", &id]).status.success());
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(xdotool(&["windowmap", &id]).status.success());
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the viewer stopped early"
+    );
+    // Closing the window ends the viewer cleanly.
+    assert!(
+        xdotool(&["windowclose", &id]).status.success()
+            || xdotool(&["windowkill", &id]).status.success()
+    );
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("the viewer did not close");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(
+        !err.contains("validation") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(
+        status.success() || status.code() == Some(1) && err.contains("window"),
+        "{status}: {err}"
+    );
+}
+
+#[test]
+fn a_model_that_fails_to_load_leaves_the_others() {
+    let display = Display::get();
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let man = shared("CesiumMan/glTF-Binary/CesiumMan.glb");
+    let out = view(
+        &display,
+        &[
+            fox.to_str().unwrap(),
+            "missing.glb",
+            man.to_str().unwrap(),
+            "--size",
+            "320x200",
+            "--exit-after-frames",
+            "10",
+        ],
+    )
+    .output()
+    .unwrap();
+    clean(&out);
+    let err = stderr(&out);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("missing.glb: no such file"), "{err}");
+    let none = view(&display, &["missing.glb", "--exit-after-frames", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(none.status.code(), Some(1));
+}
+
+#[test]
+fn no_display_is_one_clear_line() {
+    let out = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args(["view", "--exit-after-frames", "1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("display"), "{err}");
+}
