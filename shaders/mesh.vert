@@ -15,10 +15,20 @@ layout(std430, set = 0, binding = 0) readonly buffer Palette { mat4 joints[]; } 
 #include "skinning.glsl"
 
 layout(location = 0) out vec3 out_normal;
+layout(location = 1) out float out_weight;
+
+// The weight of joint `joint` in one influence set (unused slots have weight 0).
+float weight_of(uint joint, uvec4 joints, vec4 weights) {
+    return dot(vec4(equal(joints, uvec4(joint))), weights);
+}
 
 void main() {
     mat4 m = skin_matrix(push.palette_base, in_joints0, in_weights0)
            + skin_matrix(push.palette_base, in_joints1, in_weights1);
     gl_Position = push.view_proj * (m * vec4(in_position, 1.0));
     out_normal = normal_matrix(m) * in_normal;
+    out_weight = push.weight_joint < 0
+        ? -1.0
+        : weight_of(uint(push.weight_joint), in_joints0, in_weights0)
+            + weight_of(uint(push.weight_joint), in_joints1, in_weights1);
 }

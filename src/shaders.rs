@@ -12,6 +12,9 @@ pub const SKIN_POSE_COMP: &[u8] = spirv!("skin_pose.comp");
 /// The skinned mesh pass (`mesh.vert`, `mesh.frag`).
 pub const MESH_VERT: &[u8] = spirv!("mesh.vert");
 pub const MESH_FRAG: &[u8] = spirv!("mesh.frag");
+/// World-space coloured lines drawn over the scene (`overlay.vert`, `overlay.frag`).
+pub const OVERLAY_VERT: &[u8] = spirv!("overlay.vert");
+pub const OVERLAY_FRAG: &[u8] = spirv!("overlay.frag");
 
 /// SPIR-V bytes as words; `None` when the length is not a multiple of four or the magic number
 /// is missing.
@@ -30,7 +33,13 @@ pub fn words(spirv: &[u8]) -> Option<Vec<u32>> {
 mod tests {
     #[test]
     fn shaders_are_spirv() {
-        for spirv in [super::SKIN_POSE_COMP, super::MESH_VERT, super::MESH_FRAG] {
+        for spirv in [
+            super::SKIN_POSE_COMP,
+            super::MESH_VERT,
+            super::MESH_FRAG,
+            super::OVERLAY_VERT,
+            super::OVERLAY_FRAG,
+        ] {
             let words = super::words(spirv).expect("SPIR-V magic");
             assert!(words.len() > 5);
         }

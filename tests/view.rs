@@ -275,3 +275,74 @@ fn no_display_is_one_clear_line() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("display"), "{err}");
 }
+
+#[test]
+fn skeleton_and_weight_views_show_in_the_screenshot() {
+    let display = Display::get();
+    let dir = scratch("view_overlays");
+    let plain = dir.join("plain.png");
+    let shown = dir.join("shown.png");
+    let common = [
+        "--clip",
+        "Walk",
+        "--time",
+        "0.2",
+        "--paused",
+        "--size",
+        "320x240",
+        "--exit-after-frames",
+        "5",
+    ];
+    clean(
+        &view(
+            &display,
+            &[
+                &common[..],
+                &["--screenshot-at-exit", plain.to_str().unwrap()],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    clean(
+        &view(
+            &display,
+            &[
+                &common[..],
+                &[
+                    "--skeleton",
+                    "--weights",
+                    "b_Neck_04",
+                    "--screenshot-at-exit",
+                    shown.to_str().unwrap(),
+                ],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    let count = |path: &std::path::Path, test: &dyn Fn(&[u8]) -> bool| {
+        pixels(path).2.chunks(4).filter(|p| test(p)).count()
+    };
+    // Bones are cyan lines; the neck's weights glow red to yellow; neither is in the plain view.
+    let cyan = |p: &[u8]| p[2] > 220 && p[1] > 190 && p[0] < 170;
+    let hot = |p: &[u8]| p[0] > 150 && p[2] < 60 && p[0] > p[1] + 40;
+    assert_eq!(count(&plain, &cyan), 0);
+    assert_eq!(count(&plain, &hot), 0);
+    assert!(count(&shown, &cyan) > 30, "no bones drawn");
+    assert!(count(&shown, &hot) > 30, "no heat map drawn");
+    let bad = view(
+        &display,
+        &[&common[..], &["--weights", "b_Tentacle"]].concat(),
+    )
+    .output()
+    .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(
+        stderr(&bad).contains("no joint 'b_Tentacle'"),
+        "{}",
+        stderr(&bad)
+    );
+}

@@ -250,14 +250,10 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let pitch = args.pitch.unwrap_or(15.0).clamp(-90.0, 90.0);
     let mut camera = Camera::framing(lo, hi, aspect, yaw, pitch);
     camera.distance = args.distance.unwrap_or(camera.distance);
-    // The light comes from above, behind the camera's left shoulder.
-    let right = camera
-        .forward()
-        .cross(glam::Vec3::Y)
-        .normalize_or(glam::Vec3::X);
     let view = FrameView {
         view_proj: camera.view_projection(aspect),
-        light_direction: (camera.forward() + right * 0.4 - glam::Vec3::Y * 0.8).normalize(),
+        light_direction: camera.light_direction(),
+        weights_of: None,
     };
 
     let renderer = SceneRenderer::new(&ctx, &model, OFFSCREEN_FORMAT)?;

@@ -11,7 +11,7 @@ use crate::gpu::{
 use crate::model::Model;
 use crate::render::{
     animated_bounds, begin_pass, depth_to_attachment, end_pass, Camera, FrameView, Offscreen,
-    PaletteRing, SceneRenderer, DEPTH_FORMAT, OFFSCREEN_FORMAT,
+    PaletteRing, SceneRenderer, SkeletonOverlay, DEPTH_FORMAT, OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -64,6 +64,12 @@ pub struct ViewArgs {
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
+    /// Start with the skeleton overlay on (K toggles it)
+    #[arg(long)]
+    skeleton: bool,
+    /// Start with the bone-weight view of this joint (name or index in the first skin; W toggles)
+    #[arg(long, value_name = "JOINT")]
+    weights: Option<String>,
 }
 
 /// One model on screen: its GPU data, pose, clock and place in the row.
@@ -77,6 +83,7 @@ struct Instance {
     offset: Vec3,
     /// Bounds over the whole clip, in the model's own space.
     bounds: (Vec3, Vec3),
+    skeleton: SkeletonOverlay,
 }
 
 impl Instance {
@@ -203,6 +210,13 @@ struct Viewer {
     screenshots: u32,
     /// The window was destroyed from outside: stop as if it had been closed.
     window_gone: bool,
+    started: Instant,
+    /// K: joints and bones drawn over the meshes.
+    show_skeleton: bool,
+    /// W: the selected joint's weights as a heat map.
+    weights: bool,
+    /// Tab / Shift-Tab: a joint of the first model's first skin, by index in that skin.
+    selected: Option<usize>,
 }
 
 /// The parts of the arguments the running viewer needs.
@@ -260,6 +274,10 @@ impl Viewer {
             title_at: Instant::now(),
             screenshots: 0,
             window_gone: false,
+            started: Instant::now(),
+            show_skeleton: false,
+            weights: false,
+            selected: None,
         };
         for model in models {
             if let Err(e) = viewer.add(model, args.clip.as_deref(), args.time) {
@@ -271,6 +289,28 @@ impl Viewer {
         }
         viewer.frame_all();
         viewer.home = viewer.camera;
+        viewer.show_skeleton = args.skeleton;
+        if let Some(joint) = &args.weights {
+            let first = &viewer.instances[0].model;
+            let skin = first
+                .skins
+                .first()
+                .ok_or_else(|| anyhow!("{}: --weights needs a skinned model", first.name))?;
+            let by_name = skin
+                .joints
+                .iter()
+                .position(|&n| first.nodes[n as usize].name.as_deref() == Some(joint.as_str()));
+            let by_index = joint
+                .parse::<usize>()
+                .ok()
+                .filter(|&i| i < skin.joints.len());
+            viewer.selected = Some(
+                by_name
+                    .or(by_index)
+                    .ok_or_else(|| anyhow!("{}: no joint '{joint}' in skins[0]", first.name))?,
+            );
+            viewer.weights = true;
+        }
         Ok(viewer)
     }
 
@@ -299,6 +339,8 @@ impl Viewer {
                 Vec3::new(prev.offset.x + prev.bounds.1.x + gap - bounds.0.x, 0.0, 0.0)
             }
         };
+        let skeleton =
+            SkeletonOverlay::new(&self.ctx, &model, self.screen.color_format, IN_FLIGHT)?;
         self.instances.push(Instance {
             model,
             renderer,
@@ -308,6 +350,7 @@ impl Viewer {
             clock,
             offset,
             bounds,
+            skeleton,
         });
         Ok(())
     }
@@ -334,13 +377,18 @@ impl Viewer {
 
     fn views(&self, aspect: f32) -> Vec<FrameView> {
         let view_proj = self.camera.view_projection(aspect);
-        let right = self.camera.forward().cross(Vec3::Y).normalize_or(Vec3::X);
-        let light = (self.camera.forward() + right * 0.4 - Vec3::Y * 0.8).normalize();
         self.instances
             .iter()
-            .map(|i| FrameView {
+            .enumerate()
+            .map(|(n, i)| FrameView {
                 view_proj: view_proj * Mat4::from_translation(i.offset),
-                light_direction: light,
+                light_direction: self.camera.light_direction(),
+                // The selected joint belongs to the first model's first skin.
+                weights_of: match (self.weights, self.selected) {
+                    (true, Some(j)) if n == 0 => Some((0, j as u32)),
+                    (true, _) => Some((u32::MAX, 0)),
+                    _ => None,
+                },
             })
             .collect()
     }
@@ -395,8 +443,19 @@ impl Viewer {
         let depth = self.screen.depth.as_ref().expect("made with the swapchain");
         let views = self.views(extent.width as f32 / extent.height as f32);
         let mut sets = Vec::with_capacity(self.instances.len());
-        for i in &mut self.instances {
+        let selected_node = self.selected_node();
+        for (n, i) in self.instances.iter_mut().enumerate() {
             sets.push(i.palettes.update(f, &i.renderer, &i.pose)?);
+            if self.show_skeleton {
+                let size = 0.012 * (i.bounds.1 - i.bounds.0).length();
+                i.skeleton.update(
+                    f,
+                    &i.model,
+                    &i.pose,
+                    size,
+                    if n == 0 { selected_node } else { None },
+                )?;
+            }
         }
         let cmd = self.screen.commands.begin(f)?;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
@@ -431,6 +490,11 @@ impl Viewer {
         for ((i, set), view) in self.instances.iter().zip(&sets).zip(&views) {
             i.renderer.draw(cmd, extent, *set, view);
         }
+        if self.show_skeleton {
+            for (i, view) in self.instances.iter().zip(&views) {
+                i.skeleton.draw(cmd, f, view.view_proj);
+            }
+        }
         end_pass(&self.ctx, cmd);
         let to_present = [transition(
             image,
@@ -464,6 +528,29 @@ impl Viewer {
         Ok(())
     }
 
+    /// The node of the selected joint, if any.
+    fn selected_node(&self) -> Option<u32> {
+        let skin = self.instances.first()?.model.skins.first()?;
+        self.selected.and_then(|j| skin.joints.get(j).copied())
+    }
+
+    fn select(&mut self, forward: bool) {
+        let Some(count) = self
+            .instances
+            .first()
+            .and_then(|i| i.model.skins.first())
+            .map(|s| s.joints.len())
+        else {
+            return;
+        };
+        self.selected = Some(match self.selected {
+            None if forward => 0,
+            None => count - 1,
+            Some(j) if forward => (j + 1) % count,
+            Some(j) => (j + count - 1) % count,
+        });
+    }
+
     fn title(&self) -> String {
         let first = &self.instances[0];
         let mode = match first.clock.mode {
@@ -476,8 +563,15 @@ impl Viewer {
             .iter()
             .map(|i| i.model.name.as_str())
             .collect();
+        let joint = self.selected_node().map_or(String::new(), |n| {
+            let name = first.model.nodes[n as usize]
+                .name
+                .as_deref()
+                .unwrap_or("(unnamed)");
+            format!(" — joint {name}")
+        });
         format!(
-            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{} — {:.0} fps",
+            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{}{joint} — {:.0} fps",
             names.join(", "),
             first.clip_name(),
             first.clock.clip_time(),
@@ -511,10 +605,29 @@ impl Viewer {
             sets.push(ring.update(0, r, &i.pose)?);
         }
         let views = self.views(extent.width as f32 / extent.height as f32);
+        let mut skeletons = Vec::new();
+        if self.show_skeleton {
+            let selected = self.selected_node();
+            for (n, i) in self.instances.iter().enumerate() {
+                let mut overlay = SkeletonOverlay::new(&self.ctx, &i.model, OFFSCREEN_FORMAT, 1)?;
+                let size = 0.012 * (i.bounds.1 - i.bounds.0).length();
+                overlay.update(
+                    0,
+                    &i.model,
+                    &i.pose,
+                    size,
+                    if n == 0 { selected } else { None },
+                )?;
+                skeletons.push(overlay);
+            }
+        }
         let mut target = Offscreen::new(&self.ctx, extent, 1)?;
         target.draw(0, self.args.background, |cmd, extent| {
             for ((r, set), view) in renderers.iter().zip(&sets).zip(&views) {
                 r.draw(cmd, extent, *set, view);
+            }
+            for (overlay, view) in skeletons.iter().zip(&views) {
+                overlay.draw(cmd, 0, view.view_proj);
             }
         })?;
         let pixels = target.take_pixels(0)?.expect("just drawn");
@@ -534,6 +647,10 @@ impl Viewer {
                 .iter_mut()
                 .for_each(|i| i.clock.advance(-step / i.clock.speed.abs().max(1e-3))),
             Key::Named(NamedKey::Home) => self.instances.iter_mut().for_each(|i| i.clock.seek(0.0)),
+            Key::Named(NamedKey::Tab) => {
+                let forward = !self.pointer.modifiers.shift_key();
+                self.select(forward);
+            }
             Key::Named(NamedKey::F12) => {
                 self.screenshots += 1;
                 let path = PathBuf::from(format!("marrow-screenshot-{:03}.png", self.screenshots));
@@ -542,6 +659,14 @@ impl Viewer {
             }
             Key::Character(c) => match c.as_str() {
                 "f" | "F" => self.frame_all(),
+                "k" | "K" => self.show_skeleton = !self.show_skeleton,
+                "w" | "W" => {
+                    self.weights = !self.weights;
+                    if self.weights && self.selected.is_none() {
+                        self.select(true);
+                    }
+                }
+                "h" | "H" => println!("{KEYS}"),
                 "r" | "R" => self.camera = self.home,
                 "l" | "L" => self.instances.iter_mut().for_each(|i| {
                     i.clock.mode = i.clock.mode.next();
@@ -605,6 +730,13 @@ impl Drop for Viewer {
         }
     }
 }
+
+/// The key list, printed by H.
+const KEYS: &str = "\
+left drag: orbit   right/middle or shift-drag: pan   wheel: zoom   F: frame all   R: reset view
+space: play/pause   left/right: step a frame (paused)   Home: restart   [ ]: previous/next clip
++ -: speed (0.1x to 4x)   L: loop mode (loop, once, ping-pong)
+K: skeleton   W: bone weights   Tab / Shift-Tab: select joint   F12: screenshot   H: these keys";
 
 struct App {
     args: ViewArgs,
@@ -759,10 +891,16 @@ pub fn run(args: ViewArgs) -> Result<()> {
         if let Some(path) = app.args.screenshot_at_exit.clone() {
             viewer.screenshot(&path)?;
         }
+        let seconds = viewer.started.elapsed().as_secs_f64();
+        let frames = viewer.frames;
         // Teardown is validated too: check once everything but the context is gone.
         let ctx = viewer.ctx.clone();
         drop(viewer);
         ctx.check_validation()?;
+        println!(
+            "{frames} frames in {seconds:.2} s, {:.1} frames/s",
+            frames as f64 / seconds.max(1e-9)
+        );
     }
     Ok(())
 }

@@ -29,7 +29,7 @@ pub struct VertexAttribute {
 }
 
 /// One interleaved vertex buffer, storage buffers at bindings 0.. of set 0 for the vertex
-/// stage, push constants for both stages, depth testing, viewport and scissor set per frame.
+/// stage, push constants for both stages, viewport and scissor set per frame.
 pub struct GraphicsPipelineDesc<'a> {
     pub name: &'a str,
     pub vertex: &'a [u8],
@@ -40,6 +40,9 @@ pub struct GraphicsPipelineDesc<'a> {
     pub push_bytes: u32,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
+    pub topology: vk::PrimitiveTopology,
+    /// Test and write depth; overlays drawn through the scene turn this off.
+    pub depth_test: bool,
 }
 
 pub struct GraphicsPipeline {
@@ -125,8 +128,7 @@ impl GraphicsPipeline {
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&binding)
             .vertex_attribute_descriptions(&attributes);
-        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(desc.topology);
         let viewport = vk::PipelineViewportStateCreateInfo::default()
             .viewport_count(1)
             .scissor_count(1);
@@ -138,8 +140,8 @@ impl GraphicsPipeline {
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()
             .rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(true)
-            .depth_write_enable(true)
+            .depth_test_enable(desc.depth_test)
+            .depth_write_enable(desc.depth_test)
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)];

@@ -31,6 +31,12 @@ impl Camera {
         (self.target - self.eye()).normalize_or(Vec3::NEG_Z)
     }
 
+    /// The direction of a light from above, behind the camera's left shoulder.
+    pub fn light_direction(&self) -> Vec3 {
+        let right = self.forward().cross(Vec3::Y).normalize_or(Vec3::X);
+        (self.forward() + right * 0.4 - Vec3::Y * 0.8).normalize()
+    }
+
     /// Projection × view in Vulkan's conventions (y down, depth 0..1), right-handed, +Y up.
     pub fn view_projection(&self, aspect: f32) -> Mat4 {
         use glam::camera::rh::{proj::vulkan::perspective, view::look_at_mat4};

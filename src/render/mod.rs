@@ -8,12 +8,14 @@ mod camera;
 mod offscreen;
 mod palette;
 mod scene;
+mod skeleton;
 mod skin_readback;
 
 pub use camera::{animated_bounds, Camera};
 pub use offscreen::{depth_to_attachment, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
 pub use scene::{begin_pass, end_pass, FrameView, SceneRenderer, DEPTH_FORMAT};
+pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{Placement, SkinReadback};
 
 use crate::model::Model;

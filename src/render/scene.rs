@@ -30,6 +30,7 @@ struct MeshPush {
     base_color: [f32; 4],
     light_direction: [f32; 4],
     palette_base: u32,
+    weight_joint: i32,
 }
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
@@ -43,6 +44,7 @@ struct PrimitiveBuffers {
 struct Draw {
     primitive: usize,
     palette_base: u32,
+    skin: Option<u32>,
     base_color: Vec4,
 }
 
@@ -52,6 +54,8 @@ pub struct FrameView {
     pub view_proj: Mat4,
     /// The direction the light travels, world space.
     pub light_direction: Vec3,
+    /// (skin, joint index in it) whose weights are drawn as a heat map instead of the material.
+    pub weights_of: Option<(u32, u32)>,
 }
 
 pub struct SceneRenderer {
@@ -93,6 +97,8 @@ impl SceneRenderer {
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
                 color_format,
                 depth_format: DEPTH_FORMAT,
+                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                depth_test: true,
             },
         )?;
         let drawn = super::drawn_nodes(model);
@@ -162,6 +168,7 @@ impl SceneRenderer {
                 draws.push(Draw {
                     primitive,
                     palette_base,
+                    skin: node.skin,
                     base_color,
                 });
             }
@@ -212,6 +219,11 @@ impl SceneRenderer {
                     base_color: draw.base_color.to_array(),
                     light_direction: view.light_direction.extend(0.3).to_array(),
                     palette_base: draw.palette_base,
+                    weight_joint: match view.weights_of {
+                        Some((skin, joint)) if draw.skin == Some(skin) => joint as i32,
+                        Some(_) => i32::MAX,
+                        None => -1,
+                    },
                 };
                 device.cmd_push_constants(
                     cmd,
