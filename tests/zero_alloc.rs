@@ -58,13 +58,22 @@ fn frames_allocate_nothing() {
         for frame in 0..600 {
             let c = frame / 200 % model.clips.len();
             clocks[c].advance(1.0 / 60.0);
-            pose.evaluate(
-                &model.skeleton,
-                &model.skins,
-                &model.clips,
-                Some(c),
-                clocks[c].clip_time(),
-            );
+            let time = clocks[c].clip_time();
+            if frame % 200 < 20 && model.clips.len() > 1 {
+                // The first frames after a clip switch cross-fade from the previous clip.
+                let from = (c + model.clips.len() - 1) % model.clips.len();
+                let weight = (frame % 200) as f32 / 20.0;
+                pose.evaluate_blend(
+                    &model.skeleton,
+                    &model.skins,
+                    &model.clips,
+                    (Some(from), time),
+                    (Some(c), time),
+                    weight,
+                );
+            } else {
+                pose.evaluate(&model.skeleton, &model.skins, &model.clips, Some(c), time);
+            }
             skin_vertices(
                 pose.palette(node.skin.unwrap() as usize),
                 &sets,

@@ -8,6 +8,7 @@
 //! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
 //! nodes) and [`palette`] (`world(joint) × inverse bind`).
 
+mod blend;
 mod clip;
 mod hierarchy;
 mod palette;
@@ -19,6 +20,7 @@ mod skin_cpu;
 mod slerp;
 mod transform;
 
+pub use blend::blend;
 pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
 };

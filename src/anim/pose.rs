@@ -1,5 +1,6 @@
 //! One animated instance's buffers, allocated once and reused every frame.
 
+use super::blend::blend;
 use super::clip::Clip;
 use super::hierarchy::local_to_world;
 use super::palette::palette;
@@ -19,6 +20,8 @@ pub struct Pose {
     palettes: Vec<Vec<Mat4>>,
     /// The clip whose tracks last overwrote `locals`; `None` while they hold the rest pose.
     sampled: Option<usize>,
+    /// The outgoing clip's locals during a cross-fade.
+    blend_from: Vec<Transform>,
 }
 
 impl Pose {
@@ -43,6 +46,7 @@ impl Pose {
                 .map(|s| vec![Mat4::IDENTITY; s.joints.len()])
                 .collect(),
             sampled: None,
+            blend_from: skeleton.rest.clone(),
         }
     }
 
@@ -56,6 +60,31 @@ impl Pose {
         clip: Option<usize>,
         time: f32,
     ) {
+        self.sample(skeleton, clips, clip, time);
+        self.finish(skeleton, skins);
+    }
+
+    /// Like [`Pose::evaluate`], cross-fading from `from` (clip, time) to `to` by `weight`
+    /// (0: `from` alone, 1: `to` alone).
+    pub fn evaluate_blend(
+        &mut self,
+        skeleton: &Skeleton,
+        skins: &[Skin],
+        clips: &[Clip],
+        from: (Option<usize>, f32),
+        to: (Option<usize>, f32),
+        weight: f32,
+    ) {
+        self.sample(skeleton, clips, from.0, from.1);
+        self.blend_from.copy_from_slice(&self.locals);
+        self.sample(skeleton, clips, to.0, to.1);
+        blend(&self.blend_from, &mut self.locals, weight);
+        // The blend overwrote every local, so the next sample must restore the rest pose.
+        self.sampled = Some(usize::MAX);
+        self.finish(skeleton, skins);
+    }
+
+    fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
         // A clip overwrites the same properties every frame, so the rest pose is restored only
         // when the clip changes.
         if self.sampled.is_some() && self.sampled != clip {
@@ -65,6 +94,9 @@ impl Pose {
             sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
         }
         self.sampled = clip;
+    }
+
+    fn finish(&mut self, skeleton: &Skeleton, skins: &[Skin]) {
         local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
         for (skin, out) in skins.iter().zip(&mut self.palettes) {
             palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
@@ -130,5 +162,20 @@ mod tests {
         assert_eq!(pose.locals()[0].rotation, Quat::from_rotation_y(1.0));
         pose.evaluate(&skeleton, &[], &clips, None, 0.5);
         assert_eq!(pose.locals()[0], skeleton.rest[0]);
+        // Halfway through a fade from "moves" at 1 s to "turns": half the move, half the turn.
+        pose.evaluate_blend(&skeleton, &[], &clips, (Some(0), 1.0), (Some(1), 0.0), 0.5);
+        let halfway = pose.locals()[0];
+        assert!(
+            halfway
+                .translation
+                .abs_diff_eq(Vec3::new(1.0, 1.0, 1.5), 1e-6),
+            "{halfway:?}"
+        );
+        assert!(halfway
+            .rotation
+            .abs_diff_eq(Quat::from_rotation_y(0.5), 1e-6));
+        // After a blend, a plain evaluation starts again from the rest pose.
+        pose.evaluate(&skeleton, &[], &clips, Some(1), 0.5);
+        assert_eq!(pose.locals()[0].translation, Vec3::new(1.0, 2.0, 3.0));
     }
 }

@@ -84,7 +84,12 @@ struct Instance {
     /// Bounds over the whole clip, in the model's own space.
     bounds: (Vec3, Vec3),
     skeleton: SkeletonOverlay,
+    /// The clip being faded out after a switch, with its own clock, and the seconds since.
+    fade: Option<(Option<usize>, Playback, f32)>,
 }
+
+/// How long switching clips cross-fades, in seconds.
+const FADE: f32 = 0.3;
 
 impl Instance {
     fn clip_name(&self) -> String {
@@ -97,6 +102,7 @@ impl Instance {
     }
 
     fn set_clip(&mut self, clip: Option<usize>) {
+        self.fade = Some((self.clip, self.clock, 0.0));
         self.clip = clip;
         let mode = self.clock.mode;
         let speed = self.clock.speed;
@@ -351,6 +357,7 @@ impl Viewer {
             offset,
             bounds,
             skeleton,
+            fade: None,
         });
         Ok(())
     }
@@ -406,13 +413,29 @@ impl Viewer {
             if self.playing {
                 i.clock.advance(dt);
             }
-            i.pose.evaluate(
-                &i.model.skeleton,
-                &i.model.skins,
-                &i.model.clips,
-                i.clip,
-                i.clock.clip_time(),
-            );
+            let m = &i.model;
+            match &mut i.fade {
+                Some((clip, clock, elapsed)) => {
+                    // Fades run in wall time, even while paused.
+                    *elapsed += dt;
+                    if self.playing {
+                        clock.advance(dt);
+                    }
+                    let s = (*elapsed / FADE).clamp(0.0, 1.0);
+                    let weight = s * s * (3.0 - 2.0 * s);
+                    let from = (*clip, clock.clip_time());
+                    let to = (i.clip, i.clock.clip_time());
+                    i.pose
+                        .evaluate_blend(&m.skeleton, &m.skins, &m.clips, from, to, weight);
+                    if *elapsed >= FADE {
+                        i.fade = None;
+                    }
+                }
+                None => {
+                    i.pose
+                        .evaluate(&m.skeleton, &m.skins, &m.clips, i.clip, i.clock.clip_time())
+                }
+            }
         }
     }
 
