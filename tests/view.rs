@@ -346,3 +346,69 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
         stderr(&bad)
     );
 }
+
+#[test]
+fn several_placed_models_look_the_same_in_view_and_capture() {
+    let display = Display::get();
+    let dir = scratch("view_many");
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let man = format!(
+        "{}@0,0,60,180,30",
+        shared("CesiumMan/glTF-Binary/CesiumMan.glb").display()
+    );
+    let shot = dir.join("shot.png");
+    let models = [fox.to_str().unwrap(), man.as_str()];
+    let timing = ["--clip", "0", "--time", "0.4", "--size", "320x240"];
+    clean(
+        &view(
+            &display,
+            &[
+                &models[..],
+                &timing,
+                &[
+                    "--paused",
+                    "--exit-after-frames",
+                    "5",
+                    "--screenshot-at-exit",
+                    shot.to_str().unwrap(),
+                ],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    let frames = dir.join("capture");
+    let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .arg("capture")
+        .args([&models[..], &timing, &["--out", frames.to_str().unwrap()]].concat())
+        .output()
+        .unwrap();
+    assert!(cap.status.success(), "{}", stderr(&cap));
+    let (a, b) = (pixels(&shot), pixels(&frames.join("frame_0000.png")));
+    let differing =
+        a.2.chunks(4)
+            .zip(b.2.chunks(4))
+            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+            .count();
+    assert!(
+        (differing as f64) < 0.005 * (a.2.len() / 4) as f64,
+        "{differing} pixels differ"
+    );
+    // Two models are more than one: the capture of the fox alone draws fewer pixels.
+    let alone = dir.join("alone");
+    let one = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .arg("capture")
+        .args([&models[..1], &timing, &["--out", alone.to_str().unwrap()]].concat())
+        .output()
+        .unwrap();
+    assert!(one.status.success());
+    let drawn = |p: &(u32, u32, Vec<u8>)| p.2.chunks(4).filter(|c| c != &&p.2[..4]).count();
+    assert_ne!(drawn(&pixels(&alone.join("frame_0000.png"))), drawn(&b));
+    let bad = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args(["capture", "fox.glb@1,2"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("X,Y,Z"), "{}", stderr(&bad));
+}

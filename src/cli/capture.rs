@@ -1,11 +1,8 @@
 //! `marrow capture`: headless frames of an animated model to PNG files.
 
-use super::{choose_clip, ModelArg};
-use crate::anim::Pose;
+use super::{choose_clip, load_models, parse_model_spec, ModelSpec};
 use crate::gpu::{Context, ContextOptions};
-use crate::render::{
-    animated_bounds, Camera, FrameView, Offscreen, PaletteRing, SceneRenderer, OFFSCREEN_FORMAT,
-};
+use crate::render::{Camera, Offscreen, Overlays, Stage, OFFSCREEN_FORMAT};
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
 use clap::Args;
@@ -17,9 +14,11 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct CaptureArgs {
-    #[command(flatten)]
-    model: ModelArg,
-    /// Clip name or index (default: the first clip)
+    /// glTF 2.0 models, side by side unless placed with MODEL@X,Y,Z[,YAW[,SCALE]]; without
+    /// any, the bundled Fox.glb
+    #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
+    models: Vec<ModelSpec>,
+    /// Clip name or index, in every model that has it (default: each model's first clip)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
     /// Number of frames (default: the whole clip once at --fps)
@@ -198,6 +197,27 @@ impl Encoders {
     }
 }
 
+/// Each model's clip for `--clip`: the named one where a model has it, else its first; an error
+/// when no model has it.
+fn clips_for(
+    models: &[(crate::model::Model, Option<glam::Mat4>)],
+    wanted: Option<&str>,
+) -> Result<Vec<Option<usize>>> {
+    let strict: Vec<Result<Option<usize>>> =
+        models.iter().map(|(m, _)| choose_clip(m, wanted)).collect();
+    if strict.iter().all(Result::is_err) {
+        if let Some(Err(e)) = strict.into_iter().next() {
+            return Err(e);
+        }
+        return Ok(Vec::new());
+    }
+    Ok(strict
+        .into_iter()
+        .zip(models)
+        .map(|(r, (m, _))| r.unwrap_or_else(|_| (!m.clips.is_empty()).then_some(0)))
+        .collect())
+}
+
 pub fn run(args: &CaptureArgs) -> Result<()> {
     for (name, value) in [
         ("--fps", Some(args.fps)),
@@ -220,46 +240,51 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let model = args.model.load()?;
-    let clip = choose_clip(&model, args.clip.as_deref())?;
-    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+    let models = load_models(&args.models, false)?;
+    let clips = clips_for(&models, args.clip.as_deref())?;
+    let durations: Vec<f32> = models
+        .iter()
+        .zip(&clips)
+        .map(|((m, _), c)| c.map_or(0.0, |c| m.clips[c].duration()))
+        .collect();
+    let longest = durations.iter().copied().fold(0.0, f32::max);
+    // Clip time of each frame; in sequences each model loops its own clip.
     let times: Vec<f32> = match args.time {
         Some(t) => vec![t],
         None => {
             let frames = args
                 .frames
-                .unwrap_or_else(|| ((duration * args.fps).ceil() as u32).max(1));
+                .unwrap_or_else(|| ((longest * args.fps).ceil() as u32).max(1));
             (0..frames)
-                .map(|i| {
-                    let t = args.start + i as f32 / args.fps;
-                    if duration > 0.0 {
-                        t.rem_euclid(duration)
-                    } else {
-                        0.0
-                    }
-                })
+                .map(|i| args.start + i as f32 / args.fps)
                 .collect()
+        }
+    };
+    let looped = |t: f32, d: f32| {
+        if args.time.is_some() {
+            t
+        } else if d > 0.0 {
+            t.rem_euclid(d)
+        } else {
+            0.0
         }
     };
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
     prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
-    let (lo, hi) = animated_bounds(&model, clip, 48);
+    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2);
+    for ((model, placement), clip) in models.into_iter().zip(&clips) {
+        stage.add(model, placement, *clip)?;
+    }
+    let (lo, hi) = stage.world_bounds().expect("at least one model");
     let yaw = args.yaw.unwrap_or(30.0);
     let pitch = args.pitch.unwrap_or(15.0).clamp(-90.0, 90.0);
     let mut camera = Camera::framing(lo, hi, aspect, yaw, pitch);
     camera.distance = args.distance.unwrap_or(camera.distance);
-    let view = FrameView {
-        view_proj: camera.view_projection(aspect),
-        light_direction: camera.light_direction(),
-        weights_of: None,
-    };
-
-    let renderer = SceneRenderer::new(&ctx, &model, OFFSCREEN_FORMAT)?;
+    let view_proj = camera.view_projection(aspect);
+    let light = camera.light_direction();
     let mut target = Offscreen::new(&ctx, vk::Extent2D { width, height }, 2)?;
-    let mut palettes = PaletteRing::new(&ctx, &renderer, target.in_flight())?;
-    let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
     let encoders = Encoders::new(&args.out, args.size);
     let progress = times.len() > 1 && std::io::stderr().is_terminal();
     let started = Instant::now();
@@ -274,10 +299,15 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         if encoders.failed() {
             break;
         }
-        pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, t);
-        let set = palettes.update(slot, &renderer, &pose)?;
+        for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
+            let m = &actor.model;
+            actor
+                .pose
+                .evaluate(&m.skeleton, &m.skins, &m.clips, *clip, looped(t, d));
+        }
+        stage.prepare(slot, Overlays::default())?;
         target.draw(slot, args.background, |cmd, extent| {
-            renderer.draw(cmd, extent, set, &view)
+            stage.draw(cmd, extent, slot, view_proj, light, Overlays::default())
         })?;
         if progress {
             eprint!("\rframe {}/{}", i + 1, times.len());
@@ -293,7 +323,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         eprint!("\r\x1b[K");
     }
     // Teardown is validated too: check once everything but the context is gone.
-    drop((palettes, target, renderer));
+    drop((stage, target));
     ctx.check_validation()?;
     let seconds = started.elapsed().as_secs_f64();
     println!(

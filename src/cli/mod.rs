@@ -61,6 +61,75 @@ impl ModelArg {
     }
 }
 
+/// A model on the command line, optionally placed: `PATH@X,Y,Z[,YAW[,SCALE]]` puts it at
+/// (X, Y, Z), turned YAW degrees about +Y and scaled uniformly by SCALE.
+#[derive(Clone, Debug)]
+pub struct ModelSpec {
+    pub path: PathBuf,
+    pub placement: Option<glam::Mat4>,
+}
+
+pub fn parse_model_spec(s: &str) -> std::result::Result<ModelSpec, String> {
+    let whole = || ModelSpec {
+        path: PathBuf::from(s),
+        placement: None,
+    };
+    let Some((path, place)) = s.rsplit_once('@') else {
+        return Ok(whole());
+    };
+    let numbers: std::result::Result<Vec<f32>, _> =
+        place.split(',').map(|n| n.trim().parse::<f32>()).collect();
+    match numbers {
+        Ok(n) if (3..=5).contains(&n.len()) && n.iter().all(|x| x.is_finite()) => {
+            let yaw = n.get(3).copied().unwrap_or(0.0).to_radians();
+            let scale = n.get(4).copied().unwrap_or(1.0);
+            if scale <= 0.0 {
+                return Err(format!("'{s}': the scale must be above 0"));
+            }
+            let placement = glam::Mat4::from_scale_rotation_translation(
+                glam::Vec3::splat(scale),
+                glam::Quat::from_rotation_y(yaw),
+                glam::Vec3::new(n[0], n[1], n[2]),
+            );
+            Ok(ModelSpec {
+                path: PathBuf::from(path),
+                placement: Some(placement),
+            })
+        }
+        // A file whose name happens to contain '@'.
+        _ if std::path::Path::new(s).exists() => Ok(whole()),
+        _ => Err(format!(
+            "'{s}': after '@' give X,Y,Z[,YAW_DEGREES[,SCALE]], e.g. fox.glb@2,0,0,90,0.5"
+        )),
+    }
+}
+
+/// Loads `specs` (the bundled Fox when empty); a model that fails is reported on stderr and
+/// skipped when `keep_going`, else the whole load fails.
+pub fn load_models(
+    specs: &[ModelSpec],
+    keep_going: bool,
+) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
+    if specs.is_empty() {
+        return Ok(vec![(
+            import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)?,
+            None,
+        )]);
+    }
+    let mut models = Vec::new();
+    for spec in specs {
+        match import::load(&spec.path) {
+            Ok(m) => models.push((m, spec.placement)),
+            Err(e) if keep_going => eprintln!("marrow: {e}"),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if models.is_empty() {
+        bail!("no model could be loaded");
+    }
+    Ok(models)
+}
+
 /// Resolves `--clip NAME|INDEX`: a clip name first, then an index; `None` without clips.
 pub fn choose_clip(model: &Model, wanted: Option<&str>) -> Result<Option<usize>> {
     let Some(wanted) = wanted else {

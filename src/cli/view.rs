@@ -2,16 +2,16 @@
 //! with an orbit camera and playback keys.
 
 use super::capture::{parse_color, parse_size, write_png};
-use super::{choose_clip, DEFAULT_MODEL, DEFAULT_MODEL_NAME};
-use crate::anim::{LoopMode, Playback, Pose};
+use super::{choose_clip, load_models, parse_model_spec, ModelSpec};
+use crate::anim::{LoopMode, Playback};
 use crate::gpu::{
     transition, Acquired, Check, Context, ContextOptions, FrameCommands, Image, PresentMode,
     Swapchain,
 };
 use crate::model::Model;
 use crate::render::{
-    animated_bounds, begin_pass, depth_to_attachment, end_pass, Camera, FrameView, Offscreen,
-    PaletteRing, SceneRenderer, SkeletonOverlay, DEPTH_FORMAT, OFFSCREEN_FORMAT,
+    begin_pass, depth_to_attachment, end_pass, Camera, Offscreen, Overlays, Stage, DEPTH_FORMAT,
+    OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -29,9 +29,10 @@ use winit::window::{Window, WindowId};
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
-    /// glTF 2.0 models, shown side by side; without any, the bundled Fox.glb
-    #[arg(value_name = "MODEL")]
-    models: Vec<PathBuf>,
+    /// glTF 2.0 models, side by side unless placed with MODEL@X,Y,Z[,YAW[,SCALE]]; without
+    /// any, the bundled Fox.glb
+    #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
+    models: Vec<ModelSpec>,
     /// Clip name or index to start with, in every model that has it
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -72,45 +73,36 @@ pub struct ViewArgs {
     weights: Option<String>,
 }
 
-/// One model on screen: its GPU data, pose, clock and place in the row.
+/// Playback of one actor on the stage (same index): its clip, clock and any fade in progress.
 struct Instance {
-    model: Model,
-    renderer: SceneRenderer,
-    palettes: PaletteRing,
-    pose: Pose,
     clip: Option<usize>,
     clock: Playback,
-    offset: Vec3,
-    /// Bounds over the whole clip, in the model's own space.
-    bounds: (Vec3, Vec3),
-    skeleton: SkeletonOverlay,
     /// The clip being faded out after a switch, with its own clock, and the seconds since.
     fade: Option<(Option<usize>, Playback, f32)>,
 }
 
-/// How long switching clips cross-fades, in seconds.
-const FADE: f32 = 0.3;
-
 impl Instance {
-    fn clip_name(&self) -> String {
+    fn clip_name(&self, model: &Model) -> String {
         match self.clip {
-            Some(c) => self.model.clips[c]
+            Some(c) => model.clips[c]
                 .name()
                 .map_or(format!("clip {c}"), str::to_string),
             None => "rest pose".into(),
         }
     }
 
-    fn set_clip(&mut self, clip: Option<usize>) {
+    fn set_clip(&mut self, model: &Model, clip: Option<usize>) {
         self.fade = Some((self.clip, self.clock, 0.0));
         self.clip = clip;
         let mode = self.clock.mode;
         let speed = self.clock.speed;
-        self.clock = Playback::new(clip.map_or(0.0, |c| self.model.clips[c].duration()), mode);
+        self.clock = Playback::new(clip.map_or(0.0, |c| model.clips[c].duration()), mode);
         self.clock.speed = speed;
-        self.bounds = animated_bounds(&self.model, clip, 32);
     }
 }
+
+/// How long switching clips cross-fades, in seconds.
+const FADE: f32 = 0.3;
 
 /// The GPU side of the window: swapchain, depth buffer, frames in flight.
 struct Screen {
@@ -203,6 +195,7 @@ struct Viewer {
     window: Arc<Window>,
     // Field order is drop order: GPU objects before the context they belong to.
     instances: Vec<Instance>,
+    stage: Stage,
     screen: Screen,
     ctx: Arc<Context>,
     camera: Camera,
@@ -231,26 +224,12 @@ struct ViewArgsCopy {
     exit_after_frames: Option<u64>,
 }
 
-fn load_models(args: &ViewArgs) -> Vec<Model> {
-    if args.models.is_empty() {
-        return crate::import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)
-            .into_iter()
-            .collect();
-    }
-    args.models
-        .iter()
-        .filter_map(|p| match crate::import::load(p) {
-            Ok(m) => Some(m),
-            Err(e) => {
-                eprintln!("marrow: {e}");
-                None
-            }
-        })
-        .collect()
-}
-
 impl Viewer {
-    fn new(args: &ViewArgs, window: Arc<Window>, models: Vec<Model>) -> Result<Self> {
+    fn new(
+        args: &ViewArgs,
+        window: Arc<Window>,
+        models: Vec<(Model, Option<Mat4>)>,
+    ) -> Result<Self> {
         let display = window
             .display_handle()
             .map_err(|e| anyhow!("the window has no display handle: {e}"))?
@@ -261,6 +240,7 @@ impl Viewer {
             .as_raw();
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
         let screen = Screen::new(&ctx, &window, args.present_mode)?;
+        let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT);
         let mut viewer = Self {
             args: ViewArgsCopy {
                 background: args.background,
@@ -268,6 +248,7 @@ impl Viewer {
             },
             window,
             instances: Vec::new(),
+            stage,
             screen,
             ctx,
             camera: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
@@ -285,8 +266,8 @@ impl Viewer {
             weights: false,
             selected: None,
         };
-        for model in models {
-            if let Err(e) = viewer.add(model, args.clip.as_deref(), args.time) {
+        for (model, placement) in models {
+            if let Err(e) = viewer.add(model, placement, args.clip.as_deref(), args.time) {
                 eprintln!("marrow: {e}");
             }
         }
@@ -297,7 +278,7 @@ impl Viewer {
         viewer.home = viewer.camera;
         viewer.show_skeleton = args.skeleton;
         if let Some(joint) = &args.weights {
-            let first = &viewer.instances[0].model;
+            let first = &viewer.stage.actors[0].model;
             let skin = first
                 .skins
                 .first()
@@ -320,43 +301,26 @@ impl Viewer {
         Ok(viewer)
     }
 
-    fn add(&mut self, model: Model, clip: Option<&str>, time: f32) -> Result<()> {
+    fn add(
+        &mut self,
+        model: Model,
+        placement: Option<Mat4>,
+        clip: Option<&str>,
+        time: f32,
+    ) -> Result<()> {
         let chosen = match clip {
             Some(_) => choose_clip(&model, clip).or_else(|_| choose_clip(&model, None))?,
             None => choose_clip(&model, None)?,
         };
-        let renderer = SceneRenderer::new(&self.ctx, &model, self.screen.color_format)?;
-        let palettes = PaletteRing::new(&self.ctx, &renderer, IN_FLIGHT)?;
-        let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
-        let bounds = animated_bounds(&model, chosen, 32);
         let mut clock = Playback::new(
             chosen.map_or(0.0, |c| model.clips[c].duration()),
             LoopMode::Loop,
         );
         clock.seek(time);
-        // Models stand in a row along +x with a gap of a tenth of the larger width.
-        let offset = match self.instances.last() {
-            None => Vec3::ZERO,
-            Some(prev) => {
-                let gap = 0.1
-                    * (prev.bounds.1 - prev.bounds.0)
-                        .max_element()
-                        .max((bounds.1 - bounds.0).max_element());
-                Vec3::new(prev.offset.x + prev.bounds.1.x + gap - bounds.0.x, 0.0, 0.0)
-            }
-        };
-        let skeleton =
-            SkeletonOverlay::new(&self.ctx, &model, self.screen.color_format, IN_FLIGHT)?;
+        self.stage.add(model, placement, chosen)?;
         self.instances.push(Instance {
-            model,
-            renderer,
-            palettes,
-            pose,
             clip: chosen,
             clock,
-            offset,
-            bounds,
-            skeleton,
             fade: None,
         });
         Ok(())
@@ -369,35 +333,22 @@ impl Viewer {
 
     /// Frames every model from the current angles.
     fn frame_all(&mut self) {
-        let lo = self
-            .instances
-            .iter()
-            .map(|i| i.bounds.0 + i.offset)
-            .fold(Vec3::splat(f32::MAX), Vec3::min);
-        let hi = self
-            .instances
-            .iter()
-            .map(|i| i.bounds.1 + i.offset)
-            .fold(Vec3::splat(f32::MIN), Vec3::max);
+        let (lo, hi) = self
+            .stage
+            .world_bounds()
+            .unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
         self.camera = Camera::framing(lo, hi, self.aspect(), self.camera.yaw, self.camera.pitch);
     }
 
-    fn views(&self, aspect: f32) -> Vec<FrameView> {
-        let view_proj = self.camera.view_projection(aspect);
-        self.instances
-            .iter()
-            .enumerate()
-            .map(|(n, i)| FrameView {
-                view_proj: view_proj * Mat4::from_translation(i.offset),
-                light_direction: self.camera.light_direction(),
-                // The selected joint belongs to the first model's first skin.
-                weights_of: match (self.weights, self.selected) {
-                    (true, Some(j)) if n == 0 => Some((0, j as u32)),
-                    (true, _) => Some((u32::MAX, 0)),
-                    _ => None,
-                },
-            })
-            .collect()
+    fn overlays(&self) -> Overlays {
+        Overlays {
+            skeleton: self.show_skeleton,
+            weights: match (self.weights, self.selected) {
+                (true, Some(j)) => Some((0, j as u32)),
+                (true, None) => Some((usize::MAX, 0)),
+                _ => None,
+            },
+        }
     }
 
     fn advance(&mut self) {
@@ -409,11 +360,11 @@ impl Viewer {
         } else {
             self.fps * 0.9 + 0.1 / dt.max(1e-4)
         };
-        for i in &mut self.instances {
+        for (i, a) in self.instances.iter_mut().zip(&mut self.stage.actors) {
             if self.playing {
                 i.clock.advance(dt);
             }
-            let m = &i.model;
+            let m = &a.model;
             match &mut i.fade {
                 Some((clip, clock, elapsed)) => {
                     // Fades run in wall time, even while paused.
@@ -425,14 +376,14 @@ impl Viewer {
                     let weight = s * s * (3.0 - 2.0 * s);
                     let from = (*clip, clock.clip_time());
                     let to = (i.clip, i.clock.clip_time());
-                    i.pose
+                    a.pose
                         .evaluate_blend(&m.skeleton, &m.skins, &m.clips, from, to, weight);
                     if *elapsed >= FADE {
                         i.fade = None;
                     }
                 }
                 None => {
-                    i.pose
+                    a.pose
                         .evaluate(&m.skeleton, &m.skins, &m.clips, i.clip, i.clock.clip_time())
                 }
             }
@@ -464,22 +415,12 @@ impl Viewer {
         let image_view = swapchain.views[index as usize];
         let finished = swapchain.render_finished[index as usize];
         let depth = self.screen.depth.as_ref().expect("made with the swapchain");
-        let views = self.views(extent.width as f32 / extent.height as f32);
-        let mut sets = Vec::with_capacity(self.instances.len());
-        let selected_node = self.selected_node();
-        for (n, i) in self.instances.iter_mut().enumerate() {
-            sets.push(i.palettes.update(f, &i.renderer, &i.pose)?);
-            if self.show_skeleton {
-                let size = 0.012 * (i.bounds.1 - i.bounds.0).length();
-                i.skeleton.update(
-                    f,
-                    &i.model,
-                    &i.pose,
-                    size,
-                    if n == 0 { selected_node } else { None },
-                )?;
-            }
-        }
+        let overlays = self.overlays();
+        self.stage.prepare(f, overlays)?;
+        let view_proj = self
+            .camera
+            .view_projection(extent.width as f32 / extent.height as f32);
+        let light = self.camera.light_direction();
         let cmd = self.screen.commands.begin(f)?;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
         let to_attachments = [
@@ -510,14 +451,7 @@ impl Viewer {
             extent,
             self.args.background,
         );
-        for ((i, set), view) in self.instances.iter().zip(&sets).zip(&views) {
-            i.renderer.draw(cmd, extent, *set, view);
-        }
-        if self.show_skeleton {
-            for (i, view) in self.instances.iter().zip(&views) {
-                i.skeleton.draw(cmd, f, view.view_proj);
-            }
-        }
+        self.stage.draw(cmd, extent, f, view_proj, light, overlays);
         end_pass(&self.ctx, cmd);
         let to_present = [transition(
             image,
@@ -553,15 +487,16 @@ impl Viewer {
 
     /// The node of the selected joint, if any.
     fn selected_node(&self) -> Option<u32> {
-        let skin = self.instances.first()?.model.skins.first()?;
+        let skin = self.stage.actors.first()?.model.skins.first()?;
         self.selected.and_then(|j| skin.joints.get(j).copied())
     }
 
     fn select(&mut self, forward: bool) {
         let Some(count) = self
-            .instances
+            .stage
+            .actors
             .first()
-            .and_then(|i| i.model.skins.first())
+            .and_then(|a| a.model.skins.first())
             .map(|s| s.joints.len())
         else {
             return;
@@ -581,13 +516,15 @@ impl Viewer {
             LoopMode::Once => "once",
             LoopMode::PingPong => "ping-pong",
         };
+        let model = &self.stage.actors[0].model;
         let names: Vec<&str> = self
-            .instances
+            .stage
+            .actors
             .iter()
-            .map(|i| i.model.name.as_str())
+            .map(|a| a.model.name.as_str())
             .collect();
         let joint = self.selected_node().map_or(String::new(), |n| {
-            let name = first.model.nodes[n as usize]
+            let name = model.nodes[n as usize]
                 .name
                 .as_deref()
                 .unwrap_or("(unnamed)");
@@ -596,7 +533,7 @@ impl Viewer {
         format!(
             "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{}{joint} — {:.0} fps",
             names.join(", "),
-            first.clip_name(),
+            first.clip_name(model),
             first.clock.clip_time(),
             first.clock.duration(),
             first.clock.speed,
@@ -613,45 +550,17 @@ impl Viewer {
             width: size.width.max(1),
             height: size.height.max(1),
         };
-        // The window's renderers target the swapchain format; screenshots need their own.
-        let renderers: Vec<SceneRenderer> = self
-            .instances
-            .iter()
-            .map(|i| SceneRenderer::new(&self.ctx, &i.model, OFFSCREEN_FORMAT))
-            .collect::<Result<_, _>>()?;
-        let mut rings: Vec<PaletteRing> = renderers
-            .iter()
-            .map(|r| PaletteRing::new(&self.ctx, r, 1))
-            .collect::<Result<_, _>>()?;
-        let mut sets = Vec::new();
-        for ((ring, r), i) in rings.iter_mut().zip(&renderers).zip(&self.instances) {
-            sets.push(ring.update(0, r, &i.pose)?);
-        }
-        let views = self.views(extent.width as f32 / extent.height as f32);
-        let mut skeletons = Vec::new();
-        if self.show_skeleton {
-            let selected = self.selected_node();
-            for (n, i) in self.instances.iter().enumerate() {
-                let mut overlay = SkeletonOverlay::new(&self.ctx, &i.model, OFFSCREEN_FORMAT, 1)?;
-                let size = 0.012 * (i.bounds.1 - i.bounds.0).length();
-                overlay.update(
-                    0,
-                    &i.model,
-                    &i.pose,
-                    size,
-                    if n == 0 { selected } else { None },
-                )?;
-                skeletons.push(overlay);
-            }
-        }
+        // The window's stage draws in the swapchain's format; screenshots need their own.
+        let mut stage = self.stage.twin(OFFSCREEN_FORMAT, 1)?;
+        let overlays = self.overlays();
+        stage.prepare(0, overlays)?;
+        let view_proj = self
+            .camera
+            .view_projection(extent.width as f32 / extent.height as f32);
+        let light = self.camera.light_direction();
         let mut target = Offscreen::new(&self.ctx, extent, 1)?;
         target.draw(0, self.args.background, |cmd, extent| {
-            for ((r, set), view) in renderers.iter().zip(&sets).zip(&views) {
-                r.draw(cmd, extent, *set, view);
-            }
-            for (overlay, view) in skeletons.iter().zip(&views) {
-                overlay.draw(cmd, 0, view.view_proj);
-            }
+            stage.draw(cmd, extent, 0, view_proj, light, overlays)
         })?;
         let pixels = target.take_pixels(0)?.expect("just drawn");
         write_png(path, (extent.width, extent.height), &pixels)
@@ -705,15 +614,17 @@ impl Viewer {
                     .for_each(|i| i.clock.speed = (i.clock.speed / 1.25).max(0.1)),
                 "[" | "]" => {
                     let forward = c.as_str() == "]";
-                    for i in &mut self.instances {
-                        let n = i.model.clips.len();
+                    for (i, a) in self.instances.iter_mut().zip(&mut self.stage.actors) {
+                        let n = a.model.clips.len();
                         if n > 1 {
                             let c = i.clip.unwrap_or(0);
-                            i.set_clip(Some(if forward {
+                            let next = Some(if forward {
                                 (c + 1) % n
                             } else {
                                 (c + n - 1) % n
-                            }));
+                            });
+                            i.set_clip(&a.model, next);
+                            a.measure(next);
                         }
                     }
                 }
@@ -779,10 +690,10 @@ impl ApplicationHandler for App {
         if self.viewer.is_some() {
             return;
         }
-        let models = load_models(&self.args);
-        if models.is_empty() {
-            return self.fail(event_loop, anyhow!("no model could be loaded"));
-        }
+        let models = match load_models(&self.args.models, true) {
+            Ok(m) => m,
+            Err(e) => return self.fail(event_loop, e),
+        };
         let (w, h) = self.args.size;
         let attributes = Window::default_attributes()
             .with_title("marrow")
@@ -850,7 +761,7 @@ impl ApplicationHandler for App {
             WindowEvent::DroppedFile(path) => {
                 match crate::import::load(&path) {
                     Ok(model) => {
-                        if let Err(e) = viewer.add(model, None, 0.0) {
+                        if let Err(e) = viewer.add(model, None, None, 0.0) {
                             eprintln!("marrow: {e}");
                         }
                     }

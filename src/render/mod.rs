@@ -10,6 +10,7 @@ mod palette;
 mod scene;
 mod skeleton;
 mod skin_readback;
+mod stage;
 
 pub use camera::{animated_bounds, Camera};
 pub use offscreen::{depth_to_attachment, Offscreen, OFFSCREEN_FORMAT};
@@ -17,6 +18,7 @@ pub use palette::{PaletteLayout, PaletteRing};
 pub use scene::{begin_pass, end_pass, FrameView, SceneRenderer, DEPTH_FORMAT};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{Placement, SkinReadback};
+pub use stage::{Actor, Overlays, Stage};
 
 use crate::model::Model;
 

@@ -99,6 +99,11 @@ impl PaletteRing {
 
     /// Writes `pose`'s palettes into frame `f`'s buffer (which the GPU must be done with) and
     /// returns the set that binds it.
+    /// The descriptor set that binds frame `f`'s buffer.
+    pub fn set(&self, f: usize) -> vk::DescriptorSet {
+        self.sets[f]
+    }
+
     pub fn update(
         &mut self,
         f: usize,
