@@ -28,43 +28,34 @@ impl Display {
                 return Display { name, server: None };
             }
         }
-        let number = 200 + std::process::id() % 500 + rand_offset();
-        let server = Command::new("Xvfb")
+        // -displayfd: the server picks a free display and writes its number to stdout, so
+        // tests running at once never share (or kill) each other's server.
+        let mut server = Command::new("Xvfb")
             .args([
-                format!(":{number}"),
-                "-screen".into(),
-                "0".into(),
-                "1600x1000x24".into(),
-                "-nolisten".into(),
-                "tcp".into(),
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1600x1000x24",
+                "-nolisten",
+                "tcp",
             ])
-            .stdout(Stdio::null())
+            .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .expect("Xvfb (apt-get install xvfb)");
-        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-        let start = Instant::now();
-        while !socket.exists() {
-            assert!(
-                start.elapsed() < Duration::from_secs(10),
-                "Xvfb did not start"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let mut line = String::new();
+        let stdout = server.stdout.take().expect("piped");
+        std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line).unwrap();
+        let number: u32 = line
+            .trim()
+            .parse()
+            .expect("Xvfb printed its display number");
         Display {
             name: format!(":{number}"),
             server: Some(server),
         }
     }
-}
-
-fn rand_offset() -> u32 {
-    (std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .subsec_nanos()
-        % 97)
-        * 5
 }
 
 impl Drop for Display {
