@@ -280,3 +280,47 @@ pub fn begin_pass(
 pub fn end_pass(ctx: &Context, cmd: vk::CommandBuffer) {
     unsafe { ctx.device.cmd_end_rendering(cmd) };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `MeshPush` and `shaders/mesh_push.glsl` are one layout written twice; this keeps them in
+    /// step (member order, types and std430 offsets).
+    #[test]
+    fn push_constants_match_the_shader() {
+        let glsl = include_str!("../../shaders/mesh_push.glsl");
+        let body = glsl
+            .split('{')
+            .nth(1)
+            .and_then(|b| b.split('}').next())
+            .expect("a block");
+        let members: Vec<String> = body
+            .lines()
+            .map(|l| {
+                l.split("//")
+                    .next()
+                    .unwrap()
+                    .trim()
+                    .trim_end_matches(';')
+                    .to_string()
+            })
+            .filter(|l| !l.is_empty())
+            .collect();
+        assert_eq!(
+            members,
+            [
+                "mat4 view_proj",
+                "vec4 base_color",
+                "vec4 light_direction",
+                "uint palette_base",
+                "int weight_joint"
+            ]
+        );
+        assert_eq!(std::mem::offset_of!(MeshPush, base_color), 64);
+        assert_eq!(std::mem::offset_of!(MeshPush, light_direction), 80);
+        assert_eq!(std::mem::offset_of!(MeshPush, palette_base), 96);
+        assert_eq!(std::mem::offset_of!(MeshPush, weight_joint), 100);
+        assert_eq!(std::mem::size_of::<MeshPush>(), 104);
+    }
+}
