@@ -403,3 +403,56 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(stderr(&bad).contains("X,Y,Z"), "{}", stderr(&bad));
 }
+
+#[test]
+fn the_key_list_is_drawn_on_screen() {
+    let display = Display::get();
+    let dir = scratch("view_keys");
+    let with = dir.join("with.png");
+    let without = dir.join("without.png");
+    let common = ["--size", "640x360", "--exit-after-frames", "3", "--paused"];
+    clean(
+        &view(
+            &display,
+            &[
+                &common[..],
+                &["--keys", "--screenshot-at-exit", with.to_str().unwrap()],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    clean(
+        &view(
+            &display,
+            &[
+                &common[..],
+                &["--screenshot-at-exit", without.to_str().unwrap()],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    // The top-left corner: a near-black panel with light glyphs, instead of the background.
+    let corner = |path: &std::path::Path| {
+        let (w, _, p) = pixels(path);
+        let at = |x: u32, y: u32| &p[((y * w + x) * 4) as usize..][..3];
+        let dark = (0..60)
+            .flat_map(|y| (0..300).map(move |x| (x, y)))
+            .filter(|&(x, y)| at(x, y).iter().all(|&c| c < 20))
+            .count();
+        let light = (0..60)
+            .flat_map(|y| (0..300).map(move |x| (x, y)))
+            .filter(|&(x, y)| at(x, y).iter().all(|&c| c > 200))
+            .count();
+        (dark, light)
+    };
+    let (dark, light) = corner(&with);
+    assert!(
+        dark > 5000 && light > 500,
+        "panel {dark}, glyph pixels {light}"
+    );
+    assert_eq!(corner(&without), (0, 0));
+}

@@ -10,8 +10,8 @@ use crate::gpu::{
 };
 use crate::model::Model;
 use crate::render::{
-    begin_pass, depth_to_attachment, end_pass, Camera, Offscreen, Overlays, Stage, DEPTH_FORMAT,
-    OFFSCREEN_FORMAT,
+    begin_pass, depth_to_attachment, end_pass, Camera, Offscreen, Overlays, Stage, TextOverlay,
+    DEPTH_FORMAT, OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -68,6 +68,9 @@ pub struct ViewArgs {
     /// Start with the skeleton overlay on (K toggles it)
     #[arg(long)]
     skeleton: bool,
+    /// Start with the key list shown (H toggles it)
+    #[arg(long)]
+    keys: bool,
     /// Start with the bone-weight view of this joint (name or index in the first skin; W toggles)
     #[arg(long, value_name = "JOINT")]
     weights: Option<String>,
@@ -216,6 +219,9 @@ struct Viewer {
     weights: bool,
     /// Tab / Shift-Tab: a joint of the first model's first skin, by index in that skin.
     selected: Option<usize>,
+    /// H: the key list over the frame.
+    show_keys: bool,
+    keys: TextOverlay,
 }
 
 /// The parts of the arguments the running viewer needs.
@@ -241,6 +247,7 @@ impl Viewer {
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
         let screen = Screen::new(&ctx, &window, args.present_mode)?;
         let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT);
+        let keys = TextOverlay::new(&ctx, screen.color_format, IN_FLIGHT)?;
         let mut viewer = Self {
             args: ViewArgsCopy {
                 background: args.background,
@@ -265,6 +272,8 @@ impl Viewer {
             show_skeleton: false,
             weights: false,
             selected: None,
+            show_keys: args.keys,
+            keys,
         };
         for (model, placement) in models {
             if let Err(e) = viewer.add(model, placement, args.clip.as_deref(), args.time) {
@@ -417,6 +426,14 @@ impl Viewer {
         let depth = self.screen.depth.as_ref().expect("made with the swapchain");
         let overlays = self.overlays();
         self.stage.prepare(f, overlays)?;
+        if self.show_keys {
+            self.keys.update(
+                f,
+                &KEYS.lines().collect::<Vec<_>>(),
+                extent,
+                key_scale(extent),
+            )?;
+        }
         let view_proj = self
             .camera
             .view_projection(extent.width as f32 / extent.height as f32);
@@ -452,6 +469,9 @@ impl Viewer {
             self.args.background,
         );
         self.stage.draw(cmd, extent, f, view_proj, light, overlays);
+        if self.show_keys {
+            self.keys.draw(cmd, f);
+        }
         end_pass(&self.ctx, cmd);
         let to_present = [transition(
             image,
@@ -558,9 +578,22 @@ impl Viewer {
             .camera
             .view_projection(extent.width as f32 / extent.height as f32);
         let light = self.camera.light_direction();
+        let mut keys = TextOverlay::new(&self.ctx, OFFSCREEN_FORMAT, 1)?;
+        let show_keys = self.show_keys;
+        if show_keys {
+            keys.update(
+                0,
+                &KEYS.lines().collect::<Vec<_>>(),
+                extent,
+                key_scale(extent),
+            )?;
+        }
         let mut target = Offscreen::new(&self.ctx, extent, 1)?;
         target.draw(0, self.args.background, |cmd, extent| {
-            stage.draw(cmd, extent, 0, view_proj, light, overlays)
+            stage.draw(cmd, extent, 0, view_proj, light, overlays);
+            if show_keys {
+                keys.draw(cmd, 0);
+            }
         })?;
         let pixels = target.take_pixels(0)?.expect("just drawn");
         write_png(path, (extent.width, extent.height), &pixels)
@@ -598,7 +631,7 @@ impl Viewer {
                         self.select(true);
                     }
                 }
-                "h" | "H" => println!("{KEYS}"),
+                "h" | "H" => self.show_keys = !self.show_keys,
                 "r" | "R" => self.camera = self.home,
                 "l" | "L" => self.instances.iter_mut().for_each(|i| {
                     i.clock.mode = i.clock.mode.next();
@@ -665,12 +698,24 @@ impl Drop for Viewer {
     }
 }
 
-/// The key list, printed by H.
+/// The key list H shows over the frame.
 const KEYS: &str = "\
-left drag: orbit   right/middle or shift-drag: pan   wheel: zoom   F: frame all   R: reset view
-space: play/pause   left/right: step a frame (paused)   Home: restart   [ ]: previous/next clip
-+ -: speed (0.1x to 4x)   L: loop mode (loop, once, ping-pong)
-K: skeleton   W: bone weights   Tab / Shift-Tab: select joint   F12: screenshot   H: these keys";
+left drag     orbit          right/middle drag, shift-drag  pan
+wheel         zoom           F  frame all      R  reset view
+space         play/pause     left/right  step a frame (paused)
+Home          restart        [ ]  previous/next clip
++ -           speed          L  loop, once, ping-pong
+K             skeleton       W  bone weights   Tab/Shift-Tab  joint
+F12           screenshot     H  hide these keys";
+
+/// Glyph pixel size for the key list: 1 on small windows, 2 from 1000 pixels wide.
+fn key_scale(extent: vk::Extent2D) -> f32 {
+    if extent.width >= 1000 {
+        2.0
+    } else {
+        1.0
+    }
+}
 
 struct App {
     args: ViewArgs,

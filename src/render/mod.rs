@@ -11,6 +11,7 @@ mod scene;
 mod skeleton;
 mod skin_readback;
 mod stage;
+mod text;
 
 pub use camera::{animated_bounds, Camera};
 pub use offscreen::{depth_to_attachment, Offscreen, OFFSCREEN_FORMAT};
@@ -19,6 +20,7 @@ pub use scene::{begin_pass, end_pass, FrameView, SceneRenderer, DEPTH_FORMAT};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{Placement, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};
+pub use text::TextOverlay;
 
 use crate::model::Model;
 

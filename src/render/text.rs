@@ -1,0 +1,176 @@
+//! A text panel drawn over the frame (the viewer's key list): 8×8 bitmap glyphs from font8x8,
+//! each row's runs of lit pixels turned into quads in screen space.
+
+use super::scene::DEPTH_FORMAT;
+use crate::gpu::{
+    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
+};
+use ash::vk;
+use glam::Mat4;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Vertex {
+    position: [f32; 3],
+    color: [f32; 4],
+}
+
+const TEXT: [f32; 4] = [0.92, 0.92, 0.92, 1.0];
+const PANEL: [f32; 4] = [0.004, 0.004, 0.006, 1.0];
+
+pub struct TextOverlay {
+    ctx: Arc<Context>,
+    pipeline: GraphicsPipeline,
+    buffers: Vec<Option<Buffer>>,
+    counts: Vec<u32>,
+    staging: Vec<Vertex>,
+}
+
+impl TextOverlay {
+    pub fn new(
+        ctx: &Arc<Context>,
+        color_format: vk::Format,
+        in_flight: usize,
+    ) -> Result<Self, GpuError> {
+        let f = |location, format, offset| VertexAttribute {
+            location,
+            format,
+            offset,
+        };
+        let pipeline = GraphicsPipeline::new(
+            ctx,
+            &GraphicsPipelineDesc {
+                name: "text overlay",
+                vertex: crate::shaders::OVERLAY_VERT,
+                fragment: crate::shaders::OVERLAY_FRAG,
+                stride: std::mem::size_of::<Vertex>() as u32,
+                attributes: &[
+                    f(0, vk::Format::R32G32B32_SFLOAT, 0),
+                    f(1, vk::Format::R32G32B32A32_SFLOAT, 12),
+                ],
+                storage_buffers: 0,
+                push_bytes: 64,
+                color_format,
+                depth_format: DEPTH_FORMAT,
+                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                depth_test: false,
+            },
+        )?;
+        Ok(Self {
+            ctx: ctx.clone(),
+            pipeline,
+            buffers: (0..in_flight).map(|_| None).collect(),
+            counts: vec![0; in_flight],
+            staging: Vec::new(),
+        })
+    }
+
+    /// Lays `lines` out from the top-left corner of an `extent`-sized frame into frame `f`'s
+    /// buffer, glyph pixels `scale` screen pixels wide, on a dark panel.
+    pub fn update(
+        &mut self,
+        f: usize,
+        lines: &[&str],
+        extent: vk::Extent2D,
+        scale: f32,
+    ) -> Result<(), GpuError> {
+        self.staging.clear();
+        let (w, h) = (extent.width.max(1) as f32, extent.height.max(1) as f32);
+        let mut quad = |x0: f32, y0: f32, x1: f32, y1: f32, color: [f32; 4]| {
+            // Pixels to Vulkan's normalised device coordinates (y down).
+            let p = |x: f32, y: f32| Vertex {
+                position: [2.0 * x / w - 1.0, 2.0 * y / h - 1.0, 0.0],
+                color,
+            };
+            self.staging.extend([
+                p(x0, y0),
+                p(x1, y0),
+                p(x1, y1),
+                p(x0, y0),
+                p(x1, y1),
+                p(x0, y1),
+            ]);
+        };
+        let glyph = 8.0 * scale;
+        let line_height = glyph + 2.0 * scale;
+        let margin = glyph;
+        let columns = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f32;
+        quad(
+            margin * 0.5,
+            margin * 0.5,
+            margin * 1.5 + columns * glyph,
+            margin * 1.5 + lines.len() as f32 * line_height,
+            PANEL,
+        );
+        for (row, line) in lines.iter().enumerate() {
+            for (column, c) in line.chars().enumerate() {
+                let bitmap = font8x8::legacy::BASIC_LEGACY
+                    .get(c as usize)
+                    .copied()
+                    .unwrap_or([0; 8]);
+                let x = margin + column as f32 * glyph;
+                let y = margin + row as f32 * line_height;
+                for (gy, bits) in bitmap.iter().enumerate() {
+                    // Runs of lit pixels (bit 0 is the leftmost) become one quad each.
+                    let mut gx = 0;
+                    while gx < 8 {
+                        if bits & (1 << gx) == 0 {
+                            gx += 1;
+                            continue;
+                        }
+                        let start = gx;
+                        while gx < 8 && bits & (1 << gx) != 0 {
+                            gx += 1;
+                        }
+                        let top = y + gy as f32 * scale;
+                        quad(
+                            x + start as f32 * scale,
+                            top,
+                            x + gx as f32 * scale,
+                            top + scale,
+                            TEXT,
+                        );
+                    }
+                }
+            }
+        }
+        let bytes = (self.staging.len() * std::mem::size_of::<Vertex>()) as u64;
+        if self.buffers[f].as_ref().is_none_or(|b| b.size < bytes) {
+            self.buffers[f] = Some(Buffer::new(
+                &self.ctx,
+                &format!("text, frame {f}"),
+                bytes,
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?);
+        }
+        self.buffers[f]
+            .as_mut()
+            .expect("just made")
+            .write(&self.staging)?;
+        self.counts[f] = self.staging.len() as u32;
+        Ok(())
+    }
+
+    /// Records frame `f`'s panel into a begun pass.
+    pub fn draw(&self, cmd: vk::CommandBuffer, f: usize) {
+        let Some(buffer) = &self.buffers[f] else {
+            return;
+        };
+        let device = &self.ctx.device;
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            device.cmd_push_constants(
+                cmd,
+                self.pipeline.layout,
+                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(&Mat4::IDENTITY.to_cols_array()),
+            );
+            device.cmd_bind_vertex_buffers(cmd, 0, &[buffer.raw], &[0]);
+            device.cmd_draw(cmd, self.counts[f], 1, 0, 0);
+        }
+    }
+}
