@@ -23,8 +23,11 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
-    mat4 m = skin_matrix(push.palette_base, in_joints0, in_weights0)
-           + skin_matrix(push.palette_base, in_joints1, in_weights1);
+    mat4 m = skin_matrix(push.palette_base, in_joints0, in_weights0);
+    // Most vertices have at most four influences: skip the second set's loads then.
+    if (in_weights1 != vec4(0.0)) {
+        m += skin_matrix(push.palette_base, in_joints1, in_weights1);
+    }
     gl_Position = push.view_proj * (m * vec4(in_position, 1.0));
     out_normal = normal_matrix(m) * in_normal;
     out_weight = push.weight_joint < 0
