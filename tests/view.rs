@@ -164,11 +164,23 @@ fn survives_resizes_unmapping_and_closing() {
     // Wait for the window.
     let start = Instant::now();
     let id = loop {
-        // By process: other tests' windows may be open on the same display.
-        let found = xdotool(&["search", "--pid", &child.id().to_string()]);
+        // By process: other tests' windows may be open on a shared display. A private one
+        // holds only this test's window, so its name will do if the pid property is late.
+        let pid = child.id().to_string();
+        let by_name = display.server.is_some() && start.elapsed() > Duration::from_secs(3);
+        let found = if by_name {
+            xdotool(&["search", "--name", "^marrow"])
+        } else {
+            xdotool(&["search", "--pid", &pid])
+        };
         let text = String::from_utf8_lossy(&found.stdout).trim().to_string();
         if let Some(id) = text.lines().next().filter(|l| !l.is_empty()) {
             break id.to_string();
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            panic!("the viewer exited before its window was found ({status}): {err}");
         }
         assert!(
             start.elapsed() < Duration::from_secs(20),
