@@ -9,7 +9,7 @@ layout(location = 3) in vec4 in_weights0;
 layout(location = 4) in uvec4 in_joints1;
 layout(location = 5) in vec4 in_weights1;
 
-layout(std430, set = 0, binding = 0) readonly buffer Palette { mat4 joints[]; } palette;
+layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } palette;
 
 #include "mesh_push.glsl"
 #include "skinning.glsl"
@@ -23,12 +23,13 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
-    mat4 m = skin_matrix(push.palette_base, in_joints0, in_weights0);
+    Skin m = no_skin();
+    add_influences(m, push.palette_base, in_joints0, in_weights0);
     // Most vertices have at most four influences: skip the second set's loads then.
     if (in_weights1 != vec4(0.0)) {
-        m += skin_matrix(push.palette_base, in_joints1, in_weights1);
+        add_influences(m, push.palette_base, in_joints1, in_weights1);
     }
-    gl_Position = push.view_proj * (m * vec4(in_position, 1.0));
+    gl_Position = push.view_proj * vec4(skin_point(m, in_position), 1.0);
     out_normal = normal_matrix(m) * in_normal;
     out_weight = push.weight_joint < 0
         ? -1.0

@@ -5,7 +5,7 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Palette { mat4 joints[]; } palette;
+layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } palette;
 layout(std430, set = 0, binding = 1) readonly buffer Positions { float xyz[]; } positions;
 layout(std430, set = 0, binding = 2) readonly buffer Joints { uvec4 sets[]; } joints;
 layout(std430, set = 0, binding = 3) readonly buffer Weights { vec4 sets[]; } weights;
@@ -24,13 +24,16 @@ void main() {
     if (v >= push.vertex_count) {
         return;
     }
-    mat4 m = push.influence_sets == 0 ? palette.joints[push.palette_base] : mat4(0.0);
+    Skin m = no_skin();
+    if (push.influence_sets == 0) {
+        add_joint(m, push.palette_base, 0u, 1.0);
+    }
     for (uint s = 0; s < push.influence_sets; ++s) {
         uint i = v * push.influence_sets + s;
-        m += skin_matrix(push.palette_base, joints.sets[i], weights.sets[i]);
+        add_influences(m, push.palette_base, joints.sets[i], weights.sets[i]);
     }
     vec3 p = vec3(positions.xyz[3 * v], positions.xyz[3 * v + 1], positions.xyz[3 * v + 2]);
-    vec3 q = (m * vec4(p, 1.0)).xyz;
+    vec3 q = skin_point(m, p);
     skinned.xyz[3 * v] = q.x;
     skinned.xyz[3 * v + 1] = q.y;
     skinned.xyz[3 * v + 2] = q.z;

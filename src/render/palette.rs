@@ -7,7 +7,16 @@ use crate::anim::Pose;
 use crate::gpu::{Buffer, Context, DescriptorPool, GpuError};
 use crate::model::Model;
 use ash::vk;
-use glam::Mat4;
+use glam::{Mat4, Vec4};
+
+/// A joint's skinning matrix as the shaders read it: the top three rows of the affine matrix
+/// (`skinning.glsl`).
+pub type JointRows = [Vec4; 3];
+
+/// The shaders' form of an affine matrix.
+pub fn rows(m: &Mat4) -> JointRows {
+    [m.row(0), m.row(1), m.row(2)]
+}
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
@@ -49,13 +58,18 @@ impl PaletteLayout {
     }
 
     /// Fills `out` (`len` entries) from an evaluated pose.
-    pub fn fill(&self, pose: &Pose, out: &mut [Mat4]) {
+    pub fn fill(&self, pose: &Pose, out: &mut [JointRows]) {
         for (skin, &base) in self.skin_base.iter().enumerate() {
             let p = pose.palette(skin);
-            out[base as usize..base as usize + p.len()].copy_from_slice(p);
+            for (slot, m) in out[base as usize..base as usize + p.len()]
+                .iter_mut()
+                .zip(p)
+            {
+                *slot = rows(m);
+            }
         }
         for &(node, entry) in &self.rigid {
-            out[entry as usize] = Mat4::from(pose.worlds()[node]);
+            out[entry as usize] = rows(&Mat4::from(pose.worlds()[node]));
         }
     }
 }
@@ -64,7 +78,7 @@ impl PaletteLayout {
 pub struct PaletteRing {
     buffers: Vec<Buffer>,
     sets: Vec<vk::DescriptorSet>,
-    staging: Vec<Mat4>,
+    staging: Vec<JointRows>,
     _pool: DescriptorPool,
 }
 
@@ -82,7 +96,7 @@ impl PaletteRing {
             let buffer = Buffer::new(
                 ctx,
                 &format!("joint palette, frame {f}"),
-                (len * std::mem::size_of::<Mat4>()) as u64,
+                (len * std::mem::size_of::<JointRows>()) as u64,
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?;
@@ -92,7 +106,7 @@ impl PaletteRing {
         Ok(Self {
             buffers,
             sets,
-            staging: vec![Mat4::IDENTITY; len],
+            staging: vec![rows(&Mat4::IDENTITY); len],
             _pool: pool,
         })
     }

@@ -1,6 +1,7 @@
 //! Skinned positions computed by the GPU (`skin_pose.comp`, built on the same `skinning.glsl`
 //! as the renderer) and read back.
 
+use super::palette::{rows, JointRows};
 use crate::gpu::{Buffer, ComputePipeline, Context, GpuError};
 use crate::model::Primitive;
 use ash::vk;
@@ -44,9 +45,9 @@ impl SkinReadback {
     ) -> Result<Vec<Vec3>, GpuError> {
         let n = primitive.vertex_count();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let (palette, sets): (Vec<Mat4>, usize) = match placement {
-            Placement::Skinned(p) => (p.to_vec(), primitive.influences.len()),
-            Placement::Rigid(m) => (vec![m], 0),
+        let (palette, sets): (Vec<JointRows>, usize) = match placement {
+            Placement::Skinned(p) => (p.iter().map(rows).collect(), primitive.influences.len()),
+            Placement::Rigid(m) => (vec![rows(&m)], 0),
         };
         // Per vertex, its sets one after another.
         let mut joints = Vec::with_capacity(n * sets);
