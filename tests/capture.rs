@@ -326,3 +326,37 @@ fn one_mesh_drawn_by_two_skins_appears_twice() {
         "something drawn between the quads"
     );
 }
+
+#[test]
+fn back_faces_are_culled_unless_the_material_is_double_sided() {
+    let dir = scratch("culling");
+    let drawn = |gltf: &[u8], name: &str| {
+        let model = dir.join(name);
+        std::fs::write(&model, gltf).unwrap();
+        let out = dir.join(format!("{name}.out"));
+        // From behind: yaw 180 looks at the quads' back faces.
+        succeeded(&capture(&[
+            model.to_str().unwrap(),
+            "--yaw",
+            "180",
+            "--pitch",
+            "0",
+            "--size",
+            "300x100",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let (_, _, p) = decode(&out.join("frame_0000.png"));
+        p.chunks(4).filter(|c| c != &&p[..4]).count()
+    };
+    let single = one_mesh_two_skins();
+    assert_eq!(
+        drawn(&single, "single.gltf"),
+        0,
+        "back faces of a single-sided material are drawn"
+    );
+    let mut double: serde_json::Value = serde_json::from_slice(&single).unwrap();
+    double["materials"] = serde_json::json!([{"doubleSided": true}]);
+    double["meshes"][0]["primitives"][0]["material"] = serde_json::json!(0);
+    assert!(drawn(&serde_json::to_vec(&double).unwrap(), "double.gltf") > 1000);
+}

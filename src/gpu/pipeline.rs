@@ -43,6 +43,8 @@ pub struct GraphicsPipelineDesc<'a> {
     pub topology: vk::PrimitiveTopology,
     /// Test and write depth; overlays drawn through the scene turn this off.
     pub depth_test: bool,
+    /// Skip back faces (single-sided materials).
+    pub cull_back: bool,
 }
 
 pub struct GraphicsPipeline {
@@ -134,7 +136,13 @@ impl GraphicsPipeline {
             .scissor_count(1);
         let raster = vk::PipelineRasterizationStateCreateInfo::default()
             .polygon_mode(vk::PolygonMode::FILL)
-            .cull_mode(vk::CullModeFlags::NONE)
+            .cull_mode(if desc.cull_back {
+                vk::CullModeFlags::BACK
+            } else {
+                vk::CullModeFlags::NONE
+            })
+            // glTF's front faces are counter-clockwise; the projection's y flip (Vulkan's
+            // y-down clip space) keeps them so in Vulkan's sense.
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
             .line_width(1.0);
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()

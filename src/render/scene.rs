@@ -46,6 +46,7 @@ struct Draw {
     palette_base: u32,
     skin: Option<u32>,
     base_color: Vec4,
+    double_sided: bool,
 }
 
 /// What a model is seen with: camera (with the model's placement folded in) and light.
@@ -60,7 +61,10 @@ pub struct FrameView {
 
 pub struct SceneRenderer {
     ctx: Arc<Context>,
+    /// Back faces culled; its set layout is the one palettes are bound with.
     pub pipeline: GraphicsPipeline,
+    /// For double-sided materials; its layouts are identical, so the same sets bind to it.
+    double_sided: GraphicsPipeline,
     primitives: Vec<PrimitiveBuffers>,
     draws: Vec<Draw>,
     pub palette: PaletteLayout,
@@ -85,22 +89,22 @@ impl SceneRenderer {
             f(4, vk::Format::R16G16B16A16_UINT, 48),
             f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
         ];
-        let pipeline = GraphicsPipeline::new(
-            ctx,
-            &GraphicsPipelineDesc {
-                name: "mesh",
-                vertex: crate::shaders::MESH_VERT,
-                fragment: crate::shaders::MESH_FRAG,
-                stride: std::mem::size_of::<Vertex>() as u32,
-                attributes: &attributes,
-                storage_buffers: 1,
-                push_bytes: std::mem::size_of::<MeshPush>() as u32,
-                color_format,
-                depth_format: DEPTH_FORMAT,
-                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
-                depth_test: true,
-            },
-        )?;
+        let desc = |name, cull_back| GraphicsPipelineDesc {
+            name,
+            vertex: crate::shaders::MESH_VERT,
+            fragment: crate::shaders::MESH_FRAG,
+            stride: std::mem::size_of::<Vertex>() as u32,
+            attributes: &attributes,
+            storage_buffers: 1,
+            push_bytes: std::mem::size_of::<MeshPush>() as u32,
+            color_format,
+            depth_format: DEPTH_FORMAT,
+            topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+            depth_test: true,
+            cull_back,
+        };
+        let pipeline = GraphicsPipeline::new(ctx, &desc("mesh", true))?;
+        let double_sided = GraphicsPipeline::new(ctx, &desc("mesh, double-sided", false))?;
         let drawn = super::drawn_nodes(model);
         let palette = PaletteLayout::new(model, &drawn);
         let mut primitives = Vec::new();
@@ -170,12 +174,18 @@ impl SceneRenderer {
                     palette_base,
                     skin: node.skin,
                     base_color,
+                    double_sided: prim
+                        .material
+                        .is_some_and(|m| model.materials[m as usize].double_sided),
                 });
             }
         }
+        // Single-sided draws first, so the pipeline changes at most once per model.
+        draws.sort_by_key(|d| d.double_sided);
         Ok(Self {
             ctx: ctx.clone(),
             pipeline,
+            double_sided,
             primitives,
             draws,
             palette,
@@ -212,7 +222,17 @@ impl SceneRenderer {
                 &[palette_set],
                 &[],
             );
+            let mut double_sided = false;
             for draw in &self.draws {
+                if draw.double_sided != double_sided {
+                    double_sided = draw.double_sided;
+                    let pipeline = if double_sided {
+                        &self.double_sided
+                    } else {
+                        &self.pipeline
+                    };
+                    device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.raw);
+                }
                 let prim = &self.primitives[draw.primitive];
                 let push = MeshPush {
                     view_proj: view.view_proj.to_cols_array(),

@@ -62,6 +62,7 @@ impl SkeletonOverlay {
                 depth_format: DEPTH_FORMAT,
                 topology: vk::PrimitiveTopology::LINE_LIST,
                 depth_test: false,
+                cull_back: false,
             },
         )?;
         let joints = model.joint_flags();

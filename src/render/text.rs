@@ -56,6 +56,7 @@ impl TextOverlay {
                 depth_format: DEPTH_FORMAT,
                 topology: vk::PrimitiveTopology::TRIANGLE_LIST,
                 depth_test: false,
+                cull_back: false,
             },
         )?;
         Ok(Self {
