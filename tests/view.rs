@@ -9,11 +9,22 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// The X display to use: `DISPLAY` when it is live (CI starts Xvfb), else a private Xvfb.
+/// The X display to use: `DISPLAY` when it is live (CI starts Xvfb), else one private Xvfb
+/// shared by this file's tests, which ends when the test process does.
 struct Display {
     name: String,
-    server: Option<Child>,
+    /// True for the private server (which holds only this process's windows).
+    private: bool,
 }
+
+/// One window test at a time: they share a display, and input goes to whichever window has it.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+static PRIVATE: std::sync::OnceLock<(String, std::sync::Mutex<Child>)> = std::sync::OnceLock::new();
 
 impl Display {
     fn get() -> Display {
@@ -25,44 +36,33 @@ impl Display {
                 .unwrap_or("")
                 .to_string();
             if PathBuf::from(format!("/tmp/.X11-unix/X{number}")).exists() {
-                return Display { name, server: None };
+                return Display {
+                    name,
+                    private: false,
+                };
             }
         }
-        // -displayfd: the server picks a free display and writes its number to stdout, so
-        // tests running at once never share (or kill) each other's server.
-        let mut server = Command::new("Xvfb")
-            .args([
-                "-displayfd",
-                "1",
-                "-screen",
-                "0",
-                "1600x1000x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb (apt-get install xvfb)");
-        let mut line = String::new();
-        let stdout = server.stdout.take().expect("piped");
-        std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line).unwrap();
-        let number: u32 = line
-            .trim()
-            .parse()
-            .expect("Xvfb printed its display number");
+        let (name, _) = PRIVATE.get_or_init(|| {
+            // -displayfd: the server picks a free display and writes its number to fd 3 (our
+            // stdout). -noreset: without it the server resets whenever its last client leaves,
+            // and a viewer connecting during the reset fails. The shell kills it once our end
+            // of its stdin closes, so it does not outlive the tests.
+            let mut server = Command::new("sh")
+                .args(["-c", "Xvfb -displayfd 3 -screen 0 1600x1000x24 -nolisten tcp -noreset 3>&1 >/dev/null 2>&1 & pid=$!; cat >/dev/null; kill $pid"])
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("sh and Xvfb (apt-get install xvfb)");
+            let mut line = String::new();
+            let stdout = server.stdout.take().expect("piped");
+            std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line).unwrap();
+            let number: u32 = line.trim().parse().expect("Xvfb printed its display number");
+            (format!(":{number}"), std::sync::Mutex::new(server))
+        });
         Display {
-            name: format!(":{number}"),
-            server: Some(server),
-        }
-    }
-}
-
-impl Drop for Display {
-    fn drop(&mut self) {
-        if let Some(s) = &mut self.server {
-            let _ = s.kill();
-            let _ = s.wait();
+            name: name.clone(),
+            private: true,
         }
     }
 }
@@ -93,6 +93,7 @@ fn pixels(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
 
 #[test]
 fn screenshot_matches_capture_of_the_same_moment() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_shot");
     let shot = dir.join("shot.png");
@@ -146,6 +147,7 @@ fn screenshot_matches_capture_of_the_same_moment() {
 
 #[test]
 fn survives_resizes_unmapping_and_closing() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let mut child = view(
         &display,
@@ -167,7 +169,7 @@ fn survives_resizes_unmapping_and_closing() {
         // By process: other tests' windows may be open on a shared display. A private one
         // holds only this test's window, so its name will do if the pid property is late.
         let pid = child.id().to_string();
-        let by_name = display.server.is_some() && start.elapsed() > Duration::from_secs(3);
+        let by_name = display.private && start.elapsed() > Duration::from_secs(3);
         let found = if by_name {
             xdotool(&["search", "--name", "^marrow"])
         } else {
@@ -238,6 +240,7 @@ fn survives_resizes_unmapping_and_closing() {
 
 #[test]
 fn a_model_that_fails_to_load_leaves_the_others() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let fox = shared("Fox/glTF-Binary/Fox.glb");
     let man = shared("CesiumMan/glTF-Binary/CesiumMan.glb");
@@ -281,6 +284,7 @@ fn no_display_is_one_clear_line() {
 
 #[test]
 fn skeleton_and_weight_views_show_in_the_screenshot() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_overlays");
     let plain = dir.join("plain.png");
@@ -352,6 +356,7 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
 
 #[test]
 fn several_placed_models_look_the_same_in_view_and_capture() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_many");
     let fox = shared("Fox/glTF-Binary/Fox.glb");
@@ -418,6 +423,7 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
 
 #[test]
 fn the_key_list_is_drawn_on_screen() {
+    let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_keys");
     let with = dir.join("with.png");
@@ -467,4 +473,139 @@ fn the_key_list_is_drawn_on_screen() {
         "panel {dark}, glyph pixels {light}"
     );
     assert_eq!(corner(&without), (0, 0));
+}
+
+#[test]
+fn every_shared_model_opens() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    for model in shared_models() {
+        let out = view(
+            &display,
+            &[
+                model.to_str().unwrap(),
+                "--size",
+                "200x150",
+                "--exit-after-frames",
+                "3",
+            ],
+        )
+        .output()
+        .unwrap();
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            model.display(),
+            stderr(&out)
+        );
+        assert!(
+            !stderr(&out).contains("validation"),
+            "{}: {}",
+            model.display(),
+            stderr(&out)
+        );
+    }
+}
+
+#[test]
+fn dragging_orbits_and_keys_reach_the_viewer() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_input");
+    let still = dir.join("still.png");
+    let moved = dir.join("moved.png");
+    let common = [
+        "--clip", "Walk", "--time", "0.2", "--paused", "--size", "320x240",
+    ];
+    clean(
+        &view(
+            &display,
+            &[
+                &common[..],
+                &[
+                    "--exit-after-frames",
+                    "3",
+                    "--screenshot-at-exit",
+                    still.to_str().unwrap(),
+                ],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap(),
+    );
+    let mut child = view(
+        &display,
+        &[
+            &common[..],
+            &[
+                "--exit-after-frames",
+                "100000",
+                "--screenshot-at-exit",
+                moved.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let xdotool = |args: &[&str]| {
+        Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &display.name)
+            .output()
+            .unwrap()
+    };
+    let start = Instant::now();
+    let id = loop {
+        let found = xdotool(&["search", "--pid", &child.id().to_string()]);
+        if let Some(id) = String::from_utf8_lossy(&found.stdout)
+            .lines()
+            .next()
+            .filter(|l| !l.is_empty())
+        {
+            break id.to_string();
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20) && child.try_wait().unwrap().is_none(),
+            "no window"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    xdotool(&["windowfocus", &id]);
+    // Orbit a quarter of the window to the right, then show the skeleton with K.
+    for step in [
+        &["mousemove", "--window", &id, "100", "120"][..],
+        &["mousedown", "1"],
+        &["mousemove", "--window", &id, "160", "120"],
+        &["mousemove", "--window", &id, "220", "130"],
+        &["mouseup", "1"],
+        &["key", "k"],
+    ] {
+        xdotool(step);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    xdotool(&["windowclose", &id]);
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(!err.contains("validation"), "{err}");
+    let (a, b) = (pixels(&still), pixels(&moved));
+    let differing =
+        a.2.chunks(4)
+            .zip(b.2.chunks(4))
+            .filter(|(p, q)| p != q)
+            .count();
+    assert!(
+        differing > 2000,
+        "the view did not change ({differing} pixels)"
+    );
+    let cyan =
+        b.2.chunks(4)
+            .filter(|p| p[2] > 220 && p[1] > 190 && p[0] < 170)
+            .count();
+    assert!(cyan > 30, "K did not show the skeleton");
 }

@@ -5,8 +5,8 @@ use super::capture::{parse_color, parse_size, write_png};
 use super::{choose_clip, load_models, parse_model_spec, ModelSpec};
 use crate::anim::{LoopMode, Playback};
 use crate::gpu::{
-    transition, Acquired, Check, Context, ContextOptions, FrameCommands, Image, PresentMode,
-    Swapchain,
+    transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError, Image,
+    PresentMode, Swapchain,
 };
 use crate::model::Model;
 use crate::render::{
@@ -22,6 +22,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 use winit::application::ApplicationHandler;
+use winit::dpi::PhysicalSize;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, ModifiersState, NamedKey};
@@ -141,7 +142,7 @@ impl Screen {
             .check("creating a semaphore")?;
             screen.acquired.push(s);
         }
-        screen.recreate(window)?;
+        screen.recreate(window.inner_size())?;
         if let Some(s) = &screen.swapchain {
             screen.color_format = s.format;
         }
@@ -149,8 +150,7 @@ impl Screen {
     }
 
     /// (Re)creates the swapchain for the window's size; none while minimised.
-    fn recreate(&mut self, window: &Window) -> Result<()> {
-        let size = window.inner_size();
+    fn recreate(&mut self, size: PhysicalSize<u32>) -> Result<()> {
         let extent = vk::Extent2D {
             width: size.width,
             height: size.height,
@@ -212,6 +212,8 @@ struct Viewer {
     screenshots: u32,
     /// The window was destroyed from outside: stop as if it had been closed.
     window_gone: bool,
+    /// The window's size as last reported (a destroyed window can no longer be asked).
+    size: PhysicalSize<u32>,
     started: Instant,
     /// K: joints and bones drawn over the meshes.
     show_skeleton: bool,
@@ -246,6 +248,7 @@ impl Viewer {
             .as_raw();
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
         let screen = Screen::new(&ctx, &window, args.present_mode)?;
+        let size = window.inner_size();
         let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT);
         let keys = TextOverlay::new(&ctx, screen.color_format, IN_FLIGHT)?;
         let mut viewer = Self {
@@ -268,6 +271,7 @@ impl Viewer {
             title_at: Instant::now(),
             screenshots: 0,
             window_gone: false,
+            size,
             started: Instant::now(),
             show_skeleton: false,
             weights: false,
@@ -336,7 +340,7 @@ impl Viewer {
     }
 
     fn aspect(&self) -> f32 {
-        let size = self.window.inner_size();
+        let size = self.size;
         size.width.max(1) as f32 / size.height.max(1) as f32
     }
 
@@ -403,7 +407,7 @@ impl Viewer {
     fn draw(&mut self) -> Result<()> {
         self.advance();
         if self.screen.swapchain.is_none() {
-            self.screen.recreate(&self.window)?;
+            self.recreate()?;
             if self.screen.swapchain.is_none() {
                 return Ok(());
             }
@@ -413,7 +417,7 @@ impl Viewer {
         let swapchain = self.screen.swapchain.as_ref().expect("checked above");
         let (index, suboptimal) = match swapchain.acquire(self.screen.acquired[f])? {
             Acquired::Image { index, suboptimal } => (index, suboptimal),
-            Acquired::OutOfDate => return self.screen.recreate(&self.window),
+            Acquired::OutOfDate => return self.recreate(),
             Acquired::SurfaceLost => {
                 self.window_gone = true;
                 return Ok(());
@@ -496,13 +500,32 @@ impl Viewer {
         self.screen.frame += 1;
         self.frames += 1;
         if stale || suboptimal {
-            self.screen.recreate(&self.window)?;
+            self.recreate()?;
         }
         if self.title_at.elapsed().as_secs_f32() > 0.5 {
             self.title_at = Instant::now();
             self.window.set_title(&self.title());
         }
         Ok(())
+    }
+
+    /// Recreates the swapchain at the window's size; a lost surface means the window is gone.
+    fn recreate(&mut self) -> Result<()> {
+        match self.screen.recreate(self.size) {
+            Err(e)
+                if matches!(
+                    e.downcast_ref::<GpuError>(),
+                    Some(GpuError::Vulkan {
+                        result: vk::Result::ERROR_SURFACE_LOST_KHR,
+                        ..
+                    })
+                ) =>
+            {
+                self.window_gone = true;
+                Ok(())
+            }
+            other => other,
+        }
     }
 
     /// The node of the selected joint, if any.
@@ -565,7 +588,7 @@ impl Viewer {
 
     /// Renders the current view offscreen at the window's size and writes it to `path`.
     fn screenshot(&mut self, path: &std::path::Path) -> Result<()> {
-        let size = self.window.inner_size();
+        let size = self.size;
         let extent = vk::Extent2D {
             width: size.width.max(1),
             height: size.height.max(1),
@@ -677,7 +700,7 @@ impl Viewer {
             let forward = self.camera.forward();
             let right = forward.cross(Vec3::Y).normalize_or(Vec3::X);
             let up = right.cross(forward);
-            let height = self.window.inner_size().height.max(1) as f32;
+            let height = self.size.height.max(1) as f32;
             // One window height of drag moves the target by the visible height at its distance.
             let scale =
                 2.0 * self.camera.distance * (self.camera.fov_y * 0.5).to_radians().tan() / height;
@@ -762,7 +785,15 @@ impl ApplicationHandler for App {
                 event_loop.exit();
                 Ok(())
             }
-            WindowEvent::Resized(_) => viewer.screen.recreate(&viewer.window),
+            WindowEvent::Resized(size) => {
+                viewer.size = size;
+                viewer.recreate()
+            }
+            WindowEvent::Destroyed => {
+                viewer.window_gone = true;
+                event_loop.exit();
+                Ok(())
+            }
             WindowEvent::RedrawRequested => {
                 let r = viewer.draw();
                 if viewer.window_gone
