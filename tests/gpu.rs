@@ -19,7 +19,7 @@ fn models() -> Vec<PathBuf> {
 fn gpu_skinning_equals_cpu_skinning() {
     let ctx = Context::new(&ContextOptions {
         validation: true,
-        device: None,
+        ..Default::default()
     })
     .expect("a Vulkan device (lavapipe)");
     for path in models() {
@@ -108,7 +108,7 @@ fn validation_errors_are_counted() {
     // Proves the layer and the messenger are live: a zero-sized buffer breaks a valid-usage rule.
     let ctx = Context::new(&ContextOptions {
         validation: true,
-        device: None,
+        ..Default::default()
     })
     .unwrap();
     assert_eq!(ctx.validation_errors(), 0);
@@ -143,4 +143,36 @@ fn no_vulkan_driver_names_the_package_to_install() {
             "{err}"
         );
     }
+}
+
+#[test]
+fn running_out_of_device_memory_is_one_clear_line() {
+    let dir = scratch("oom");
+    for (args, budget) in [
+        (
+            vec!["capture", "--frames", "2", "--out", dir.to_str().unwrap()],
+            "200000",
+        ),
+        (vec!["pose", "--time", "0", "--gpu"], "1000"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .args(&args)
+            .env("MARROW_GPU_MEMORY_BUDGET", budget)
+            .env("MARROW_VALIDATION", "1")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {}", stderr(&out));
+        let err = stderr(&out);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains("device memory budget") && err.contains("bytes"),
+            "{err}"
+        );
+        assert!(
+            !err.contains("validation") && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+    // Nothing half-written: the capture failed before any frame.
+    assert!(std::fs::read_dir(&dir).map_or(true, |d| d.count() == 0));
 }

@@ -324,7 +324,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     }
     // Teardown is validated too: check once everything but the context is gone.
     drop((stage, target));
-    ctx.check_validation()?;
+    ctx.check_teardown()?;
     let seconds = started.elapsed().as_secs_f64();
     println!(
         "{} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",

@@ -165,7 +165,7 @@ pub fn gpu_pose(
         readback.positions(prim, placement)
     })?;
     drop(readback);
-    ctx.check_validation()?;
+    ctx.check_teardown()?;
     Ok(report)
 }
 

@@ -906,7 +906,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         // Teardown is validated too: check once everything but the context is gone.
         let ctx = viewer.ctx.clone();
         drop(viewer);
-        ctx.check_validation()?;
+        ctx.check_teardown()?;
         println!(
             "{frames} frames in {seconds:.2} s, {:.1} frames/s",
             frames as f64 / seconds.max(1e-9)

@@ -16,14 +16,20 @@ pub struct ContextOptions {
     pub validation: bool,
     /// Use this device (its index in `marrow devices`) instead of the preferred one.
     pub device: Option<usize>,
+    /// Refuse allocations beyond this many bytes in all (to rehearse running out of memory).
+    pub memory_budget: Option<u64>,
 }
 
 impl ContextOptions {
-    /// Validation on when `MARROW_VALIDATION` is set to anything but `0`.
+    /// Validation on when `MARROW_VALIDATION` is set to anything but `0`; a device memory
+    /// budget in bytes from `MARROW_GPU_MEMORY_BUDGET`.
     pub fn from_env(device: Option<usize>) -> Self {
         Self {
             validation: std::env::var("MARROW_VALIDATION").is_ok_and(|v| v != "0"),
             device,
+            memory_budget: std::env::var("MARROW_GPU_MEMORY_BUDGET")
+                .ok()
+                .and_then(|v| v.trim().parse().ok()),
         }
     }
 }
@@ -194,6 +200,8 @@ pub struct Context {
     pub info: DeviceInfo,
     pub limits: vk::PhysicalDeviceLimits,
     allocator: ManuallyDrop<Mutex<Allocator>>,
+    memory_budget: Option<u64>,
+    allocated: std::sync::atomic::AtomicU64,
     debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// The window surface, for contexts made with [`Context::with_window`].
     pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
@@ -395,13 +403,66 @@ impl Context {
             info,
             limits,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            memory_budget: options.memory_budget,
+            allocated: std::sync::atomic::AtomicU64::new(0),
             debug,
             surface,
             validation_errors,
         })
     }
 
-    pub(crate) fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
+    /// Allocates memory for `desc`, within the memory budget if one is set.
+    pub(crate) fn allocate(
+        &self,
+        desc: &gpu_allocator::vulkan::AllocationCreateDesc,
+    ) -> Result<gpu_allocator::vulkan::Allocation, GpuError> {
+        let size = desc.requirements.size;
+        if let Some(budget) = self.memory_budget {
+            let used = self.allocated.load(Ordering::Relaxed);
+            if used.saturating_add(size) > budget {
+                return Err(GpuError::OutOfMemory {
+                    name: desc.name.into(),
+                    size,
+                    budget,
+                });
+            }
+        }
+        let allocation =
+            self.allocator()
+                .allocate(desc)
+                .map_err(|source| GpuError::Allocation {
+                    name: desc.name.into(),
+                    source,
+                })?;
+        self.allocated
+            .fetch_add(allocation.size(), Ordering::Relaxed);
+        Ok(allocation)
+    }
+
+    pub(crate) fn free(&self, allocation: gpu_allocator::vulkan::Allocation) {
+        self.allocated
+            .fetch_sub(allocation.size(), Ordering::Relaxed);
+        let _ = self.allocator().free(allocation);
+    }
+
+    /// Fails when validation reported errors or an allocation outlived its owner (a leak), so
+    /// tests and scripts notice; call once every other GPU object is gone.
+    pub fn check_teardown(&self) -> Result<(), GpuError> {
+        self.check_validation()?;
+        let live: Vec<String> = self
+            .allocator()
+            .generate_report()
+            .allocations
+            .into_iter()
+            .map(|a| a.name)
+            .collect();
+        if !live.is_empty() {
+            return Err(GpuError::Leak(live.join(", ")));
+        }
+        Ok(())
+    }
+
+    fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
         // A poisoned lock only means another thread panicked mid-allocation; the allocator's
         // bookkeeping is still consistent for freeing.
         self.allocator.lock().unwrap_or_else(|p| p.into_inner())

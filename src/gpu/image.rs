@@ -43,7 +43,7 @@ impl Image {
         let raw =
             unsafe { device.create_image(&info, None) }.check(format!("creating image {name}"))?;
         let requirements = unsafe { device.get_image_memory_requirements(raw) };
-        let allocation = match ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocation = match ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location: MemoryLocation::GpuOnly,
@@ -51,12 +51,9 @@ impl Image {
             allocation_scheme: AllocationScheme::GpuAllocatorManaged,
         }) {
             Ok(a) => a,
-            Err(source) => {
+            Err(e) => {
                 unsafe { device.destroy_image(raw, None) };
-                return Err(GpuError::Allocation {
-                    name: name.into(),
-                    source,
-                });
+                return Err(e);
             }
         };
         let mut image = Self {
@@ -96,7 +93,7 @@ impl Drop for Image {
             device.destroy_image(self.raw, None);
         }
         if let Some(a) = self.allocation.take() {
-            let _ = self.ctx.allocator().free(a);
+            self.ctx.free(a);
         }
     }
 }

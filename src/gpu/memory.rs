@@ -33,7 +33,7 @@ impl Buffer {
         let raw = unsafe { device.create_buffer(&info, None) }
             .check(format!("creating buffer {name}"))?;
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
-        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocation = ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location,
@@ -42,19 +42,16 @@ impl Buffer {
         });
         let allocation = match allocation {
             Ok(a) => a,
-            Err(source) => {
+            Err(e) => {
                 unsafe { device.destroy_buffer(raw, None) };
-                return Err(GpuError::Allocation {
-                    name: name.into(),
-                    source,
-                });
+                return Err(e);
             }
         };
         if let Err(e) =
             unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
                 .check(format!("binding memory to {name}"))
         {
-            let _ = ctx.allocator().free(allocation);
+            ctx.free(allocation);
             unsafe { device.destroy_buffer(raw, None) };
             return Err(e);
         }
@@ -120,7 +117,7 @@ impl Buffer {
 impl Drop for Buffer {
     fn drop(&mut self) {
         if let Some(allocation) = self.allocation.take() {
-            let _ = self.ctx.allocator().free(allocation);
+            self.ctx.free(allocation);
         }
         unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
     }

@@ -52,6 +52,16 @@ pub enum GpuError {
     },
     #[error("the GPU reported {0} validation errors")]
     Validation(usize),
+    #[error(
+        "allocating {name} ({size} bytes): the device memory budget of {budget} bytes is used up"
+    )]
+    OutOfMemory {
+        name: String,
+        size: u64,
+        budget: u64,
+    },
+    #[error("GPU memory still allocated at exit: {0}")]
+    Leak(String),
 }
 
 /// Attaches what was being done to a raw Vulkan result.
