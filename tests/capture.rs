@@ -360,3 +360,59 @@ fn back_faces_are_culled_unless_the_material_is_double_sided() {
     double["meshes"][0]["primitives"][0]["material"] = serde_json::json!(0);
     assert!(drawn(&serde_json::to_vec(&double).unwrap(), "double.gltf") > 1000);
 }
+
+#[test]
+fn an_interrupted_capture_leaves_only_whole_frames() {
+    let dir = scratch("interrupt");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args([
+            "capture",
+            "--frames",
+            "100000",
+            "--size",
+            "320x240",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !dir.join("frame_0003.png").exists() {
+        assert!(start.elapsed().as_secs() < 30, "no frames appeared");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("interrupted:") && err.contains("frames written whole"),
+        "{err}"
+    );
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| n.starts_with("frame_") && n.ends_with(".png")),
+        "{names:?}"
+    );
+    for n in &names {
+        let (w, h, _) = decode(&dir.join(n));
+        assert_eq!((w, h), (320, 240), "{n}");
+    }
+    // The frames are numbered without gaps.
+    let written = names.len();
+    assert!(
+        (0..written).all(|i| dir.join(format!("frame_{i:04}.png")).exists()),
+        "{names:?}"
+    );
+}

@@ -287,6 +287,16 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let mut target = Offscreen::new(&ctx, vk::Extent2D { width, height }, 2)?;
     let encoders = Encoders::new(&args.out, args.size);
     let progress = times.len() > 1 && std::io::stderr().is_terminal();
+    // Ctrl-C stops the capture between frames; the frames already drawn are still written
+    // whole, and nothing half-written is left.
+    let interrupted = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let interrupted = interrupted.clone();
+        let _ = ctrlc::set_handler(move || {
+            interrupted.store(true, std::sync::atomic::Ordering::Relaxed)
+        });
+    }
+    let mut drawn = times.len();
     let started = Instant::now();
     let slots = target.in_flight();
     // Frame i renders in slot i % slots; its pixels are collected when the slot comes round
@@ -296,7 +306,8 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         if let Some(rgba) = target.take_pixels(slot)? {
             encoders.send(i - slots, rgba);
         }
-        if encoders.failed() {
+        if encoders.failed() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+            drawn = i;
             break;
         }
         for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
@@ -313,7 +324,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
             eprint!("\rframe {}/{}", i + 1, times.len());
         }
     }
-    for i in times.len().saturating_sub(slots)..times.len() {
+    for i in drawn.saturating_sub(slots)..drawn {
         if let Some(rgba) = target.take_pixels(i % slots)? {
             encoders.send(i, rgba);
         }
@@ -325,6 +336,13 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     // Teardown is validated too: check once everything but the context is gone.
     drop((stage, target));
     ctx.check_teardown()?;
+    if drawn < times.len() {
+        bail!(
+            "interrupted: {drawn} of {} frames written whole to {}",
+            times.len(),
+            args.out.display()
+        );
+    }
     let seconds = started.elapsed().as_secs_f64();
     println!(
         "{} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
