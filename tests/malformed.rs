@@ -1,5 +1,5 @@
 //! Every kind of malformed model is refused with one line naming the file and the problem, by
-//! the importer and by `inspect` and `pose`, and never with a panic.
+//! the importer and by `inspect`, `pose`, `capture` and `view`, and never with a panic.
 //!
 //! The corpus is generated here from one small valid skinned, animated glTF whose byte layout
 //! is known, each case breaking one thing, plus GLB cases cut from the shared Fox.

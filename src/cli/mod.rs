@@ -117,17 +117,28 @@ pub fn load_models(
         )]);
     }
     let mut models = Vec::new();
+    let mut last_error = None;
     for spec in specs {
         match import::load(&spec.path) {
             Ok(m) => models.push((m, spec.placement)),
-            Err(e) if keep_going => eprintln!("marrow: {e}"),
+            Err(e) if keep_going => {
+                // Reported now unless it turns out to be the error the whole load fails with.
+                if let Some(previous) = last_error.replace(e) {
+                    eprintln!("marrow: {previous}");
+                }
+            }
             Err(e) => return Err(e.into()),
         }
     }
-    if models.is_empty() {
-        bail!("no model could be loaded");
+    match (models.is_empty(), last_error) {
+        (true, Some(e)) => Err(e.into()),
+        (true, None) => bail!("no model could be loaded"),
+        (false, Some(e)) => {
+            eprintln!("marrow: {e}");
+            Ok(models)
+        }
+        (false, None) => Ok(models),
     }
-    Ok(models)
 }
 
 /// Resolves `--clip NAME|INDEX`: a clip name first, then an index; `None` without clips.

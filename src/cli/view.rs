@@ -742,6 +742,8 @@ fn key_scale(extent: vk::Extent2D) -> f32 {
 
 struct App {
     args: ViewArgs,
+    /// Loaded before the window opens, so bad files are reported without a display.
+    models: Vec<(Model, Option<Mat4>)>,
     viewer: Option<Viewer>,
     error: Option<anyhow::Error>,
 }
@@ -758,10 +760,7 @@ impl ApplicationHandler for App {
         if self.viewer.is_some() {
             return;
         }
-        let models = match load_models(&self.args.models, true) {
-            Ok(m) => m,
-            Err(e) => return self.fail(event_loop, e),
-        };
+        let models = std::mem::take(&mut self.models);
         let (w, h) = self.args.size;
         let attributes = Window::default_attributes()
             .with_title("marrow")
@@ -885,9 +884,11 @@ fn event_loop() -> Result<EventLoop<()>> {
 }
 
 pub fn run(args: ViewArgs) -> Result<()> {
+    let models = load_models(&args.models, true)?;
     let event_loop = event_loop()?;
     let mut app = App {
         args,
+        models,
         viewer: None,
         error: None,
     };
