@@ -6,6 +6,7 @@
 
 mod camera;
 mod offscreen;
+mod overlay;
 mod palette;
 mod scene;
 mod skeleton;

@@ -1,23 +1,14 @@
 //! The skeleton overlay: bones as lines from each joint to its parent and a small cross at every
 //! joint, drawn over the mesh (no depth test) and sized to the model.
 
-use super::scene::DEPTH_FORMAT;
+use super::overlay::{draw_overlay, overlay_pipeline, OverlayVertex};
 use crate::anim::{Pose, NO_PARENT};
-use crate::gpu::{
-    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
-};
+use crate::gpu::{Buffer, Context, GpuError, GraphicsPipeline};
 use crate::model::Model;
 use ash::vk;
 use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct LineVertex {
-    position: [f32; 3],
-    color: [f32; 4],
-}
 
 const BONE: [f32; 4] = [0.2, 0.85, 1.0, 1.0];
 const JOINT: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
@@ -30,7 +21,7 @@ pub struct SkeletonOverlay {
     buffers: Vec<Buffer>,
     counts: Vec<u32>,
     joints: Vec<bool>,
-    staging: Vec<LineVertex>,
+    staging: Vec<OverlayVertex>,
 }
 
 impl SkeletonOverlay {
@@ -40,30 +31,11 @@ impl SkeletonOverlay {
         color_format: vk::Format,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let f = |location, format, offset| VertexAttribute {
-            location,
-            format,
-            offset,
-        };
-        let pipeline = GraphicsPipeline::new(
+        let pipeline = overlay_pipeline(
             ctx,
-            &GraphicsPipelineDesc {
-                name: "skeleton overlay",
-                vertex: crate::shaders::OVERLAY_VERT,
-                fragment: crate::shaders::OVERLAY_FRAG,
-                stride: std::mem::size_of::<LineVertex>() as u32,
-                attributes: &[
-                    f(0, vk::Format::R32G32B32_SFLOAT, 0),
-                    f(1, vk::Format::R32G32B32A32_SFLOAT, 12),
-                ],
-                storage_buffers: 0,
-                push_bytes: 64,
-                color_format,
-                depth_format: DEPTH_FORMAT,
-                topology: vk::PrimitiveTopology::LINE_LIST,
-                depth_test: false,
-                cull_back: false,
-            },
+            "skeleton overlay",
+            color_format,
+            vk::PrimitiveTopology::LINE_LIST,
         )?;
         let joints = model.joint_flags();
         // Per joint: a bone (2 vertices) and a cross of three lines (6).
@@ -73,7 +45,7 @@ impl SkeletonOverlay {
                 Buffer::new(
                     ctx,
                     &format!("skeleton lines, frame {f}"),
-                    (capacity * std::mem::size_of::<LineVertex>()) as u64,
+                    (capacity * std::mem::size_of::<OverlayVertex>()) as u64,
                     vk::BufferUsageFlags::VERTEX_BUFFER,
                     MemoryLocation::CpuToGpu,
                 )
@@ -114,22 +86,22 @@ impl SkeletonOverlay {
             let parent = model.skeleton.parents[i];
             if parent != NO_PARENT && self.joints[parent as usize] {
                 let from: Vec3 = worlds[parent as usize].translation.into();
-                self.staging.push(LineVertex {
+                self.staging.push(OverlayVertex {
                     position: from.to_array(),
                     color: BONE,
                 });
-                self.staging.push(LineVertex {
+                self.staging.push(OverlayVertex {
                     position: at.to_array(),
                     color: BONE,
                 });
             }
             let half = size * if selected == Some(i as u32) { 1.0 } else { 0.5 };
             for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
-                self.staging.push(LineVertex {
+                self.staging.push(OverlayVertex {
                     position: (at - axis * half).to_array(),
                     color,
                 });
-                self.staging.push(LineVertex {
+                self.staging.push(OverlayVertex {
                     position: (at + axis * half).to_array(),
                     color,
                 });
@@ -142,21 +114,13 @@ impl SkeletonOverlay {
 
     /// Records frame `f`'s lines into a begun pass.
     pub fn draw(&self, cmd: vk::CommandBuffer, f: usize, view_proj: Mat4) {
-        if self.counts[f] == 0 {
-            return;
-        }
-        let device = &self.ctx.device;
-        unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-            device.cmd_push_constants(
-                cmd,
-                self.pipeline.layout,
-                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&view_proj.to_cols_array()),
-            );
-            device.cmd_bind_vertex_buffers(cmd, 0, &[self.buffers[f].raw], &[0]);
-            device.cmd_draw(cmd, self.counts[f], 1, 0, 0);
-        }
+        draw_overlay(
+            &self.ctx,
+            cmd,
+            &self.pipeline,
+            &self.buffers[f],
+            self.counts[f],
+            view_proj,
+        );
     }
 }

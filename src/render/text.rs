@@ -1,21 +1,12 @@
 //! A text panel drawn over the frame (the viewer's key list): 8×8 bitmap glyphs from font8x8,
 //! each row's runs of lit pixels turned into quads in screen space.
 
-use super::scene::DEPTH_FORMAT;
-use crate::gpu::{
-    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
-};
+use super::overlay::{draw_overlay, overlay_pipeline, OverlayVertex};
+use crate::gpu::{Buffer, Context, GpuError, GraphicsPipeline};
 use ash::vk;
 use glam::Mat4;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Vertex {
-    position: [f32; 3],
-    color: [f32; 4],
-}
 
 const TEXT: [f32; 4] = [0.92, 0.92, 0.92, 1.0];
 const PANEL: [f32; 4] = [0.004, 0.004, 0.006, 1.0];
@@ -25,7 +16,7 @@ pub struct TextOverlay {
     pipeline: GraphicsPipeline,
     buffers: Vec<Option<Buffer>>,
     counts: Vec<u32>,
-    staging: Vec<Vertex>,
+    staging: Vec<OverlayVertex>,
 }
 
 impl TextOverlay {
@@ -34,30 +25,11 @@ impl TextOverlay {
         color_format: vk::Format,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let f = |location, format, offset| VertexAttribute {
-            location,
-            format,
-            offset,
-        };
-        let pipeline = GraphicsPipeline::new(
+        let pipeline = overlay_pipeline(
             ctx,
-            &GraphicsPipelineDesc {
-                name: "text overlay",
-                vertex: crate::shaders::OVERLAY_VERT,
-                fragment: crate::shaders::OVERLAY_FRAG,
-                stride: std::mem::size_of::<Vertex>() as u32,
-                attributes: &[
-                    f(0, vk::Format::R32G32B32_SFLOAT, 0),
-                    f(1, vk::Format::R32G32B32A32_SFLOAT, 12),
-                ],
-                storage_buffers: 0,
-                push_bytes: 64,
-                color_format,
-                depth_format: DEPTH_FORMAT,
-                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
-                depth_test: false,
-                cull_back: false,
-            },
+            "text overlay",
+            color_format,
+            vk::PrimitiveTopology::TRIANGLE_LIST,
         )?;
         Ok(Self {
             ctx: ctx.clone(),
@@ -81,7 +53,7 @@ impl TextOverlay {
         let (w, h) = (extent.width.max(1) as f32, extent.height.max(1) as f32);
         let mut quad = |x0: f32, y0: f32, x1: f32, y1: f32, color: [f32; 4]| {
             // Pixels to Vulkan's normalised device coordinates (y down).
-            let p = |x: f32, y: f32| Vertex {
+            let p = |x: f32, y: f32| OverlayVertex {
                 position: [2.0 * x / w - 1.0, 2.0 * y / h - 1.0, 0.0],
                 color,
             };
@@ -137,7 +109,7 @@ impl TextOverlay {
                 }
             }
         }
-        let bytes = (self.staging.len() * std::mem::size_of::<Vertex>()) as u64;
+        let bytes = (self.staging.len() * std::mem::size_of::<OverlayVertex>()) as u64;
         if self.buffers[f].as_ref().is_none_or(|b| b.size < bytes) {
             self.buffers[f] = Some(Buffer::new(
                 &self.ctx,
@@ -157,21 +129,15 @@ impl TextOverlay {
 
     /// Records frame `f`'s panel into a begun pass.
     pub fn draw(&self, cmd: vk::CommandBuffer, f: usize) {
-        let Some(buffer) = &self.buffers[f] else {
-            return;
-        };
-        let device = &self.ctx.device;
-        unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
-            device.cmd_push_constants(
+        if let Some(buffer) = &self.buffers[f] {
+            draw_overlay(
+                &self.ctx,
                 cmd,
-                self.pipeline.layout,
-                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                0,
-                bytemuck::bytes_of(&Mat4::IDENTITY.to_cols_array()),
+                &self.pipeline,
+                buffer,
+                self.counts[f],
+                Mat4::IDENTITY,
             );
-            device.cmd_bind_vertex_buffers(cmd, 0, &[buffer.raw], &[0]);
-            device.cmd_draw(cmd, self.counts[f], 1, 0, 0);
         }
     }
 }
