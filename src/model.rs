@@ -4,7 +4,7 @@
 //! clips, materials and texture references. Holds no file-format types and does no I/O; the
 //! invariants listed on each type are established by the importer and relied on downstream.
 
-use crate::anim::{Clip, Skeleton, Skin};
+use crate::anim::{Clip, Influences, Skeleton, Skin};
 use glam::{Vec2, Vec3, Vec4};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -92,6 +92,17 @@ pub struct Primitive {
 }
 
 impl Primitive {
+    /// The influence sets as the CPU skinning reads them.
+    pub fn influence_views(&self) -> Vec<Influences<'_>> {
+        self.influences
+            .iter()
+            .map(|s| Influences {
+                joints: &s.joints,
+                weights: &s.weights,
+            })
+            .collect()
+    }
+
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
     }

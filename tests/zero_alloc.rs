@@ -2,7 +2,7 @@
 //! CPU skinning over the shared skinned models, counted by a global allocator.
 
 use glam::Vec3;
-use marrow::anim::{skin_vertices, Influences, LoopMode, Playback, Pose};
+use marrow::anim::{skin_vertices, LoopMode, Playback, Pose};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -38,14 +38,7 @@ fn frames_allocate_nothing() {
         let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
         let node = model.nodes.iter().find(|n| n.skin.is_some()).unwrap();
         let prim = &model.meshes[node.mesh.unwrap() as usize].primitives[0];
-        let sets: Vec<Influences> = prim
-            .influences
-            .iter()
-            .map(|s| Influences {
-                joints: &s.joints,
-                weights: &s.weights,
-            })
-            .collect();
+        let sets = prim.influence_views();
         let mut positions = vec![Vec3::ZERO; prim.vertex_count()];
         let mut normals = vec![Vec3::ZERO; prim.vertex_count()];
         let mut clocks: Vec<Playback> = model

@@ -1,7 +1,7 @@
 //! `marrow pose`: the pose of every node and the skinned positions of every mesh at one time.
 
 use super::{choose_clip, print_out, ModelArg};
-use crate::anim::{skin_vertices, Influences, Pose, NO_PARENT};
+use crate::anim::{skin_vertices, Pose, NO_PARENT};
 use crate::gpu::{Context, ContextOptions, GpuError};
 use crate::model::{Model, Primitive};
 use crate::render::{Placement, SkinReadback};
@@ -120,14 +120,7 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
     let placed = report(model, clip, time, |prim, placement| {
         Ok::<_, std::convert::Infallible>(match placement {
             Placement::Skinned(palette) => {
-                let sets: Vec<Influences> = prim
-                    .influences
-                    .iter()
-                    .map(|s| Influences {
-                        joints: &s.joints,
-                        weights: &s.weights,
-                    })
-                    .collect();
+                let sets = prim.influence_views();
                 let mut out = vec![Vec3::ZERO; prim.vertex_count()];
                 let mut normals = vec![Vec3::ZERO; prim.vertex_count()];
                 skin_vertices(

@@ -1,6 +1,6 @@
 //! The camera: an orbit around a target, framed on a model's animated bounds.
 
-use crate::anim::{skin_vertices, Influences, Pose};
+use crate::anim::{skin_vertices, Pose};
 use crate::model::Model;
 use glam::{Mat4, Vec3};
 
@@ -107,14 +107,7 @@ pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (V
                 let n = prim.vertex_count();
                 match node.skin {
                     Some(skin) => {
-                        let sets: Vec<Influences> = prim
-                            .influences
-                            .iter()
-                            .map(|s| Influences {
-                                joints: &s.joints,
-                                weights: &s.weights,
-                            })
-                            .collect();
+                        let sets = prim.influence_views();
                         skinned.resize(n, Vec3::ZERO);
                         normals.resize(n, Vec3::ZERO);
                         skin_vertices(
