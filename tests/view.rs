@@ -13,8 +13,6 @@ use std::time::{Duration, Instant};
 /// shared by this file's tests, which ends when the test process does.
 struct Display {
     name: String,
-    /// True for the private server (which holds only this process's windows).
-    private: bool,
 }
 
 /// One window test at a time: they share a display, and input goes to whichever window has it.
@@ -36,10 +34,7 @@ impl Display {
                 .unwrap_or("")
                 .to_string();
             if PathBuf::from(format!("/tmp/.X11-unix/X{number}")).exists() {
-                return Display {
-                    name,
-                    private: false,
-                };
+                return Display { name };
             }
         }
         let (name, _) = PRIVATE.get_or_init(|| {
@@ -60,10 +55,7 @@ impl Display {
             let number: u32 = line.trim().parse().expect("Xvfb printed its display number");
             (format!(":{number}"), std::sync::Mutex::new(server))
         });
-        Display {
-            name: name.clone(),
-            private: true,
-        }
+        Display { name: name.clone() }
     }
 }
 
@@ -75,6 +67,40 @@ fn view(display: &Display, args: &[&str]) -> Command {
         .env("WAYLAND_DISPLAY", "wayland-nobody-here")
         .env("MARROW_VALIDATION", "1");
     c
+}
+
+fn xdotool(display: &Display, args: &[&str]) -> Output {
+    Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", &display.name)
+        .output()
+        .expect("xdotool (apt-get install xdotool)")
+}
+
+/// The X window of the viewer `child`, once it appears.
+fn window_of(display: &Display, child: &mut Child) -> String {
+    let start = Instant::now();
+    loop {
+        // By process: other windows may be open on a shared display.
+        let found = xdotool(display, &["search", "--pid", &child.id().to_string()]);
+        if let Some(id) = String::from_utf8_lossy(&found.stdout)
+            .lines()
+            .next()
+            .filter(|l| !l.is_empty())
+        {
+            return id.to_string();
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+            panic!("the viewer exited before its window was found ({status}): {err}");
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "no marrow window appeared"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 fn clean(out: &Output) {
@@ -156,40 +182,8 @@ fn survives_resizes_unmapping_and_closing() {
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    let xdotool = |args: &[&str]| {
-        Command::new("xdotool")
-            .args(args)
-            .env("DISPLAY", &display.name)
-            .output()
-            .expect("xdotool (apt-get install xdotool)")
-    };
-    // Wait for the window.
-    let start = Instant::now();
-    let id = loop {
-        // By process: other tests' windows may be open on a shared display. A private one
-        // holds only this test's window, so its name will do if the pid property is late.
-        let pid = child.id().to_string();
-        let by_name = display.private && start.elapsed() > Duration::from_secs(3);
-        let found = if by_name {
-            xdotool(&["search", "--name", "^marrow"])
-        } else {
-            xdotool(&["search", "--pid", &pid])
-        };
-        let text = String::from_utf8_lossy(&found.stdout).trim().to_string();
-        if let Some(id) = text.lines().next().filter(|l| !l.is_empty()) {
-            break id.to_string();
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            let mut err = String::new();
-            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
-            panic!("the viewer exited before its window was found ({status}): {err}");
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "no marrow window appeared"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let xdotool = |args: &[&str]| xdotool(&display, args);
+    let id = window_of(&display, &mut child);
     for size in [
         ["640", "480"],
         ["200", "500"],
@@ -550,29 +544,8 @@ fn dragging_orbits_and_keys_reach_the_viewer() {
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    let xdotool = |args: &[&str]| {
-        Command::new("xdotool")
-            .args(args)
-            .env("DISPLAY", &display.name)
-            .output()
-            .unwrap()
-    };
-    let start = Instant::now();
-    let id = loop {
-        let found = xdotool(&["search", "--pid", &child.id().to_string()]);
-        if let Some(id) = String::from_utf8_lossy(&found.stdout)
-            .lines()
-            .next()
-            .filter(|l| !l.is_empty())
-        {
-            break id.to_string();
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(20) && child.try_wait().unwrap().is_none(),
-            "no window"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let xdotool = |args: &[&str]| xdotool(&display, args);
+    let id = window_of(&display, &mut child);
     std::thread::sleep(Duration::from_millis(300));
     xdotool(&["windowfocus", &id]);
     // Orbit a quarter of the window to the right, then show the skeleton with K.
