@@ -4,6 +4,7 @@
 
 layout(location = 0) in vec3 in_normal;
 layout(location = 1) in float in_weight;
+layout(location = 2) in vec3 in_position;
 layout(location = 0) out vec4 out_color;
 
 #include "mesh_push.glsl"
@@ -18,7 +19,9 @@ vec3 heat(float w) {
 }
 
 void main() {
-    vec3 n = normalize(in_normal);
+    // Without normals in the file, each face is shaded flat from its own plane.
+    vec3 n = push.flat_normals != 0u ? normalize(cross(dFdx(in_position), dFdy(in_position)))
+                                     : normalize(in_normal);
     float diffuse = abs(dot(n, -push.light_direction.xyz));
     vec3 base = push.weight_joint < 0 ? push.base_color.rgb : heat(in_weight);
     vec3 color = base * (push.light_direction.w + (1.0 - push.light_direction.w) * diffuse);

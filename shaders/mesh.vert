@@ -16,6 +16,7 @@ layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } pa
 
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
+layout(location = 2) out vec3 out_position;
 
 // The weight of joint `joint` in one influence set (unused slots have weight 0).
 float weight_of(uint joint, uvec4 joints, vec4 weights) {
@@ -29,7 +30,8 @@ void main() {
     if (in_weights1 != vec4(0.0)) {
         add_influences(m, push.palette_base, in_joints1, in_weights1);
     }
-    gl_Position = push.view_proj * vec4(skin_point(m, in_position), 1.0);
+    out_position = skin_point(m, in_position);
+    gl_Position = push.view_proj * vec4(out_position, 1.0);
     out_normal = normal_matrix(m) * in_normal;
     out_weight = push.weight_joint < 0
         ? -1.0

@@ -5,4 +5,5 @@ layout(push_constant) uniform Push {
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown; -1: none
+    uint flat_normals;     // 1: the file had no normals, shade each face flat (glTF 3.7.2.1)
 } push;

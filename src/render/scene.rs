@@ -31,6 +31,7 @@ struct MeshPush {
     light_direction: [f32; 4],
     palette_base: u32,
     weight_joint: i32,
+    flat_normals: u32,
 }
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
@@ -47,6 +48,7 @@ struct Draw {
     skin: Option<u32>,
     base_color: Vec4,
     double_sided: bool,
+    flat_normals: bool,
 }
 
 /// What a model is seen with: camera (with the model's placement folded in) and light.
@@ -174,6 +176,7 @@ impl SceneRenderer {
                     palette_base,
                     skin: node.skin,
                     base_color,
+                    flat_normals: prim.normals_generated,
                     double_sided: prim
                         .material
                         .is_some_and(|m| model.materials[m as usize].double_sided),
@@ -244,6 +247,7 @@ impl SceneRenderer {
                         Some(_) => i32::MAX,
                         None => -1,
                     },
+                    flat_normals: draw.flat_normals as u32,
                 };
                 device.cmd_push_constants(
                     cmd,
@@ -334,13 +338,15 @@ mod tests {
                 "vec4 base_color",
                 "vec4 light_direction",
                 "uint palette_base",
-                "int weight_joint"
+                "int weight_joint",
+                "uint flat_normals"
             ]
         );
         assert_eq!(std::mem::offset_of!(MeshPush, base_color), 64);
         assert_eq!(std::mem::offset_of!(MeshPush, light_direction), 80);
         assert_eq!(std::mem::offset_of!(MeshPush, palette_base), 96);
         assert_eq!(std::mem::offset_of!(MeshPush, weight_joint), 100);
-        assert_eq!(std::mem::size_of::<MeshPush>(), 104);
+        assert_eq!(std::mem::offset_of!(MeshPush, flat_normals), 104);
+        assert_eq!(std::mem::size_of::<MeshPush>(), 108);
     }
 }
