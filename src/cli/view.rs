@@ -10,7 +10,7 @@ use crate::gpu::{
 };
 use crate::model::Model;
 use crate::render::{
-    begin_pass, depth_to_attachment, end_pass, Camera, Offscreen, Overlays, Stage, TextOverlay,
+    begin_pass, end_pass, Camera, ColorTarget, Offscreen, Overlays, Stage, TextOverlay,
     DEPTH_FORMAT, OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
@@ -444,34 +444,14 @@ impl Viewer {
         let light = self.camera.light_direction();
         let cmd = self.screen.commands.begin(f)?;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
-        let to_attachments = [
-            transition(
-                image,
-                vk::ImageAspectFlags::COLOR,
-                (L::UNDEFINED, S::COLOR_ATTACHMENT_OUTPUT, A::NONE),
-                (
-                    L::COLOR_ATTACHMENT_OPTIMAL,
-                    S::COLOR_ATTACHMENT_OUTPUT,
-                    A::COLOR_ATTACHMENT_WRITE,
-                ),
-            ),
-            depth_to_attachment(depth.raw),
-        ];
-        let device = &self.ctx.device;
-        unsafe {
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
-            )
+        // The image was last read by the presentation engine, which the acquire semaphore
+        // orders before colour output.
+        let color = ColorTarget {
+            image,
+            view: image_view,
+            last_use: (S::COLOR_ATTACHMENT_OUTPUT, A::NONE),
         };
-        begin_pass(
-            &self.ctx,
-            cmd,
-            image_view,
-            depth.view,
-            extent,
-            self.args.background,
-        );
+        begin_pass(&self.ctx, cmd, &color, depth, extent, self.args.background);
         self.stage.draw(cmd, extent, f, view_proj, light, overlays);
         if self.show_keys {
             self.keys.draw(cmd, f);
@@ -488,7 +468,7 @@ impl Viewer {
             (L::PRESENT_SRC_KHR, S::NONE, A::NONE),
         )];
         unsafe {
-            device.cmd_pipeline_barrier2(
+            self.ctx.device.cmd_pipeline_barrier2(
                 cmd,
                 &vk::DependencyInfo::default().image_memory_barriers(&to_present),
             )

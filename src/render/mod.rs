@@ -15,9 +15,9 @@ mod stage;
 mod text;
 
 pub use camera::{animated_bounds, Camera};
-pub use offscreen::{depth_to_attachment, Offscreen, OFFSCREEN_FORMAT};
+pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
-pub use scene::{begin_pass, end_pass, FrameView, SceneRenderer, DEPTH_FORMAT};
+pub use scene::{begin_pass, end_pass, ColorTarget, FrameView, SceneRenderer, DEPTH_FORMAT};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{Placement, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};

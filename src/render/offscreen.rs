@@ -1,7 +1,7 @@
 //! Headless rendering: a colour and depth target and a readback buffer per frame in flight, so
 //! one frame is drawn while the previous one is read back and encoded.
 
-use super::scene::{begin_pass, end_pass, DEPTH_FORMAT};
+use super::scene::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use crate::gpu::{transition, Buffer, Context, FrameCommands, GpuError, Image};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -104,33 +104,12 @@ impl Offscreen {
         let device = &self.ctx.device;
         let color_aspect = vk::ImageAspectFlags::COLOR;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
-        let to_attachments = [
-            transition(
-                target.color.raw,
-                color_aspect,
-                (L::UNDEFINED, S::COPY, A::TRANSFER_READ),
-                (
-                    L::COLOR_ATTACHMENT_OPTIMAL,
-                    S::COLOR_ATTACHMENT_OUTPUT,
-                    A::COLOR_ATTACHMENT_WRITE,
-                ),
-            ),
-            depth_to_attachment(target.depth.raw),
-        ];
-        unsafe {
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
-            )
+        let color = ColorTarget {
+            image: target.color.raw,
+            view: target.color.view,
+            last_use: (S::COPY, A::TRANSFER_READ),
         };
-        begin_pass(
-            &self.ctx,
-            cmd,
-            target.color.view,
-            target.depth.view,
-            self.extent,
-            clear,
-        );
+        begin_pass(&self.ctx, cmd, &color, &target.depth, self.extent, clear);
         draw(cmd, self.extent);
         end_pass(&self.ctx, cmd);
         let to_copy = [transition(
@@ -180,20 +159,4 @@ impl Offscreen {
         target.pending = true;
         Ok(())
     }
-}
-
-/// The depth image's transition into a cleared attachment (its old contents are not kept).
-pub fn depth_to_attachment(image: vk::Image) -> vk::ImageMemoryBarrier2<'static> {
-    use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
-    let stages = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
-    transition(
-        image,
-        vk::ImageAspectFlags::DEPTH,
-        (L::UNDEFINED, stages, A::DEPTH_STENCIL_ATTACHMENT_WRITE),
-        (
-            L::DEPTH_ATTACHMENT_OPTIMAL,
-            stages,
-            A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ,
-        ),
-    )
 }

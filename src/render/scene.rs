@@ -264,16 +264,59 @@ impl SceneRenderer {
     }
 }
 
-/// Begins dynamic rendering into `color` and `depth` (already in attachment layouts), cleared
-/// to `clear` and far depth.
+/// A colour target for [`begin_pass`]: its image and view, and the stage and access of its
+/// last use (what the transition into an attachment waits for; its contents are not kept).
+pub struct ColorTarget {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+    pub last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+}
+
+/// Moves `color` and `depth` into attachment layouts and begins dynamic rendering into them,
+/// cleared to `clear` and far depth.
 pub fn begin_pass(
     ctx: &Context,
     cmd: vk::CommandBuffer,
-    color: vk::ImageView,
-    depth: vk::ImageView,
+    color: &ColorTarget,
+    depth: &crate::gpu::Image,
     extent: vk::Extent2D,
     clear: [f32; 4],
 ) {
+    use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
+    let depth_stages = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
+    let to_attachments = [
+        crate::gpu::transition(
+            color.image,
+            vk::ImageAspectFlags::COLOR,
+            (L::UNDEFINED, color.last_use.0, color.last_use.1),
+            (
+                L::COLOR_ATTACHMENT_OPTIMAL,
+                S::COLOR_ATTACHMENT_OUTPUT,
+                A::COLOR_ATTACHMENT_WRITE,
+            ),
+        ),
+        crate::gpu::transition(
+            depth.raw,
+            vk::ImageAspectFlags::DEPTH,
+            (
+                L::UNDEFINED,
+                depth_stages,
+                A::DEPTH_STENCIL_ATTACHMENT_WRITE,
+            ),
+            (
+                L::DEPTH_ATTACHMENT_OPTIMAL,
+                depth_stages,
+                A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ,
+            ),
+        ),
+    ];
+    unsafe {
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
+        )
+    };
+    let (color, depth) = (color.view, depth.view);
     let color_attachment = [vk::RenderingAttachmentInfo::default()
         .image_view(color)
         .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
