@@ -103,6 +103,11 @@ fn window_of(display: &Display, child: &mut Child) -> String {
     }
 }
 
+/// Runs the viewer with the concatenation of `parts` and checks it ends cleanly.
+fn view_cleanly(display: &Display, parts: &[&[&str]]) {
+    clean(&view(display, &parts.concat()).output().unwrap());
+}
+
 fn clean(out: &Output) {
     assert!(out.status.success(), "{}", stderr(out));
     assert!(!stderr(out).contains("validation"), "{}", stderr(out));
@@ -294,35 +299,25 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
         "--exit-after-frames",
         "5",
     ];
-    clean(
-        &view(
-            &display,
-            &[
-                &common[..],
-                &["--screenshot-at-exit", plain.to_str().unwrap()],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &["--screenshot-at-exit", plain.to_str().unwrap()],
+        ],
     );
-    clean(
-        &view(
-            &display,
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
             &[
-                &common[..],
-                &[
-                    "--skeleton",
-                    "--weights",
-                    "b_Neck_04",
-                    "--screenshot-at-exit",
-                    shown.to_str().unwrap(),
-                ],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+                "--skeleton",
+                "--weights",
+                "b_Neck_04",
+                "--screenshot-at-exit",
+                shown.to_str().unwrap(),
+            ],
+        ],
     );
     let count = |path: &std::path::Path, test: &dyn Fn(&[u8]) -> bool| {
         pixels(path).2.chunks(4).filter(|p| test(p)).count()
@@ -361,24 +356,19 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     let shot = dir.join("shot.png");
     let models = [fox.to_str().unwrap(), man.as_str()];
     let timing = ["--clip", "0", "--time", "0.4", "--size", "320x240"];
-    clean(
-        &view(
-            &display,
+    view_cleanly(
+        &display,
+        &[
+            &models[..],
+            &timing,
             &[
-                &models[..],
-                &timing,
-                &[
-                    "--paused",
-                    "--exit-after-frames",
-                    "5",
-                    "--screenshot-at-exit",
-                    shot.to_str().unwrap(),
-                ],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+                "--paused",
+                "--exit-after-frames",
+                "5",
+                "--screenshot-at-exit",
+                shot.to_str().unwrap(),
+            ],
+        ],
     );
     let frames = dir.join("capture");
     let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
@@ -423,29 +413,19 @@ fn the_key_list_is_drawn_on_screen() {
     let with = dir.join("with.png");
     let without = dir.join("without.png");
     let common = ["--size", "640x360", "--exit-after-frames", "3", "--paused"];
-    clean(
-        &view(
-            &display,
-            &[
-                &common[..],
-                &["--keys", "--screenshot-at-exit", with.to_str().unwrap()],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &["--keys", "--screenshot-at-exit", with.to_str().unwrap()],
+        ],
     );
-    clean(
-        &view(
-            &display,
-            &[
-                &common[..],
-                &["--screenshot-at-exit", without.to_str().unwrap()],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &["--screenshot-at-exit", without.to_str().unwrap()],
+        ],
     );
     // The top-left corner: a near-black panel with light glyphs, instead of the background.
     let corner = |path: &std::path::Path| {
@@ -511,22 +491,17 @@ fn dragging_orbits_and_keys_reach_the_viewer() {
     let common = [
         "--clip", "Walk", "--time", "0.2", "--paused", "--size", "320x240",
     ];
-    clean(
-        &view(
-            &display,
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
             &[
-                &common[..],
-                &[
-                    "--exit-after-frames",
-                    "3",
-                    "--screenshot-at-exit",
-                    still.to_str().unwrap(),
-                ],
-            ]
-            .concat(),
-        )
-        .output()
-        .unwrap(),
+                "--exit-after-frames",
+                "3",
+                "--screenshot-at-exit",
+                still.to_str().unwrap(),
+            ],
+        ],
     );
     let mut child = view(
         &display,
