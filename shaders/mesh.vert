@@ -1,6 +1,7 @@
 #version 450
-// The skinned mesh pass: every vertex is placed by its palette slice through skinning.glsl.
-// Rigid meshes use a one-entry slice (their node's world matrix) and weight (1, 0, 0, 0).
+// The skinned mesh pass: every vertex is placed by its instance's palette slice through
+// skinning.glsl, then moved to its instance's place in the grid. Rigid meshes use a one-entry
+// slice (their node's world matrix) and weight (1, 0, 0, 0).
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
@@ -24,13 +25,14 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
+    uint base = push.palette_base + uint(gl_InstanceIndex) * push.instance_joints;
     Skin m = no_skin();
-    add_influences(m, push.palette_base, in_joints0, in_weights0);
+    add_influences(m, base, in_joints0, in_weights0);
     // Most vertices have at most four influences: skip the second set's loads then.
     if (in_weights1 != vec4(0.0)) {
-        add_influences(m, push.palette_base, in_joints1, in_weights1);
+        add_influences(m, base, in_joints1, in_weights1);
     }
-    out_position = skin_point(m, in_position);
+    out_position = skin_point(m, in_position) + grid_offset(uint(gl_InstanceIndex));
     gl_Position = push.view_proj * vec4(out_position, 1.0);
     out_normal = normal_matrix(m) * in_normal;
     out_weight = push.weight_joint < 0

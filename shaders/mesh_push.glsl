@@ -3,7 +3,15 @@ layout(push_constant) uniform Push {
     mat4 view_proj;
     vec4 base_color;       // linear RGBA
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
-    uint palette_base;     // first palette entry of this draw
+    uint palette_base;     // first palette entry of this draw, in instance 0's palette
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown; -1: none
     uint flat_normals;     // 1: the file had no normals, shade each face flat (glTF 3.7.2.1)
+    uint instance_joints;  // palette entries per instance
+    uint grid_columns;     // instances per row of the crowd's grid
+    float grid_spacing;    // distance between neighbours in the grid
 } push;
+
+// Instance `i`'s offset from instance 0; src/render/crowd.rs `Crowd::offset` mirrors it.
+vec3 grid_offset(uint i) {
+    return vec3(float(i % push.grid_columns), 0.0, float(i / push.grid_columns)) * push.grid_spacing;
+}

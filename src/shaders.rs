@@ -9,8 +9,12 @@ macro_rules! spirv {
 
 /// Compute shader that skins vertices into a storage buffer (`skin_pose.comp`).
 pub const SKIN_POSE_COMP: &[u8] = spirv!("skin_pose.comp");
-/// The skinned mesh pass (`mesh.vert`, `mesh.frag`).
+/// The compute skinning path (`skin_vertices.comp`).
+pub const SKIN_VERTICES_COMP: &[u8] = spirv!("skin_vertices.comp");
+/// The skinned mesh pass (`mesh.vert`, `mesh.frag`), and its vertex shader for vertices skinned
+/// already or not at all (`mesh_unskinned.vert`).
 pub const MESH_VERT: &[u8] = spirv!("mesh.vert");
+pub const MESH_UNSKINNED_VERT: &[u8] = spirv!("mesh_unskinned.vert");
 pub const MESH_FRAG: &[u8] = spirv!("mesh.frag");
 /// World-space coloured lines drawn over the scene (`overlay.vert`, `overlay.frag`).
 pub const OVERLAY_VERT: &[u8] = spirv!("overlay.vert");
@@ -35,7 +39,9 @@ mod tests {
     fn shaders_are_spirv() {
         for spirv in [
             super::SKIN_POSE_COMP,
+            super::SKIN_VERTICES_COMP,
             super::MESH_VERT,
+            super::MESH_UNSKINNED_VERT,
             super::MESH_FRAG,
             super::OVERLAY_VERT,
             super::OVERLAY_FRAG,

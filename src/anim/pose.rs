@@ -61,7 +61,8 @@ impl Pose {
         time: f32,
     ) {
         self.sample(skeleton, clips, clip, time);
-        self.finish(skeleton, skins);
+        self.update_worlds(skeleton);
+        self.update_palettes(skins);
     }
 
     /// Like [`Pose::evaluate`], cross-fading from `from` (clip, time) to `to` by `weight`
@@ -75,16 +76,31 @@ impl Pose {
         to: (Option<usize>, f32),
         weight: f32,
     ) {
+        self.sample_blend(skeleton, clips, from, to, weight);
+        self.update_worlds(skeleton);
+        self.update_palettes(skins);
+    }
+
+    /// The sampling stage of [`Pose::evaluate_blend`].
+    pub fn sample_blend(
+        &mut self,
+        skeleton: &Skeleton,
+        clips: &[Clip],
+        from: (Option<usize>, f32),
+        to: (Option<usize>, f32),
+        weight: f32,
+    ) {
         self.sample(skeleton, clips, from.0, from.1);
         self.blend_from.copy_from_slice(&self.locals);
         self.sample(skeleton, clips, to.0, to.1);
         blend(&self.blend_from, &mut self.locals, weight);
         // The blend overwrote every local, so the next sample must restore the rest pose.
         self.sampled = Some(usize::MAX);
-        self.finish(skeleton, skins);
     }
 
-    fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
+    /// The first of [`Pose::evaluate`]'s three stages, for callers that time them apart:
+    /// local transforms at `time` of `clips[clip]`.
+    pub fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
         // A clip overwrites the same properties every frame, so the rest pose is restored only
         // when the clip changes.
         if self.sampled.is_some() && self.sampled != clip {
@@ -96,8 +112,13 @@ impl Pose {
         self.sampled = clip;
     }
 
-    fn finish(&mut self, skeleton: &Skeleton, skins: &[Skin]) {
+    /// The second stage: world matrices from the sampled locals.
+    pub fn update_worlds(&mut self, skeleton: &Skeleton) {
         local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
+    }
+
+    /// The third stage: every skin's palette from the world matrices.
+    pub fn update_palettes(&mut self, skins: &[Skin]) {
         for (skin, out) in skins.iter().zip(&mut self.palettes) {
             palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
         }

@@ -1,6 +1,6 @@
 //! `marrow capture`: headless frames of an animated model to PNG files.
 
-use super::{choose_clip, load_models, parse_model_spec, ModelSpec};
+use super::{choose_clip, load_models, parse_model_spec, CrowdArgs, ModelSpec};
 use crate::gpu::{Context, ContextOptions};
 use crate::render::{Camera, Offscreen, Overlays, Stage, OFFSCREEN_FORMAT};
 use anyhow::{bail, Context as _, Result};
@@ -56,6 +56,8 @@ pub struct CaptureArgs {
     /// Background colour, #RRGGBB (sRGB)
     #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
     background: [f32; 4],
+    #[command(flatten)]
+    crowd: CrowdArgs,
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
@@ -273,9 +275,15 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2);
+    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning(&ctx));
     for ((model, placement), clip) in models.into_iter().zip(&clips) {
-        stage.add(model, placement, *clip)?;
+        stage.add(
+            model,
+            placement,
+            *clip,
+            args.crowd.instances,
+            args.crowd.mixed_clips,
+        )?;
     }
     let (lo, hi) = stage.world_bounds().expect("at least one model");
     let yaw = args.yaw.unwrap_or(30.0);
@@ -311,15 +319,16 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
             break;
         }
         for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
-            let m = &actor.model;
-            actor
-                .pose
-                .evaluate(&m.skeleton, &m.skins, &m.clips, *clip, looped(t, d));
+            actor.animate((*clip, looped(t, d)), None);
         }
         stage.prepare(slot, Overlays::default())?;
-        target.draw(slot, args.background, |cmd, extent| {
-            stage.draw(cmd, extent, slot, view_proj, light, Overlays::default())
-        })?;
+        target.draw(
+            slot,
+            args.background,
+            true,
+            |cmd| stage.record_before_pass(cmd, slot),
+            |cmd, extent| stage.draw(cmd, extent, slot, view_proj, light, Overlays::default()),
+        )?;
         if progress {
             eprint!("\rframe {}/{}", i + 1, times.len());
         }

@@ -1,8 +1,10 @@
 //! The `marrow` command line: argument parsing and the subcommands that wire the library
 //! together. Owns what is printed and the exit codes; holds no animation or import logic.
 
+mod bench;
 mod capture;
 mod inspect;
+mod plot;
 mod pose;
 mod view;
 
@@ -40,6 +42,8 @@ enum Command {
     View(view::ViewArgs),
     /// Render frames of the animation headlessly to PNG files (the bundled Fox without MODEL)
     Capture(capture::CaptureArgs),
+    /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage
+    Bench(bench::BenchArgs),
     /// List the Vulkan devices and which one marrow would use
     Devices,
 }
@@ -58,6 +62,28 @@ impl ModelArg {
             Some(path) => Ok(import::load(path)?),
             None => Ok(import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)?),
         }
+    }
+}
+
+/// Crowds and the skinning path, shared by `view`, `capture` and `bench`.
+#[derive(Args, Debug, Clone)]
+pub struct CrowdArgs {
+    /// Instances of each model, on a grid, each at its own clip time
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub instances: u32,
+    /// In a crowd, instance i plays the clip i places after the chosen one
+    #[arg(long)]
+    pub mixed_clips: bool,
+    /// Where vertices are skinned (default: the fastest path on the device; see 'marrow bench')
+    #[arg(long, value_enum, value_name = "PATH")]
+    pub skinning: Option<crate::render::Skinning>,
+}
+
+impl CrowdArgs {
+    pub fn skinning(&self, ctx: &crate::gpu::Context) -> crate::render::Skinning {
+        self.skinning
+            .unwrap_or_else(|| crate::render::Skinning::fastest_on(ctx))
     }
 }
 
@@ -203,6 +229,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Inspect(args) => inspect::run(&args),
         Command::Pose(args) => pose::run(&args),
         Command::Capture(args) => capture::run(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::View(args) => view::run(args),
         Command::Devices => devices(),
     };

@@ -63,6 +63,8 @@ pub struct ViewArgs {
     /// Write the last frame's view to this PNG when the window closes
     #[arg(long, value_name = "PATH")]
     screenshot_at_exit: Option<PathBuf>,
+    #[command(flatten)]
+    crowd: super::CrowdArgs,
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
@@ -78,14 +80,14 @@ pub struct ViewArgs {
 }
 
 /// Playback of one actor on the stage (same index): its clip, clock and any fade in progress.
-struct Instance {
+struct ActorClock {
     clip: Option<usize>,
     clock: Playback,
     /// The clip being faded out after a switch, with its own clock, and the seconds since.
     fade: Option<(Option<usize>, Playback, f32)>,
 }
 
-impl Instance {
+impl ActorClock {
     fn clip_name(&self, model: &Model) -> String {
         match self.clip {
             Some(c) => model.clips[c]
@@ -197,7 +199,7 @@ struct Viewer {
     args: ViewArgsCopy,
     window: Arc<Window>,
     // Field order is drop order: GPU objects before the context they belong to.
-    instances: Vec<Instance>,
+    clocks: Vec<ActorClock>,
     stage: Stage,
     screen: Screen,
     ctx: Arc<Context>,
@@ -249,7 +251,12 @@ impl Viewer {
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
         let screen = Screen::new(&ctx, &window, args.present_mode)?;
         let size = window.inner_size();
-        let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT);
+        let stage = Stage::new(
+            &ctx,
+            screen.color_format,
+            IN_FLIGHT,
+            args.crowd.skinning(&ctx),
+        );
         let keys = TextOverlay::new(&ctx, screen.color_format, IN_FLIGHT)?;
         let mut viewer = Self {
             args: ViewArgsCopy {
@@ -257,7 +264,7 @@ impl Viewer {
                 exit_after_frames: args.exit_after_frames,
             },
             window,
-            instances: Vec::new(),
+            clocks: Vec::new(),
             stage,
             screen,
             ctx,
@@ -280,11 +287,17 @@ impl Viewer {
             keys,
         };
         for (model, placement) in models {
-            if let Err(e) = viewer.add(model, placement, args.clip.as_deref(), args.time) {
+            if let Err(e) = viewer.add(
+                model,
+                placement,
+                args.clip.as_deref(),
+                args.time,
+                &args.crowd,
+            ) {
                 eprintln!("marrow: {e}");
             }
         }
-        if viewer.instances.is_empty() {
+        if viewer.clocks.is_empty() {
             return Err(anyhow!("no model could be shown"));
         }
         viewer.frame_all();
@@ -314,12 +327,14 @@ impl Viewer {
         Ok(viewer)
     }
 
+    /// Adds `model` (as a crowd when `crowd.instances` > 1) playing `clip` from `time`.
     fn add(
         &mut self,
         model: Model,
         placement: Option<Mat4>,
         clip: Option<&str>,
         time: f32,
+        crowd: &super::CrowdArgs,
     ) -> Result<()> {
         let chosen = match clip {
             Some(_) => choose_clip(&model, clip).or_else(|_| choose_clip(&model, None))?,
@@ -330,8 +345,9 @@ impl Viewer {
             LoopMode::Loop,
         );
         clock.seek(time);
-        self.stage.add(model, placement, chosen)?;
-        self.instances.push(Instance {
+        self.stage
+            .add(model, placement, chosen, crowd.instances, crowd.mixed_clips)?;
+        self.clocks.push(ActorClock {
             clip: chosen,
             clock,
             fade: None,
@@ -373,11 +389,10 @@ impl Viewer {
         } else {
             self.fps * 0.9 + 0.1 / dt.max(1e-4)
         };
-        for (i, a) in self.instances.iter_mut().zip(&mut self.stage.actors) {
+        for (i, a) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
             if self.playing {
                 i.clock.advance(dt);
             }
-            let m = &a.model;
             match &mut i.fade {
                 Some((clip, clock, elapsed)) => {
                     // Fades run in wall time, even while paused.
@@ -389,15 +404,13 @@ impl Viewer {
                     let weight = s * s * (3.0 - 2.0 * s);
                     let from = (*clip, clock.clip_time());
                     let to = (i.clip, i.clock.clip_time());
-                    a.pose
-                        .evaluate_blend(&m.skeleton, &m.skins, &m.clips, from, to, weight);
+                    a.animate(to, Some((from, weight)));
                     if *elapsed >= FADE {
                         i.fade = None;
                     }
                 }
                 None => {
-                    a.pose
-                        .evaluate(&m.skeleton, &m.skins, &m.clips, i.clip, i.clock.clip_time())
+                    a.animate((i.clip, i.clock.clip_time()), None);
                 }
             }
         }
@@ -443,6 +456,7 @@ impl Viewer {
             .view_projection(extent.width as f32 / extent.height as f32);
         let light = self.camera.light_direction();
         let cmd = self.screen.commands.begin(f)?;
+        self.stage.record_before_pass(cmd, f);
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
         // The image was last read by the presentation engine, which the acquire semaphore
         // orders before colour output.
@@ -533,7 +547,7 @@ impl Viewer {
     }
 
     fn title(&self) -> String {
-        let first = &self.instances[0];
+        let first = &self.clocks[0];
         let mode = match first.clock.mode {
             LoopMode::Loop => "loop",
             LoopMode::Once => "once",
@@ -592,12 +606,18 @@ impl Viewer {
             )?;
         }
         let mut target = Offscreen::new(&self.ctx, extent, 1)?;
-        target.draw(0, self.args.background, |cmd, extent| {
-            stage.draw(cmd, extent, 0, view_proj, light, overlays);
-            if show_keys {
-                keys.draw(cmd, 0);
-            }
-        })?;
+        target.draw(
+            0,
+            self.args.background,
+            true,
+            |cmd| stage.record_before_pass(cmd, 0),
+            |cmd, extent| {
+                stage.draw(cmd, extent, 0, view_proj, light, overlays);
+                if show_keys {
+                    keys.draw(cmd, 0);
+                }
+            },
+        )?;
         let pixels = target.take_pixels(0)?.expect("just drawn");
         write_png(path, (extent.width, extent.height), &pixels)
     }
@@ -607,14 +627,14 @@ impl Viewer {
         match key {
             Key::Named(NamedKey::Space) => self.playing = !self.playing,
             Key::Named(NamedKey::ArrowRight) if !self.playing => self
-                .instances
+                .clocks
                 .iter_mut()
                 .for_each(|i| i.clock.advance(step / i.clock.speed.abs().max(1e-3))),
             Key::Named(NamedKey::ArrowLeft) if !self.playing => self
-                .instances
+                .clocks
                 .iter_mut()
                 .for_each(|i| i.clock.advance(-step / i.clock.speed.abs().max(1e-3))),
-            Key::Named(NamedKey::Home) => self.instances.iter_mut().for_each(|i| i.clock.seek(0.0)),
+            Key::Named(NamedKey::Home) => self.clocks.iter_mut().for_each(|i| i.clock.seek(0.0)),
             Key::Named(NamedKey::Tab) => {
                 let forward = !self.pointer.modifiers.shift_key();
                 self.select(forward);
@@ -636,21 +656,21 @@ impl Viewer {
                 }
                 "h" | "H" => self.show_keys = !self.show_keys,
                 "r" | "R" => self.camera = self.home,
-                "l" | "L" => self.instances.iter_mut().for_each(|i| {
+                "l" | "L" => self.clocks.iter_mut().for_each(|i| {
                     i.clock.mode = i.clock.mode.next();
                     i.clock.seek(i.clock.clip_time());
                 }),
                 "+" | "=" => self
-                    .instances
+                    .clocks
                     .iter_mut()
                     .for_each(|i| i.clock.speed = (i.clock.speed * 1.25).min(4.0)),
                 "-" | "_" => self
-                    .instances
+                    .clocks
                     .iter_mut()
                     .for_each(|i| i.clock.speed = (i.clock.speed / 1.25).max(0.1)),
                 "[" | "]" => {
                     let forward = c.as_str() == "]";
-                    for (i, a) in self.instances.iter_mut().zip(&mut self.stage.actors) {
+                    for (i, a) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
                         let n = a.model.clips.len();
                         if n > 1 {
                             let c = i.clip.unwrap_or(0);
@@ -816,7 +836,7 @@ impl ApplicationHandler for App {
             WindowEvent::DroppedFile(path) => {
                 match crate::import::load(&path) {
                     Ok(model) => {
-                        if let Err(e) = viewer.add(model, None, None, 0.0) {
+                        if let Err(e) = viewer.add(model, None, None, 0.0, &self.args.crowd) {
                             eprintln!("marrow: {e}");
                         }
                     }

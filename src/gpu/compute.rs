@@ -80,6 +80,38 @@ impl ComputePipeline {
         result.map(|()| pipeline)
     }
 
+    /// The layout of the set that [`ComputePipeline::record`] binds.
+    pub fn set_layout(&self) -> vk::DescriptorSetLayout {
+        self.set_layout
+    }
+
+    /// Records a dispatch of `groups` workgroups over `set` (made with
+    /// [`ComputePipeline::set_layout`]) with push constants `push`.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        set: vk::DescriptorSet,
+        push: &[u8],
+        groups: [u32; 3],
+    ) {
+        let device = &self.ctx.device;
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout,
+                0,
+                &[set],
+                &[],
+            );
+            if !push.is_empty() {
+                device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            }
+            device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+        }
+    }
+
     /// Runs `groups` workgroups over `buffers` (bound in order) and waits until the results
     /// are visible to the host.
     pub fn run_once(&self, buffers: &[&Buffer], push: &[u8], groups: u32) -> Result<(), GpuError> {
@@ -94,19 +126,7 @@ impl ComputePipeline {
         let device = &self.ctx.device;
         submit_once(&self.ctx, |cmd| unsafe {
             // Host writes before the submission are visible to it without a barrier.
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-            device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout,
-                0,
-                &[set],
-                &[],
-            );
-            if !push.is_empty() {
-                device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
-            }
-            device.cmd_dispatch(cmd, groups, 1, 1);
+            self.record(cmd, set, push, [groups, 1, 1]);
             let to_host = [vk::MemoryBarrier2::default()
                 .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
                 .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)

@@ -13,6 +13,7 @@ mod image;
 mod memory;
 mod pipeline;
 mod swapchain;
+mod timer;
 
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{ComputePipeline, DescriptorPool};
@@ -21,6 +22,7 @@ pub use image::{transition, Image};
 pub use memory::Buffer;
 pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
 pub use swapchain::{Acquired, PresentMode, Swapchain};
+pub use timer::GpuTimer;
 
 use ash::vk;
 
@@ -60,6 +62,9 @@ pub enum GpuError {
         size: u64,
         budget: u64,
     },
+    /// A request beyond what the device or marrow can address.
+    #[error("{0}")]
+    TooLarge(String),
     #[error("GPU memory still allocated at exit: {0}")]
     Leak(String),
 }

@@ -5,6 +5,7 @@
 //! windows, and leaves animation to [`crate::anim`].
 
 mod camera;
+mod crowd;
 mod offscreen;
 mod overlay;
 mod palette;
@@ -15,9 +16,12 @@ mod stage;
 mod text;
 
 pub use camera::{animated_bounds, Camera};
+pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
-pub use scene::{begin_pass, end_pass, ColorTarget, FrameView, SceneRenderer, DEPTH_FORMAT};
+pub use scene::{
+    begin_pass, end_pass, ColorTarget, FrameView, SceneRenderer, Skinning, DEPTH_FORMAT,
+};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{Placement, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};

@@ -76,6 +76,11 @@ impl Offscreen {
         self.targets.len()
     }
 
+    /// Waits until slot `f`'s last frame has finished on the GPU.
+    pub fn wait(&self, f: usize) -> Result<(), GpuError> {
+        self.commands.wait(f)
+    }
+
     /// Waits for slot `f` and returns the RGBA8 (sRGB) pixels of the frame it last drew, if any.
     /// Afterwards the slot, and whatever its frame read, is free for the next frame.
     pub fn take_pixels(&mut self, f: usize) -> Result<Option<Vec<u8>>, GpuError> {
@@ -89,29 +94,41 @@ impl Offscreen {
         Ok(Some(target.readback.read::<u8>(len)?))
     }
 
-    /// Draws a frame into slot `f` (whose pixels must have been taken): clears to `clear`,
-    /// lets `draw` record its draws inside the pass, then copies the image for readback.
+    /// Draws a frame into slot `f` (whose pixels must have been taken): lets `before_pass`
+    /// record what precedes the pass, clears to `clear`, lets `draw` record its draws inside the
+    /// pass, then, when `read_back`, copies the image for [`Offscreen::take_pixels`].
     pub fn draw(
         &mut self,
         f: usize,
         clear: [f32; 4],
+        read_back: bool,
+        before_pass: impl FnOnce(vk::CommandBuffer),
         draw: impl FnOnce(vk::CommandBuffer, vk::Extent2D),
     ) -> Result<(), GpuError> {
         debug_assert!(!self.targets[f].pending);
         self.commands.wait(f)?;
         let target = &mut self.targets[f];
         let cmd = self.commands.begin(f)?;
+        before_pass(cmd);
         let device = &self.ctx.device;
         let color_aspect = vk::ImageAspectFlags::COLOR;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
         let color = ColorTarget {
             image: target.color.raw,
             view: target.color.view,
-            last_use: (S::COPY, A::TRANSFER_READ),
+            // Read by the copy, or only written when the last frame was not read back.
+            last_use: (
+                S::COPY | S::COLOR_ATTACHMENT_OUTPUT,
+                A::TRANSFER_READ | A::COLOR_ATTACHMENT_WRITE,
+            ),
         };
         begin_pass(&self.ctx, cmd, &color, &target.depth, self.extent, clear);
         draw(cmd, self.extent);
         end_pass(&self.ctx, cmd);
+        if !read_back {
+            self.commands.submit(f)?;
+            return Ok(());
+        }
         let to_copy = [transition(
             target.color.raw,
             color_aspect,

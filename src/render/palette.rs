@@ -2,7 +2,6 @@
 //! palette buffer per frame in flight, because the CPU writes frame N+1's matrices while the GPU
 //! may still read frame N's.
 
-use super::scene::SceneRenderer;
 use crate::anim::Pose;
 use crate::gpu::{Buffer, Context, DescriptorPool, GpuError};
 use crate::model::Model;
@@ -74,7 +73,8 @@ impl PaletteLayout {
     }
 }
 
-/// A model's palette buffers, one per frame in flight, each bound to its own descriptor set.
+/// The palettes of every instance of a model (instance i's at entries `i × layout.len`), one
+/// buffer per frame in flight, each bound to its own descriptor set when a set layout is given.
 pub struct PaletteRing {
     buffers: Vec<Buffer>,
     sets: Vec<vk::DescriptorSet>,
@@ -83,13 +83,16 @@ pub struct PaletteRing {
 }
 
 impl PaletteRing {
+    /// Buffers for `instances` palettes of `entries` each.
     pub fn new(
         ctx: &Arc<Context>,
-        renderer: &SceneRenderer,
+        entries: usize,
+        instances: u32,
         in_flight: usize,
+        set_layout: Option<vk::DescriptorSetLayout>,
     ) -> Result<Self, GpuError> {
         let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
-        let len = renderer.palette.len.max(1);
+        let len = entries.max(1) * instances.max(1) as usize;
         let mut buffers = Vec::new();
         let mut sets = Vec::new();
         for f in 0..in_flight {
@@ -100,7 +103,9 @@ impl PaletteRing {
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?;
-            sets.push(pool.storage_set(renderer.pipeline.set_layout, &[&buffer])?);
+            if let Some(layout) = set_layout {
+                sets.push(pool.storage_set(layout, &[&buffer])?);
+            }
             buffers.push(buffer);
         }
         Ok(Self {
@@ -111,21 +116,26 @@ impl PaletteRing {
         })
     }
 
-    /// Writes `pose`'s palettes into frame `f`'s buffer (which the GPU must be done with) and
-    /// returns the set that binds it.
-    /// The descriptor set that binds frame `f`'s buffer.
-    pub fn set(&self, f: usize) -> vk::DescriptorSet {
-        self.sets[f]
+    /// The descriptor set that binds frame `f`'s buffer, if there are sets.
+    pub fn set(&self, f: usize) -> Option<vk::DescriptorSet> {
+        self.sets.get(f).copied()
     }
 
-    pub fn update(
-        &mut self,
-        f: usize,
-        renderer: &SceneRenderer,
-        pose: &Pose,
-    ) -> Result<vk::DescriptorSet, GpuError> {
-        renderer.palette.fill(pose, &mut self.staging);
-        self.buffers[f].write(&self.staging)?;
-        Ok(self.sets[f])
+    pub fn buffer(&self, f: usize) -> &Buffer {
+        &self.buffers[f]
+    }
+
+    /// Where the next frame's palettes are assembled before [`PaletteRing::upload`].
+    pub fn staging_mut(&mut self) -> &mut [JointRows] {
+        &mut self.staging
+    }
+
+    pub fn staging(&self) -> &[JointRows] {
+        &self.staging
+    }
+
+    /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
+    pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
+        self.buffers[f].write(&self.staging)
     }
 }

@@ -1,16 +1,48 @@
-//! The skinned mesh pass: a model's primitives uploaded once, one palette slice per skin and per
-//! rigid node, and the commands that draw them into a colour and depth target.
+//! The mesh pass: a model's primitives uploaded once into one vertex and one index buffer,
+//! its instances' palettes (one ring per frame in flight), and the commands that skin and draw
+//! every instance into a colour and depth target by one of three [`Skinning`] paths.
 
-use super::palette::PaletteLayout;
+use super::crowd::Crowd;
+use super::palette::{PaletteLayout, PaletteRing};
 use crate::gpu::{
-    Buffer, Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
+    Buffer, ComputePipeline, Context, DescriptorPool, GpuError, GraphicsPipeline,
+    GraphicsPipelineDesc, VertexAttribute,
 };
-use crate::model::{Model, Topology};
+use crate::model::{Model, Primitive, Topology};
 use ash::vk;
 use glam::{Mat4, Vec3, Vec4};
+use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
-/// The vertex layout of `mesh.vert`: 72 bytes, interleaved.
+/// Where vertices are skinned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
+pub enum Skinning {
+    /// The vertex shader skins from the palette storage buffer as it draws.
+    Vertex,
+    /// A compute pass skins every instance into a vertex buffer first; the draw only places.
+    Compute,
+    /// No skinning: every instance drawn in bind pose (the baseline skinning is measured
+    /// against).
+    None,
+}
+
+impl Skinning {
+    /// The path `marrow bench` measured fastest on devices like `ctx`'s.
+    pub fn fastest_on(_ctx: &Context) -> Self {
+        Skinning::Vertex
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Skinning::Vertex => "vertex",
+            Skinning::Compute => "compute",
+            Skinning::None => "none",
+        }
+    }
+}
+
+/// The vertex layout of `mesh.vert` (and what `skin_vertices.comp` reads): 72 bytes,
+/// interleaved.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Vertex {
@@ -22,6 +54,9 @@ struct Vertex {
     weights1: [f32; 4],
 }
 
+/// What `skin_vertices.comp` writes per vertex and `mesh_unskinned.vert` reads.
+const SKINNED_STRIDE: u32 = 24;
+
 /// `mesh_push.glsl`, byte for byte.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -32,13 +67,31 @@ struct MeshPush {
     palette_base: u32,
     weight_joint: i32,
     flat_normals: u32,
+    instance_joints: u32,
+    grid_columns: u32,
+    grid_spacing: f32,
 }
+
+/// The push constants of `skin_vertices.comp`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct SkinPush {
+    vertex_count: u32,
+    first_vertex: u32,
+    palette_base: u32,
+    instance_joints: u32,
+    first_out: u32,
+}
+
+const SKIN_WORKGROUP: u32 = 64;
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
-struct PrimitiveBuffers {
-    vertices: Buffer,
-    indices: Buffer,
+/// A primitive's place in the shared vertex and index buffers.
+struct PrimitiveRange {
+    first_vertex: u32,
+    vertex_count: u32,
+    first_index: u32,
     index_count: u32,
 }
 
@@ -49,6 +102,16 @@ struct Draw {
     base_color: Vec4,
     double_sided: bool,
     flat_normals: bool,
+    /// Where the compute path writes this draw's skinned vertices (instance 0's first).
+    first_out: u32,
+}
+
+/// The compute path's per-frame outputs and the sets that bind them.
+struct ComputeSkinning {
+    pipeline: ComputePipeline,
+    skinned: Vec<Buffer>,
+    sets: Vec<vk::DescriptorSet>,
+    _pool: DescriptorPool,
 }
 
 /// What a model is seen with: camera (with the model's placement folded in) and light.
@@ -61,29 +124,55 @@ pub struct FrameView {
     pub weights_of: Option<(u32, u32)>,
 }
 
+/// A primitive's vertices as the mesh pass reads them.
+fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
+    let set = |s: usize| prim.influences.get(s);
+    (0..prim.vertex_count())
+        .map(|v| Vertex {
+            position: prim.positions[v].to_array(),
+            normal: prim.normals[v].to_array(),
+            joints0: set(0).map_or([0; 4], |s| s.joints[v]),
+            // A mesh without influences is placed whole by palette entry 0.
+            weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
+            joints1: set(1).map_or([0; 4], |s| s.joints[v]),
+            weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
+        })
+        .collect()
+}
+
 pub struct SceneRenderer {
     ctx: Arc<Context>,
-    /// Back faces culled; its set layout is the one palettes are bound with.
-    pub pipeline: GraphicsPipeline,
+    pub skinning: Skinning,
+    /// Back faces culled.
+    pipeline: GraphicsPipeline,
     /// For double-sided materials; its layouts are identical, so the same sets bind to it.
     double_sided: GraphicsPipeline,
-    primitives: Vec<PrimitiveBuffers>,
+    vertices: Buffer,
+    indices: Buffer,
+    primitives: Vec<PrimitiveRange>,
     draws: Vec<Draw>,
     pub palette: PaletteLayout,
+    pub palettes: PaletteRing,
+    compute: Option<ComputeSkinning>,
 }
 
 impl SceneRenderer {
+    /// Uploads `model` to draw `instances` of it by `skinning`, with palettes for `in_flight`
+    /// frames.
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
+        skinning: Skinning,
+        instances: u32,
+        in_flight: usize,
     ) -> Result<Self, GpuError> {
         let f = |location, format, offset| VertexAttribute {
             location,
             format,
             offset,
         };
-        let attributes = [
+        let skinned_attributes = [
             f(0, vk::Format::R32G32B32_SFLOAT, 0),
             f(1, vk::Format::R32G32B32_SFLOAT, 12),
             f(2, vk::Format::R16G16B16A16_UINT, 24),
@@ -91,13 +180,33 @@ impl SceneRenderer {
             f(4, vk::Format::R16G16B16A16_UINT, 48),
             f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
         ];
+        let (vertex, stride, attributes, storage_buffers) = match skinning {
+            Skinning::Vertex => (
+                crate::shaders::MESH_VERT,
+                std::mem::size_of::<Vertex>() as u32,
+                &skinned_attributes[..],
+                1,
+            ),
+            Skinning::Compute => (
+                crate::shaders::MESH_UNSKINNED_VERT,
+                SKINNED_STRIDE,
+                &skinned_attributes[..2],
+                0,
+            ),
+            Skinning::None => (
+                crate::shaders::MESH_UNSKINNED_VERT,
+                std::mem::size_of::<Vertex>() as u32,
+                &skinned_attributes[..2],
+                0,
+            ),
+        };
         let desc = |name, cull_back| GraphicsPipelineDesc {
             name,
-            vertex: crate::shaders::MESH_VERT,
+            vertex,
             fragment: crate::shaders::MESH_FRAG,
-            stride: std::mem::size_of::<Vertex>() as u32,
-            attributes: &attributes,
-            storage_buffers: 1,
+            stride,
+            attributes,
+            storage_buffers,
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
@@ -111,45 +220,28 @@ impl SceneRenderer {
         let palette = PaletteLayout::new(model, &drawn);
         let mut primitives = Vec::new();
         let mut first_of_mesh = Vec::new();
-        for (m, mesh) in model.meshes.iter().enumerate() {
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        for mesh in &model.meshes {
             first_of_mesh.push(primitives.len());
-            for (p, prim) in mesh.primitives.iter().enumerate() {
-                let set = |s: usize| prim.influences.get(s);
-                let vertices: Vec<Vertex> = (0..prim.vertex_count())
-                    .map(|v| Vertex {
-                        position: prim.positions[v].to_array(),
-                        normal: prim.normals[v].to_array(),
-                        joints0: set(0).map_or([0; 4], |s| s.joints[v]),
-                        // A mesh without influences is placed whole by palette entry 0.
-                        weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
-                        joints1: set(1).map_or([0; 4], |s| s.joints[v]),
-                        weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
-                    })
-                    .collect();
-                let indices: Vec<u32> = match (&prim.indices, prim.topology) {
-                    (_, Topology::Points | Topology::Lines) => Vec::new(),
-                    (Some(i), Topology::Triangles) => i.clone(),
-                    (None, Topology::Triangles) => (0..prim.vertex_count() as u32).collect(),
-                };
-                let name = format!("meshes[{m}].primitives[{p}]");
-                primitives.push(PrimitiveBuffers {
-                    vertices: Buffer::upload(
-                        ctx,
-                        &format!("{name} vertices"),
-                        vk::BufferUsageFlags::VERTEX_BUFFER,
-                        &vertices,
-                    )?,
-                    indices: Buffer::upload(
-                        ctx,
-                        &format!("{name} indices"),
-                        vk::BufferUsageFlags::INDEX_BUFFER,
-                        &indices,
-                    )?,
-                    index_count: indices.len() as u32,
+            for prim in &mesh.primitives {
+                let first_index = indices.len() as u32;
+                match (&prim.indices, prim.topology) {
+                    (_, Topology::Points | Topology::Lines) => {}
+                    (Some(i), Topology::Triangles) => indices.extend_from_slice(i),
+                    (None, Topology::Triangles) => indices.extend(0..prim.vertex_count() as u32),
+                }
+                primitives.push(PrimitiveRange {
+                    first_vertex: vertices.len() as u32,
+                    vertex_count: prim.vertex_count() as u32,
+                    first_index,
+                    index_count: indices.len() as u32 - first_index,
                 });
+                vertices.extend(vertices_of(prim));
             }
         }
         let mut draws = Vec::new();
+        let mut skinned_vertices = 0u64;
         for (i, node) in model.nodes.iter().enumerate() {
             let (Some(mesh), true) = (node.mesh, drawn[i]) else {
                 continue;
@@ -165,7 +257,8 @@ impl SceneRenderer {
             };
             for (p, prim) in model.meshes[mesh as usize].primitives.iter().enumerate() {
                 let primitive = first_of_mesh[mesh as usize] + p;
-                if primitives[primitive].index_count == 0 {
+                let range = &primitives[primitive];
+                if range.index_count == 0 {
                     continue;
                 }
                 let base_color = prim
@@ -180,28 +273,135 @@ impl SceneRenderer {
                     double_sided: prim
                         .material
                         .is_some_and(|m| model.materials[m as usize].double_sided),
+                    first_out: skinned_vertices as u32,
                 });
+                skinned_vertices += range.vertex_count as u64 * instances.max(1) as u64;
             }
         }
         // Single-sided draws first, so the pipeline changes at most once per model.
         draws.sort_by_key(|d| d.double_sided);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let vertices = Buffer::upload(
+            ctx,
+            &format!("{} vertices", model.name),
+            vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+            &vertices,
+        )?;
+        let indices = Buffer::upload(
+            ctx,
+            &format!("{} indices", model.name),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            &indices,
+        )?;
+        let palettes = PaletteRing::new(
+            ctx,
+            palette.len,
+            instances,
+            in_flight,
+            (skinning == Skinning::Vertex).then_some(pipeline.set_layout),
+        )?;
+        let compute = match skinning {
+            Skinning::Compute => {
+                // Vertex offsets of the draws are 32-bit.
+                if skinned_vertices > i32::MAX as u64 {
+                    return Err(GpuError::TooLarge(format!(
+                        "{}: {skinned_vertices} skinned vertices are more than the compute path \
+                         can address; use fewer instances",
+                        model.name
+                    )));
+                }
+                let pipeline = ComputePipeline::new(
+                    ctx,
+                    "skin_vertices.comp",
+                    crate::shaders::SKIN_VERTICES_COMP,
+                    3,
+                    std::mem::size_of::<SkinPush>() as u32,
+                )?;
+                let pool = DescriptorPool::new(ctx, in_flight as u32, 3)?;
+                let mut skinned = Vec::new();
+                let mut sets = Vec::new();
+                for f in 0..in_flight {
+                    let buffer = Buffer::new(
+                        ctx,
+                        &format!("{} skinned vertices, frame {f}", model.name),
+                        skinned_vertices * SKINNED_STRIDE as u64,
+                        vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+                        MemoryLocation::GpuOnly,
+                    )?;
+                    sets.push(pool.storage_set(
+                        pipeline.set_layout(),
+                        &[palettes.buffer(f), &vertices, &buffer],
+                    )?);
+                    skinned.push(buffer);
+                }
+                Some(ComputeSkinning {
+                    pipeline,
+                    skinned,
+                    sets,
+                    _pool: pool,
+                })
+            }
+            _ => None,
+        };
         Ok(Self {
             ctx: ctx.clone(),
+            skinning,
             pipeline,
             double_sided,
+            vertices,
+            indices,
             primitives,
             draws,
             palette,
+            palettes,
+            compute,
         })
     }
 
-    /// Records this model's draws into a pass begun with [`begin_pass`], with `palette_set`
-    /// bound and `view` for camera and light.
+    /// Records what must run before the pass for frame `f`: the compute path's skinning of every
+    /// instance, and the barrier that makes it visible to the draws. Nothing for other paths.
+    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, crowd: &Crowd) {
+        let Some(compute) = &self.compute else {
+            return;
+        };
+        for draw in &self.draws {
+            let range = &self.primitives[draw.primitive];
+            let push = SkinPush {
+                vertex_count: range.vertex_count,
+                first_vertex: range.first_vertex,
+                palette_base: draw.palette_base,
+                instance_joints: self.palette.len as u32,
+                first_out: draw.first_out,
+            };
+            compute.pipeline.record(
+                cmd,
+                compute.sets[f],
+                bytemuck::bytes_of(&push),
+                [range.vertex_count.div_ceil(SKIN_WORKGROUP), crowd.count, 1],
+            );
+        }
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        let to_vertices = [vk::MemoryBarrier2::default()
+            .src_stage_mask(S::COMPUTE_SHADER)
+            .src_access_mask(A::SHADER_STORAGE_WRITE)
+            .dst_stage_mask(S::VERTEX_ATTRIBUTE_INPUT)
+            .dst_access_mask(A::VERTEX_ATTRIBUTE_READ)];
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().memory_barriers(&to_vertices),
+            )
+        };
+    }
+
+    /// Records every instance's draws for frame `f` into a pass begun with [`begin_pass`]
+    /// (after [`SceneRenderer::record_before_pass`]), with `view` for camera and light.
     pub fn draw(
         &self,
         cmd: vk::CommandBuffer,
         extent: vk::Extent2D,
-        palette_set: vk::DescriptorSet,
+        f: usize,
+        crowd: &Crowd,
         view: &FrameView,
     ) {
         let device = &self.ctx.device;
@@ -217,14 +417,22 @@ impl SceneRenderer {
             };
             device.cmd_set_viewport(cmd, 0, &[viewport]);
             device.cmd_set_scissor(cmd, 0, &[extent.into()]);
-            device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.pipeline.layout,
-                0,
-                &[palette_set],
-                &[],
-            );
+            if let Some(set) = self.palettes.set(f) {
+                device.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.pipeline.layout,
+                    0,
+                    &[set],
+                    &[],
+                );
+            }
+            let source = match &self.compute {
+                Some(c) => c.skinned[f].raw,
+                None => self.vertices.raw,
+            };
+            device.cmd_bind_vertex_buffers(cmd, 0, &[source], &[0]);
+            device.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
             let mut double_sided = false;
             for draw in &self.draws {
                 if draw.double_sided != double_sided {
@@ -236,7 +444,7 @@ impl SceneRenderer {
                     };
                     device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.raw);
                 }
-                let prim = &self.primitives[draw.primitive];
+                let range = &self.primitives[draw.primitive];
                 let push = MeshPush {
                     view_proj: view.view_proj.to_cols_array(),
                     base_color: draw.base_color.to_array(),
@@ -248,6 +456,9 @@ impl SceneRenderer {
                         None => -1,
                     },
                     flat_normals: draw.flat_normals as u32,
+                    instance_joints: self.palette.len as u32,
+                    grid_columns: crowd.columns,
+                    grid_spacing: crowd.spacing,
                 };
                 device.cmd_push_constants(
                     cmd,
@@ -256,9 +467,30 @@ impl SceneRenderer {
                     0,
                     bytemuck::bytes_of(&push),
                 );
-                device.cmd_bind_vertex_buffers(cmd, 0, &[prim.vertices.raw], &[0]);
-                device.cmd_bind_index_buffer(cmd, prim.indices.raw, 0, vk::IndexType::UINT32);
-                device.cmd_draw_indexed(cmd, prim.index_count, 1, 0, 0, 0);
+                match self.skinning {
+                    // Each instance's skinned copy sits at its own vertex offset.
+                    Skinning::Compute => {
+                        for i in 0..crowd.count {
+                            let first = draw.first_out + i * range.vertex_count;
+                            device.cmd_draw_indexed(
+                                cmd,
+                                range.index_count,
+                                1,
+                                range.first_index,
+                                first as i32,
+                                i,
+                            );
+                        }
+                    }
+                    Skinning::Vertex | Skinning::None => device.cmd_draw_indexed(
+                        cmd,
+                        range.index_count,
+                        crowd.count,
+                        range.first_index,
+                        range.first_vertex as i32,
+                        0,
+                    ),
+                }
             }
         }
     }
@@ -372,7 +604,7 @@ mod tests {
                     .trim_end_matches(';')
                     .to_string()
             })
-            .filter(|l| !l.is_empty())
+            .filter(|l| !l.is_empty() && !l.starts_with("} push"))
             .collect();
         assert_eq!(
             members,
@@ -382,7 +614,10 @@ mod tests {
                 "vec4 light_direction",
                 "uint palette_base",
                 "int weight_joint",
-                "uint flat_normals"
+                "uint flat_normals",
+                "uint instance_joints",
+                "uint grid_columns",
+                "float grid_spacing"
             ]
         );
         assert_eq!(std::mem::offset_of!(MeshPush, base_color), 64);
@@ -390,6 +625,8 @@ mod tests {
         assert_eq!(std::mem::offset_of!(MeshPush, palette_base), 96);
         assert_eq!(std::mem::offset_of!(MeshPush, weight_joint), 100);
         assert_eq!(std::mem::offset_of!(MeshPush, flat_normals), 104);
-        assert_eq!(std::mem::size_of::<MeshPush>(), 108);
+        assert_eq!(std::mem::offset_of!(MeshPush, instance_joints), 108);
+        assert_eq!(std::mem::offset_of!(MeshPush, grid_spacing), 116);
+        assert_eq!(std::mem::size_of::<MeshPush>(), 120);
     }
 }

@@ -1,36 +1,65 @@
-//! A stage: several models, each placed in the world with its own pose, drawn in one pass.
-//! `view`, `capture` and screenshots all draw through it.
+//! A stage: several models, each placed in the world as one instance or a crowd of them, each
+//! instance with its own pose, drawn in one pass. `view`, `capture`, `bench` and screenshots
+//! all draw through it.
 
-use super::{animated_bounds, FrameView, PaletteRing, SceneRenderer, SkeletonOverlay};
+use super::crowd::{animate, ClipTime, Crowd, StageTimes};
+use super::{animated_bounds, FrameView, SceneRenderer, SkeletonOverlay, Skinning};
 use crate::anim::Pose;
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use ash::vk;
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
-/// One model on the stage.
+/// One model on the stage: a single instance or a crowd.
 pub struct Actor {
     pub model: Model,
-    pub pose: Pose,
-    /// Model space to world.
+    /// One per instance; the first is the one the skeleton overlay shows.
+    poses: Vec<Pose>,
+    /// Model space to world (of the crowd's centre).
     pub placement: Mat4,
-    /// Bounds over the clip being played, in model space.
+    /// Bounds of one instance over the clip being played, in model space.
     pub bounds: (Vec3, Vec3),
+    pub crowd: Crowd,
     renderer: SceneRenderer,
-    palettes: PaletteRing,
     skeleton: SkeletonOverlay,
 }
 
 impl Actor {
+    /// The first instance's pose.
+    pub fn pose(&self) -> &Pose {
+        &self.poses[0]
+    }
+
+    /// Poses every instance for `to` (cross-faded from `fade`'s clip time by its weight; see
+    /// [`Crowd::clip_time`] for what each instance plays) into the palettes of the next
+    /// [`Stage::prepare`].
+    pub fn animate(&mut self, to: ClipTime, fade: Option<(ClipTime, f32)>) -> StageTimes {
+        animate(
+            &self.model,
+            &self.crowd,
+            &self.renderer.palette,
+            &mut self.poses,
+            self.renderer.palettes.staging_mut(),
+            to,
+            fade,
+        )
+    }
+
+    /// Instance 0's model space to world.
+    fn model_to_world(&self) -> Mat4 {
+        self.placement * self.crowd.centring()
+    }
+
     /// Re-measures the bounds for `clip` (after a clip change).
     pub fn measure(&mut self, clip: Option<usize>) {
         self.bounds = animated_bounds(&self.model, clip, 32);
     }
 
-    /// World-space bounds of the placed box.
+    /// World-space bounds of the placed box around every instance.
     pub fn world_bounds(&self) -> (Vec3, Vec3) {
-        let (lo, hi) = self.bounds;
+        let (lo, hi) = self.crowd.bounds(self.bounds);
         (0..8).fold(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
             |(a, b), i| {
@@ -58,51 +87,72 @@ pub struct Stage {
     ctx: Arc<Context>,
     color_format: vk::Format,
     in_flight: usize,
+    skinning: Skinning,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
-    pub fn new(ctx: &Arc<Context>, color_format: vk::Format, in_flight: usize) -> Self {
+    pub fn new(
+        ctx: &Arc<Context>,
+        color_format: vk::Format,
+        in_flight: usize,
+        skinning: Skinning,
+    ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
             in_flight,
+            skinning,
             actors: Vec::new(),
         }
     }
 
-    /// Adds `model` at `placement`, or when `None`, to the right of the models already there
-    /// (a gap of a tenth of the larger width), bounds measured over `clip`.
+    /// Adds `instances` of `model` (a crowd when more than one; `mixed_clips`: see [`Crowd`])
+    /// at `placement`, or when `None`, to the right of the models already there (a gap of a
+    /// tenth of the larger width), bounds measured over `clip`.
     pub fn add(
         &mut self,
         model: Model,
         placement: Option<Mat4>,
         clip: Option<usize>,
+        instances: u32,
+        mixed_clips: bool,
     ) -> Result<(), GpuError> {
         let bounds = animated_bounds(&model, clip, 32);
+        let crowd = Crowd::new(instances, bounds, mixed_clips);
         let placement = placement.unwrap_or_else(|| match self.world_bounds() {
             None => Mat4::IDENTITY,
             Some((_, hi)) => {
+                let (lo, top) = crowd.bounds(bounds);
                 let width = self
                     .actors
                     .iter()
-                    .map(|a| (a.bounds.1 - a.bounds.0).max_element())
+                    .map(|a| {
+                        let (lo, hi) = a.crowd.bounds(a.bounds);
+                        (hi - lo).max_element()
+                    })
                     .fold(0.0, f32::max);
-                let gap = 0.1 * width.max((bounds.1 - bounds.0).max_element());
-                Mat4::from_translation(Vec3::new(hi.x + gap - bounds.0.x, 0.0, 0.0))
+                let gap = 0.1 * width.max((top - lo).max_element());
+                Mat4::from_translation(Vec3::new(hi.x + gap - lo.x, 0.0, 0.0))
             }
         });
-        let renderer = SceneRenderer::new(&self.ctx, &model, self.color_format)?;
-        let palettes = PaletteRing::new(&self.ctx, &renderer, self.in_flight)?;
+        let renderer = SceneRenderer::new(
+            &self.ctx,
+            &model,
+            self.color_format,
+            self.skinning,
+            crowd.count,
+            self.in_flight,
+        )?;
         let skeleton = SkeletonOverlay::new(&self.ctx, &model, self.color_format, self.in_flight)?;
         let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
         self.actors.push(Actor {
+            poses: vec![pose; crowd.count as usize],
             model,
-            pose,
             placement,
             bounds,
+            crowd,
             renderer,
-            palettes,
             skeleton,
         });
         Ok(())
@@ -118,29 +168,42 @@ impl Stage {
 
     /// A stage of the same models and poses drawing into `color_format` (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
-        let mut twin = Self::new(&self.ctx, color_format, in_flight);
+        let mut twin = Self::new(&self.ctx, color_format, in_flight, self.skinning);
         for a in &self.actors {
-            let renderer = SceneRenderer::new(&self.ctx, &a.model, color_format)?;
-            let palettes = PaletteRing::new(&self.ctx, &renderer, in_flight)?;
+            let mut renderer = SceneRenderer::new(
+                &self.ctx,
+                &a.model,
+                color_format,
+                self.skinning,
+                a.crowd.count,
+                in_flight,
+            )?;
+            renderer
+                .palettes
+                .staging_mut()
+                .copy_from_slice(a.renderer.palettes.staging());
             let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, in_flight)?;
             twin.actors.push(Actor {
                 model: a.model.clone(),
-                pose: a.pose.clone(),
+                poses: a.poses.clone(),
                 placement: a.placement,
                 bounds: a.bounds,
+                crowd: a.crowd,
                 renderer,
-                palettes,
                 skeleton,
             });
         }
         Ok(twin)
     }
 
-    /// Writes frame `f`'s palettes (and overlay lines) from the actors' poses; the GPU must be
-    /// done with frame `f`.
-    pub fn prepare(&mut self, f: usize, overlays: Overlays) -> Result<(), GpuError> {
+    /// Uploads frame `f`'s palettes as the actors were last animated (and writes the overlay
+    /// lines); the GPU must be done with frame `f`. Returns the time the palette uploads took.
+    pub fn prepare(&mut self, f: usize, overlays: Overlays) -> Result<Duration, GpuError> {
+        let mut upload = Duration::ZERO;
         for (n, a) in self.actors.iter_mut().enumerate() {
-            a.palettes.update(f, &a.renderer, &a.pose)?;
+            let started = Instant::now();
+            a.renderer.palettes.upload(f)?;
+            upload += started.elapsed();
             if overlays.skeleton {
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
                 let selected = match overlays.weights {
@@ -152,13 +215,21 @@ impl Stage {
                         .copied(),
                     _ => None,
                 };
-                a.skeleton.update(f, &a.model, &a.pose, size, selected)?;
+                a.skeleton
+                    .update(f, &a.model, &a.poses[0], size, selected)?;
             }
         }
-        Ok(())
+        Ok(upload)
     }
 
-    /// Records frame `f`'s draws into a begun pass.
+    /// Records what frame `f` runs before its pass (the compute path's skinning).
+    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize) {
+        for a in &self.actors {
+            a.renderer.record_before_pass(cmd, f, &a.crowd);
+        }
+    }
+
+    /// Records frame `f`'s draws into a pass begun after [`Stage::record_before_pass`].
     pub fn draw(
         &self,
         cmd: vk::CommandBuffer,
@@ -173,7 +244,7 @@ impl Stage {
             .iter()
             .enumerate()
             .map(|(n, a)| FrameView {
-                view_proj: view_proj * a.placement,
+                view_proj: view_proj * a.model_to_world(),
                 light_direction,
                 weights_of: match overlays.weights {
                     Some((actor, joint)) if actor == n => Some((0, joint)),
@@ -184,7 +255,7 @@ impl Stage {
             })
             .collect();
         for (a, view) in self.actors.iter().zip(&views) {
-            a.renderer.draw(cmd, extent, a.palettes.set(f), view);
+            a.renderer.draw(cmd, extent, f, &a.crowd, view);
         }
         if overlays.skeleton {
             for (a, view) in self.actors.iter().zip(&views) {

@@ -1,0 +1,593 @@
+//! `marrow bench`: the GPU-skinning profiler. Draws crowds of a model offscreen by each skinning
+//! path, times every frame's animation stages on the CPU and its passes on the GPU, and reports
+//! statistics as a table, JSON, CSV and an SVG plot.
+
+use super::capture::parse_size;
+use super::{choose_clip, ModelArg};
+use crate::gpu::{Context, ContextOptions, GpuTimer};
+use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+use anyhow::{bail, Context as _, Result};
+use ash::vk;
+use clap::Args;
+use serde::Serialize;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    model: ModelArg,
+    /// One crowd size (default: the sweep 1,10,100)
+    #[arg(long, value_name = "N", conflicts_with = "sweep",
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    instances: Option<u32>,
+    /// Crowd sizes to measure one after another
+    #[arg(long, value_name = "N,N,...", value_delimiter = ',',
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    sweep: Vec<u32>,
+    /// Frames measured per configuration
+    #[arg(long, value_name = "F", default_value_t = 60,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    frames: u32,
+    /// Frames drawn before measuring (shader compilation, caches)
+    #[arg(long, value_name = "W", default_value_t = 10)]
+    warmup: u32,
+    /// Image size
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Skinning paths to measure
+    #[arg(long, value_enum, value_name = "PATH", default_value = "all")]
+    skinning: PathChoice,
+    /// Clip name or index (default: the first)
+    #[arg(long, value_name = "NAME|INDEX")]
+    clip: Option<String>,
+    /// Instance i plays the clip i places after the chosen one
+    #[arg(long)]
+    mixed_clips: bool,
+    /// Write every figure as JSON
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// Write one row per configuration as CSV
+    #[arg(long, value_name = "PATH")]
+    csv: Option<PathBuf>,
+    /// Plot median frame time against instance count, one line per path, as SVG
+    #[arg(long, value_name = "PATH.svg")]
+    plot: Option<PathBuf>,
+    /// Vulkan device (an index from 'marrow devices')
+    #[arg(long, value_name = "INDEX")]
+    device: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PathChoice {
+    Vertex,
+    Compute,
+    None,
+    All,
+}
+
+impl PathChoice {
+    fn paths(self) -> Vec<Skinning> {
+        match self {
+            PathChoice::Vertex => vec![Skinning::Vertex],
+            PathChoice::Compute => vec![Skinning::Compute],
+            PathChoice::None => vec![Skinning::None],
+            PathChoice::All => vec![Skinning::Vertex, Skinning::Compute, Skinning::None],
+        }
+    }
+}
+
+/// Median, 95th percentile, minimum and maximum of one measure, in milliseconds.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Stats {
+    pub median: f64,
+    pub p95: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Stats {
+    fn of(values: &mut [f64]) -> Self {
+        if values.is_empty() {
+            return Self::default();
+        }
+        values.sort_by(f64::total_cmp);
+        // Nearest rank.
+        let rank =
+            |q: f64| values[((q * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
+        Self {
+            median: rank(0.5),
+            p95: rank(0.95),
+            min: values[0],
+            max: values[values.len() - 1],
+        }
+    }
+}
+
+/// Every measure of one configuration (crowd size and path), in milliseconds per frame.
+#[derive(Debug, Serialize)]
+pub struct ConfigReport {
+    pub instances: u32,
+    pub skinning: &'static str,
+    pub skinned_vertices: u64,
+    /// Start of one frame to the start of the next, frames in flight overlapping.
+    pub frame_ms: Stats,
+    pub frames_per_second: f64,
+    /// CPU time of each animation stage, summed over the threads that ran it.
+    pub sample_ms: Stats,
+    pub hierarchy_ms: Stats,
+    pub palette_ms: Stats,
+    /// Wall time of the whole animation step (all stages, all threads).
+    pub animate_wall_ms: Stats,
+    /// Copying the palettes into the frame's GPU buffer.
+    pub upload_ms: Stats,
+    /// Recording and submitting the frame's commands.
+    pub record_ms: Stats,
+    /// GPU time of the compute skinning pass (0 on other paths) and of the render pass.
+    pub gpu_compute_ms: Stats,
+    pub gpu_pass_ms: Stats,
+    pub gpu_total_ms: Stats,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Ratios {
+    pub instances: u32,
+    /// Median frame time of the vertex path over the unskinned draw.
+    pub vertex_over_none: Option<f64>,
+    pub compute_over_none: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DeviceReport {
+    pub name: String,
+    pub kind: &'static str,
+    pub driver: String,
+    pub api_version: String,
+    pub cpu_threads: usize,
+}
+
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    pub marrow_version: &'static str,
+    pub device: DeviceReport,
+    pub model: String,
+    pub vertices_per_instance: u64,
+    pub joints_per_instance: usize,
+    pub clip: Option<String>,
+    pub mixed_clips: bool,
+    pub width: u32,
+    pub height: u32,
+    pub frames: u32,
+    pub warmup: u32,
+    pub gpu_timestamps: bool,
+    pub configs: Vec<ConfigReport>,
+    pub ratios: Vec<Ratios>,
+    /// vertex / none for the largest crowd measured by both.
+    pub skinning_overhead_ratio: Option<f64>,
+    /// Which path had the lowest median frame time at the largest crowd.
+    pub fastest: Option<&'static str>,
+}
+
+const MARKS: u32 = 3;
+const IN_FLIGHT: usize = 2;
+const BACKGROUND: [f32; 4] = [0.03, 0.03, 0.04, 1.0];
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let sizes: Vec<u32> = match (args.instances, args.sweep.is_empty()) {
+        (Some(n), _) => vec![n],
+        (None, true) => vec![1, 10, 100],
+        (None, false) => args.sweep.clone(),
+    };
+    let model = args.model.load()?;
+    let clip = choose_clip(&model, args.clip.as_deref())?;
+    let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+    // Output files are checked before minutes of measuring, not after.
+    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+        check_writable(path)?;
+    }
+    let paths = args.skinning.paths();
+    let total_frames = (sizes.len() * paths.len()) as u64 * (args.warmup + args.frames) as u64;
+    let mut progress = Progress::new(total_frames);
+    let mut configs = Vec::new();
+    for &n in &sizes {
+        for &path in &paths {
+            let report = measure(&ctx, args, &model, clip, n, path, &mut progress)?;
+            configs.push(report);
+        }
+    }
+    progress.finish();
+    ctx.check_teardown()?;
+    let vertices_per_instance = vertices_drawn(&model);
+    let ratios: Vec<Ratios> = sizes
+        .iter()
+        .map(|&n| {
+            let median = |s: Skinning| {
+                configs
+                    .iter()
+                    .find(|c| c.instances == n && c.skinning == s.name())
+                    .map(|c| c.frame_ms.median)
+            };
+            let over = |s| Some(median(s)? / median(Skinning::None)?);
+            Ratios {
+                instances: n,
+                vertex_over_none: over(Skinning::Vertex),
+                compute_over_none: over(Skinning::Compute),
+            }
+        })
+        .collect();
+    let largest = sizes.iter().copied().max().unwrap_or(1);
+    let fastest = configs
+        .iter()
+        .filter(|c| c.instances == largest && c.skinning != Skinning::None.name())
+        .min_by(|a, b| a.frame_ms.median.total_cmp(&b.frame_ms.median))
+        .map(|c| c.skinning);
+    let report = BenchReport {
+        marrow_version: env!("CARGO_PKG_VERSION"),
+        device: DeviceReport {
+            name: ctx.info.name.clone(),
+            kind: ctx.info.kind,
+            driver: ctx.info.driver.clone(),
+            api_version: ctx.info.api_version.clone(),
+            cpu_threads: rayon::current_num_threads(),
+        },
+        model: model.name.clone(),
+        vertices_per_instance,
+        joints_per_instance: model.skins.iter().map(|s| s.joints.len()).sum(),
+        clip: clip.map(|c| {
+            model.clips[c]
+                .name()
+                .map_or_else(|| c.to_string(), str::to_string)
+        }),
+        mixed_clips: args.mixed_clips,
+        width: args.size.0,
+        height: args.size.1,
+        frames: args.frames,
+        warmup: args.warmup,
+        gpu_timestamps: configs.iter().any(|c| c.gpu_total_ms.max > 0.0),
+        skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
+        ratios,
+        configs,
+        fastest,
+    };
+    print_table(&report);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)? + "\n";
+        write_whole(path, text.as_bytes())?;
+    }
+    if let Some(path) = &args.csv {
+        write_whole(path, csv(&report).as_bytes())?;
+    }
+    if let Some(path) = &args.plot {
+        write_whole(path, super::plot::svg(&report).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Vertices the default scene draws per instance.
+fn vertices_drawn(model: &crate::model::Model) -> u64 {
+    let drawn = crate::render::drawn_nodes(model);
+    model
+        .nodes
+        .iter()
+        .zip(&drawn)
+        .filter(|(_, &d)| d)
+        .filter_map(|(n, _)| n.mesh)
+        .flat_map(|m| &model.meshes[m as usize].primitives)
+        .map(|p| p.vertex_count() as u64)
+        .sum()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn measure(
+    ctx: &std::sync::Arc<Context>,
+    args: &BenchArgs,
+    model: &crate::model::Model,
+    clip: Option<usize>,
+    instances: u32,
+    skinning: Skinning,
+    progress: &mut Progress,
+) -> Result<ConfigReport> {
+    let (width, height) = args.size;
+    let aspect = width as f32 / height as f32;
+    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, skinning);
+    stage.add(model.clone(), None, clip, instances, args.mixed_clips)?;
+    let (lo, hi) = stage.world_bounds().expect("one actor");
+    let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
+    let view_proj = camera.view_projection(aspect);
+    let light = camera.light_direction();
+    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
+    let timer = GpuTimer::new(ctx, IN_FLIGHT, MARKS)?;
+    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+    let total = args.warmup + args.frames;
+    let measured = args.frames as usize;
+    let mut series: [Vec<f64>; 10] = std::array::from_fn(|_| Vec::with_capacity(measured));
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    let mut frame_start = Instant::now();
+    // Frames i and i + 1 are in flight together; frame i's GPU times are read when its slot
+    // comes round again.
+    for i in 0..total + IN_FLIGHT as u32 {
+        let slot = i as usize % IN_FLIGHT;
+        target.wait(slot)?;
+        // The frame that last used this slot was frame i - IN_FLIGHT.
+        if i >= IN_FLIGHT as u32 {
+            let previous = i - IN_FLIGHT as u32;
+            let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
+            if let (Some(marks), true) = (marks, previous >= args.warmup) {
+                series[7].push(marks[1] * 1e-6);
+                series[8].push((marks[2] - marks[1]) * 1e-6);
+                series[9].push(marks[2] * 1e-6);
+            }
+        }
+        let now = Instant::now();
+        if i > args.warmup && i <= total {
+            series[0].push(ms(now - frame_start));
+        }
+        frame_start = now;
+        if i >= total {
+            continue;
+        }
+        let t = i as f32 / 60.0;
+        let t = if duration > 0.0 { t % duration } else { 0.0 };
+        let times = stage.actors[0].animate((clip, t), None);
+        let upload = stage.prepare(slot, Overlays::default())?;
+        let recording = Instant::now();
+        target.draw(
+            slot,
+            BACKGROUND,
+            false,
+            |cmd| {
+                if let Some(timer) = &timer {
+                    timer.reset(cmd, slot);
+                    timer.mark(cmd, slot, 0);
+                }
+                stage.record_before_pass(cmd, slot);
+                if let Some(timer) = &timer {
+                    timer.mark(cmd, slot, 1);
+                }
+            },
+            |cmd, extent| {
+                stage.draw(cmd, extent, slot, view_proj, light, Overlays::default());
+                if let Some(timer) = &timer {
+                    timer.mark(cmd, slot, 2);
+                }
+            },
+        )?;
+        if i >= args.warmup {
+            series[1].push(ms(times.sample));
+            series[2].push(ms(times.hierarchy));
+            series[3].push(ms(times.palette));
+            series[4].push(ms(times.wall));
+            series[5].push(ms(upload));
+            series[6].push(ms(recording.elapsed()));
+        }
+        progress.step(&format!("{} ×{instances}", skinning.name()));
+    }
+    drop((stage, target, timer));
+    ctx.check_validation()?;
+    let [frame, sample, hierarchy, palette, wall, upload, record, compute, pass, gpu] =
+        series.map(|mut s| Stats::of(&mut s));
+    Ok(ConfigReport {
+        instances,
+        skinning: skinning.name(),
+        skinned_vertices: vertices_drawn(model) * instances as u64,
+        frames_per_second: if frame.median > 0.0 {
+            1e3 / frame.median
+        } else {
+            0.0
+        },
+        frame_ms: frame,
+        sample_ms: sample,
+        hierarchy_ms: hierarchy,
+        palette_ms: palette,
+        animate_wall_ms: wall,
+        upload_ms: upload,
+        record_ms: record,
+        gpu_compute_ms: compute,
+        gpu_pass_ms: pass,
+        gpu_total_ms: gpu,
+    })
+}
+
+fn print_table(r: &BenchReport) {
+    println!(
+        "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance",
+        r.model,
+        r.device.name,
+        r.device.driver,
+        r.width,
+        r.height,
+        r.frames,
+        r.warmup,
+        r.vertices_per_instance
+    );
+    println!(
+        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "instances",
+        "path",
+        "frame ms",
+        "p95 ms",
+        "fps",
+        "sample",
+        "hier.",
+        "palette",
+        "anim",
+        "upload",
+        "gpu",
+        "ratio"
+    );
+    for c in &r.configs {
+        let ratio = r
+            .ratios
+            .iter()
+            .find(|x| x.instances == c.instances)
+            .and_then(|x| match c.skinning {
+                "vertex" => x.vertex_over_none,
+                "compute" => x.compute_over_none,
+                _ => None,
+            })
+            .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8}",
+            c.instances,
+            c.skinning,
+            c.frame_ms.median,
+            c.frame_ms.p95,
+            c.frames_per_second,
+            c.sample_ms.median,
+            c.hierarchy_ms.median,
+            c.palette_ms.median,
+            c.animate_wall_ms.median,
+            c.upload_ms.median,
+            c.gpu_total_ms.median,
+            ratio
+        );
+    }
+    println!("(medians; ratio: frame time over the unskinned draw of the same crowd)");
+    if let Some(ratio) = r.skinning_overhead_ratio {
+        println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
+    }
+    if let Some(fastest) = r.fastest {
+        println!("fastest skinning path at the largest crowd: {fastest}");
+    }
+}
+
+const CSV_COLUMNS: [&str; 10] = [
+    "frame_ms",
+    "sample_ms",
+    "hierarchy_ms",
+    "palette_ms",
+    "animate_wall_ms",
+    "upload_ms",
+    "record_ms",
+    "gpu_compute_ms",
+    "gpu_pass_ms",
+    "gpu_total_ms",
+];
+
+fn csv(r: &BenchReport) -> String {
+    let mut out = String::from("instances,skinning,skinned_vertices,frames_per_second");
+    for name in CSV_COLUMNS {
+        for stat in ["median", "p95", "min", "max"] {
+            out += &format!(",{name}_{stat}");
+        }
+    }
+    out.push('\n');
+    for c in &r.configs {
+        out += &format!(
+            "{},{},{},{:.3}",
+            c.instances, c.skinning, c.skinned_vertices, c.frames_per_second
+        );
+        for s in [
+            c.frame_ms,
+            c.sample_ms,
+            c.hierarchy_ms,
+            c.palette_ms,
+            c.animate_wall_ms,
+            c.upload_ms,
+            c.record_ms,
+            c.gpu_compute_ms,
+            c.gpu_pass_ms,
+            c.gpu_total_ms,
+        ] {
+            out += &format!(",{:.6},{:.6},{:.6},{:.6}", s.median, s.p95, s.min, s.max);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Fails now if `path` could not be written later.
+fn check_writable(path: &Path) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!(
+            "{}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        bail!("{}: is a folder, not a file", path.display());
+    }
+    let probe = dir.join(format!(
+        ".{}.marrow-write-test",
+        path.file_name()
+            .map_or_else(|| "out".into(), |n| n.to_string_lossy())
+    ));
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{}: cannot write in {}", path.display(), dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// Writes `bytes` to `path` whole or not at all (a temporary file beside it, renamed).
+fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let temporary = path.with_file_name(format!(".{name}.tmp"));
+    let result = std::fs::write(&temporary, bytes).and_then(|()| std::fs::rename(&temporary, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result.with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// A progress bar on stderr, when stderr is a terminal.
+struct Progress {
+    total: u64,
+    done: u64,
+    shown: bool,
+    last: Instant,
+}
+
+impl Progress {
+    fn new(total: u64) -> Self {
+        Self {
+            total: total.max(1),
+            done: 0,
+            shown: std::io::stderr().is_terminal(),
+            last: Instant::now(),
+        }
+    }
+
+    fn step(&mut self, what: &str) {
+        self.done += 1;
+        if !self.shown || (self.last.elapsed().as_millis() < 100 && self.done < self.total) {
+            return;
+        }
+        self.last = Instant::now();
+        const WIDTH: u64 = 30;
+        let filled = (WIDTH * self.done / self.total) as usize;
+        eprint!(
+            "\r[{}{}] {:>3}% {what:<16}",
+            "#".repeat(filled),
+            " ".repeat(WIDTH as usize - filled),
+            100 * self.done / self.total
+        );
+    }
+
+    fn finish(&self) {
+        if self.shown {
+            eprint!("\r\x1b[K");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics_use_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+        let s = Stats::of(&mut v);
+        assert_eq!((s.median, s.p95, s.min, s.max), (50.0, 95.0, 1.0, 100.0));
+        let s = Stats::of(&mut [3.0]);
+        assert_eq!((s.median, s.p95, s.min, s.max), (3.0, 3.0, 3.0, 3.0));
+    }
+}

@@ -1,0 +1,113 @@
+//! GPU timestamps: a query pool holding a few marks per frame in flight, read back in
+//! nanoseconds once that frame's fence has been waited on.
+
+use super::{Check, Context, GpuError};
+use ash::vk;
+use std::sync::Arc;
+
+pub struct GpuTimer {
+    ctx: Arc<Context>,
+    pool: vk::QueryPool,
+    marks: u32,
+    period_ns: f64,
+    valid_mask: u64,
+    /// Whether slot i's marks were written by a submitted frame.
+    written: Vec<std::cell::Cell<bool>>,
+}
+
+impl GpuTimer {
+    /// `marks` timestamps for each of `slots` frames; `None` when the queue cannot time.
+    pub fn new(ctx: &Arc<Context>, slots: usize, marks: u32) -> Result<Option<Self>, GpuError> {
+        let families = unsafe {
+            ctx.instance
+                .get_physical_device_queue_family_properties(ctx.physical)
+        };
+        let bits = families
+            .get(ctx.queue_family as usize)
+            .map_or(0, |f| f.timestamp_valid_bits);
+        if bits == 0 || ctx.limits.timestamp_period <= 0.0 {
+            return Ok(None);
+        }
+        let pool = unsafe {
+            ctx.device.create_query_pool(
+                &vk::QueryPoolCreateInfo::default()
+                    .query_type(vk::QueryType::TIMESTAMP)
+                    .query_count(slots as u32 * marks),
+                None,
+            )
+        }
+        .check("creating the timestamp query pool")?;
+        Ok(Some(Self {
+            ctx: ctx.clone(),
+            pool,
+            marks,
+            period_ns: ctx.limits.timestamp_period as f64,
+            valid_mask: if bits >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << bits) - 1
+            },
+            written: vec![std::cell::Cell::new(false); slots],
+        }))
+    }
+
+    /// Resets `slot`'s marks; record before any [`GpuTimer::mark`] of the frame, outside a pass.
+    pub fn reset(&self, cmd: vk::CommandBuffer, slot: usize) {
+        unsafe {
+            self.ctx.device.cmd_reset_query_pool(
+                cmd,
+                self.pool,
+                slot as u32 * self.marks,
+                self.marks,
+            )
+        };
+        self.written[slot].set(true);
+    }
+
+    /// Records mark `k` of `slot`: the time at which every command before it has finished.
+    pub fn mark(&self, cmd: vk::CommandBuffer, slot: usize, k: u32) {
+        debug_assert!(k < self.marks);
+        unsafe {
+            self.ctx.device.cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::ALL_COMMANDS,
+                self.pool,
+                slot as u32 * self.marks + k,
+            )
+        };
+    }
+
+    /// Nanoseconds from mark 0 to each mark of `slot`'s last frame, whose fence must have been
+    /// waited on; `None` if it recorded no marks.
+    pub fn read(&self, slot: usize) -> Result<Option<Vec<f64>>, GpuError> {
+        if !self.written[slot].get() {
+            return Ok(None);
+        }
+        let mut ticks = vec![0u64; self.marks as usize];
+        unsafe {
+            self.ctx.device.get_query_pool_results(
+                self.pool,
+                slot as u32 * self.marks,
+                &mut ticks,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+        }
+        .check("reading timestamps")?;
+        let start = ticks[0] & self.valid_mask;
+        Ok(Some(
+            ticks
+                .iter()
+                .map(|&t| {
+                    ((t & self.valid_mask).wrapping_sub(start) & self.valid_mask) as f64
+                        * self.period_ns
+                })
+                .collect(),
+        ))
+    }
+}
+
+impl Drop for GpuTimer {
+    fn drop(&mut self) {
+        unsafe { self.ctx.device.destroy_query_pool(self.pool, None) };
+    }
+}
