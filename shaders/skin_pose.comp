@@ -6,6 +6,10 @@
 layout(local_size_x = 64) in;
 
 layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } palette;
+
+vec4 palette_row(uint i) {
+    return palette.rows[i];
+}
 layout(std430, set = 0, binding = 1) readonly buffer Positions { float xyz[]; } positions;
 layout(std430, set = 0, binding = 2) readonly buffer Joints { uvec4 sets[]; } joints;
 layout(std430, set = 0, binding = 3) readonly buffer Weights { vec4 sets[]; } weights;

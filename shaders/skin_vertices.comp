@@ -7,6 +7,10 @@
 layout(local_size_x = 64) in;
 
 layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } palette;
+
+vec4 palette_row(uint i) {
+    return palette.rows[i];
+}
 layout(std430, set = 0, binding = 1) readonly buffer Vertices { uint words[]; } vertices;
 layout(std430, set = 0, binding = 2) writeonly buffer Skinned { float values[]; } skinned;
 

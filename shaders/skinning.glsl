@@ -1,7 +1,7 @@
 // Linear-blend skinning shared by every shader that skins; mirrors src/anim/skin_cpu.rs.
-// The caller declares `readonly buffer Palette { vec4 rows[]; } palette;` before including
-// this file: joint i of a draw is rows 3 (base + i) .. 3 (base + i) + 2, the top three rows of
-// its affine skinning matrix (12 floats instead of a mat4's 16: fewer loads per vertex).
+// The caller defines `vec4 palette_row(uint i)` before including this file: joint i of a draw
+// is rows 3 (base + i) .. 3 (base + i) + 2 of the palette, the top three rows of its affine
+// skinning matrix (12 floats instead of a mat4's 16: fewer loads per vertex).
 
 // Rows of a blended 3x4 affine matrix.
 struct Skin {
@@ -13,9 +13,9 @@ struct Skin {
 // Adds weight × joint `joint` (of the draw starting at `base`) to `s`.
 void add_joint(inout Skin s, uint base, uint joint, float weight) {
     uint at = 3u * (base + joint);
-    s.r0 += weight * palette.rows[at];
-    s.r1 += weight * palette.rows[at + 1u];
-    s.r2 += weight * palette.rows[at + 2u];
+    s.r0 += weight * palette_row(at);
+    s.r1 += weight * palette_row(at + 1u);
+    s.r2 += weight * palette_row(at + 2u);
 }
 
 void add_influences(inout Skin s, uint base, uvec4 joints, vec4 weights) {

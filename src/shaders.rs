@@ -15,6 +15,8 @@ pub const SKIN_VERTICES_COMP: &[u8] = spirv!("skin_vertices.comp");
 /// already or not at all (`mesh_unskinned.vert`).
 pub const MESH_VERT: &[u8] = spirv!("mesh.vert");
 pub const MESH_UNSKINNED_VERT: &[u8] = spirv!("mesh_unskinned.vert");
+/// `mesh.vert` storing each vertex's position too, to read back what the vertex path computes.
+pub const MESH_RECORD_VERT: &[u8] = spirv!("mesh_record.vert");
 pub const MESH_FRAG: &[u8] = spirv!("mesh.frag");
 /// World-space coloured lines drawn over the scene (`overlay.vert`, `overlay.frag`).
 pub const OVERLAY_VERT: &[u8] = spirv!("overlay.vert");
@@ -42,6 +44,7 @@ mod tests {
             super::SKIN_VERTICES_COMP,
             super::MESH_VERT,
             super::MESH_UNSKINNED_VERT,
+            super::MESH_RECORD_VERT,
             super::MESH_FRAG,
             super::OVERLAY_VERT,
             super::OVERLAY_FRAG,

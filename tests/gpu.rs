@@ -176,3 +176,100 @@ fn running_out_of_device_memory_is_one_clear_line() {
     // Nothing half-written: the capture failed before any frame.
     assert!(std::fs::read_dir(&dir).map_or(true, |d| d.count() == 0));
 }
+
+/// Every vertex of every instance of a crowd, as the vertex path's shader and the compute
+/// path's pass compute it on the GPU (read back), equals the CPU reference skinning of that
+/// instance's clip time plus its grid offset, within 1e-5 of the model's size.
+#[test]
+fn crowd_skinning_paths_equal_cpu_skinning() {
+    use marrow::render::{Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+    let ctx = Context::new(&ContextOptions {
+        validation: true,
+        ..Default::default()
+    })
+    .expect("a Vulkan device (lavapipe)");
+    let mut checked = 0;
+    for path in models() {
+        let model = marrow::import::load(&path).unwrap();
+        // The readback keys positions by vertex, so each mesh must be drawn once.
+        let mut drawn = vec![0; model.meshes.len()];
+        for n in &model.nodes {
+            if let Some(m) = n.mesh {
+                drawn[m as usize] += 1;
+            }
+        }
+        if drawn.iter().any(|&d| d > 1) {
+            continue;
+        }
+        // Where each mesh's primitives start in the renderer's shared vertex buffer.
+        let mut first = Vec::new();
+        let mut total = 0;
+        for mesh in &model.meshes {
+            first.push(
+                mesh.primitives
+                    .iter()
+                    .map(|p| {
+                        total += p.vertex_count();
+                        total - p.vertex_count()
+                    })
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let clip = (!model.clips.is_empty()).then_some(0);
+        let t = clip.map_or(0.0, |c| model.clips[c].duration() * 0.4);
+        let instances = 5;
+        let mut readbacks = Vec::new();
+        for skinning in [Skinning::Vertex, Skinning::Compute] {
+            let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 1, skinning);
+            stage
+                .add(model.clone(), None, clip, instances, true)
+                .unwrap();
+            let actor = &mut stage.actors[0];
+            actor.animate((clip, t), None);
+            let crowd = actor.crowd;
+            stage.prepare(0, Overlays::default()).unwrap();
+            let positions = stage.actors[0]
+                .read_back_positions(0)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(positions.len(), instances as usize * total);
+            readbacks.push((skinning, positions, crowd));
+        }
+        for (skinning, gpu, crowd) in &readbacks {
+            let mut compared = 0;
+            for i in 0..instances {
+                let (clip, t) = crowd.clip_time(&model, i as usize, (clip, t));
+                let cpu = cpu_pose(&model, clip, t);
+                let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
+                for p in cpu.meshes.iter().flat_map(|m| &m.positions) {
+                    lo = lo.min(glam::Vec3::from(*p));
+                    hi = hi.max(glam::Vec3::from(*p));
+                }
+                let size = (hi - lo).length().max(1e-6);
+                for m in &cpu.meshes {
+                    // Pose reports name nodes by their index in the file.
+                    let node = model.nodes.iter().find(|n| n.source == m.node).unwrap();
+                    let mesh = node.mesh.unwrap() as usize;
+                    let base = i as usize * total + first[mesh][m.primitive];
+                    for (v, p) in m.positions.iter().enumerate() {
+                        let g = gpu[base + v];
+                        if g.is_nan() {
+                            continue; // a vertex no triangle uses is never shaded
+                        }
+                        let expected = glam::Vec3::from(*p) + crowd.offset(i);
+                        let err = (g - expected).length() / size;
+                        assert!(
+                            err <= 1e-5,
+                            "{} {skinning:?} instance {i} vertex {v}: gpu {g} cpu {expected}",
+                            path.display()
+                        );
+                        compared += 1;
+                    }
+                }
+            }
+            assert!(compared > 0, "{}: nothing drawn", path.display());
+        }
+        checked += 1;
+    }
+    assert!(checked >= 5, "only {checked} models checked");
+    assert_eq!(ctx.validation_errors(), 0);
+}

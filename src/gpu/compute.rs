@@ -122,7 +122,8 @@ impl ComputePipeline {
             self.name
         );
         let pool = DescriptorPool::new(&self.ctx, 1, self.bindings)?;
-        let set = pool.storage_set(self.set_layout, buffers)?;
+        let bindings: Vec<Binding> = buffers.iter().map(|&b| Binding::Storage(b)).collect();
+        let set = pool.set(self.set_layout, &bindings)?;
         let device = &self.ctx.device;
         submit_once(&self.ctx, |cmd| unsafe {
             // Host writes before the submission are visible to it without a barrier.
@@ -151,7 +152,7 @@ impl Drop for ComputePipeline {
     }
 }
 
-/// A descriptor pool for sets of storage buffers.
+/// A descriptor pool for sets of storage buffers or of uniform texel buffers.
 pub struct DescriptorPool {
     ctx: Arc<Context>,
     pool: vk::DescriptorPool,
@@ -159,9 +160,15 @@ pub struct DescriptorPool {
 
 impl DescriptorPool {
     pub fn new(ctx: &Arc<Context>, sets: u32, buffers_per_set: u32) -> Result<Self, GpuError> {
-        let sizes = [vk::DescriptorPoolSize::default()
-            .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(sets * buffers_per_set)];
+        let size = |ty| {
+            vk::DescriptorPoolSize::default()
+                .ty(ty)
+                .descriptor_count(sets * buffers_per_set)
+        };
+        let sizes = [
+            size(vk::DescriptorType::STORAGE_BUFFER),
+            size(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+        ];
         let pool = unsafe {
             ctx.device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
@@ -177,44 +184,56 @@ impl DescriptorPool {
         })
     }
 
-    /// A set of `layout` with `buffers` at bindings 0, 1, …
-    pub fn storage_set(
+    /// A set of `layout` with `bindings` at bindings 0, 1, …
+    pub fn set(
         &self,
         layout: vk::DescriptorSetLayout,
-        buffers: &[&Buffer],
+        bindings: &[Binding],
     ) -> Result<vk::DescriptorSet, GpuError> {
-        let device = &self.ctx.device;
         let layouts = [layout];
         let set = unsafe {
-            device.allocate_descriptor_sets(
+            self.ctx.device.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
                     .descriptor_pool(self.pool)
                     .set_layouts(&layouts),
             )
         }
         .check("allocating a descriptor set")?[0];
-        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
+        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
             .iter()
-            .map(|b| {
-                [vk::DescriptorBufferInfo::default()
-                    .buffer(b.raw)
-                    .range(vk::WHOLE_SIZE)]
+            .map(|b| match b {
+                Binding::Storage(buffer) => [vk::DescriptorBufferInfo::default()
+                    .buffer(buffer.raw)
+                    .range(vk::WHOLE_SIZE)],
+                Binding::Texels(_) => [vk::DescriptorBufferInfo::default()],
             })
             .collect();
-        let writes: Vec<vk::WriteDescriptorSet> = infos
-            .iter()
-            .enumerate()
-            .map(|(i, info)| {
-                vk::WriteDescriptorSet::default()
+        let writes: Vec<vk::WriteDescriptorSet> = (0u32..)
+            .zip(bindings.iter().zip(&infos))
+            .map(|(i, (binding, info))| {
+                let write = vk::WriteDescriptorSet::default()
                     .dst_set(set)
-                    .dst_binding(i as u32)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .buffer_info(info)
+                    .dst_binding(i);
+                match binding {
+                    Binding::Storage(_) => write
+                        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                        .buffer_info(info),
+                    Binding::Texels(view) => write
+                        .descriptor_type(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
+                        .texel_buffer_view(std::slice::from_ref(view)),
+                }
             })
             .collect();
-        unsafe { device.update_descriptor_sets(&writes, &[]) };
+        unsafe { self.ctx.device.update_descriptor_sets(&writes, &[]) };
         Ok(set)
     }
+}
+
+/// One binding of a descriptor set.
+pub enum Binding<'a> {
+    Storage(&'a Buffer),
+    /// A uniform texel buffer's view.
+    Texels(vk::BufferView),
 }
 
 impl Drop for DescriptorPool {

@@ -199,6 +199,8 @@ pub struct Context {
     pub queue_family: u32,
     pub info: DeviceInfo,
     pub limits: vk::PhysicalDeviceLimits,
+    /// The optional core features enabled on the device.
+    pub features: vk::PhysicalDeviceFeatures,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     memory_budget: Option<u64>,
     allocated: std::sync::atomic::AtomicU64,
@@ -356,9 +358,18 @@ impl Context {
         let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
             .synchronization2(true);
+        let supported = unsafe { instance.get_physical_device_features(physical) };
+        // Optional features used where present: one indirect call for many draws, and vertex
+        // shaders that store (the readback of what the vertex path computes).
+        let features = vk::PhysicalDeviceFeatures::default()
+            .multi_draw_indirect(supported.multi_draw_indirect == vk::TRUE)
+            .vertex_pipeline_stores_and_atomics(
+                supported.vertex_pipeline_stores_and_atomics == vk::TRUE,
+            );
         let device_extensions = [ash::khr::swapchain::NAME.as_ptr()];
         let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
+            .enabled_features(&features)
             .push_next(&mut features13);
         if surface.is_some() {
             device_info = device_info.enabled_extension_names(&device_extensions);
@@ -402,6 +413,7 @@ impl Context {
             queue_family: info.queue_family,
             info,
             limits,
+            features,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             memory_budget: options.memory_budget,
             allocated: std::sync::atomic::AtomicU64::new(0),

@@ -16,7 +16,7 @@ mod swapchain;
 mod timer;
 
 pub use commands::{submit_once, FrameCommands};
-pub use compute::{ComputePipeline, DescriptorPool};
+pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
 pub use image::{transition, Image};
 pub use memory::Buffer;
@@ -62,9 +62,9 @@ pub enum GpuError {
         size: u64,
         budget: u64,
     },
-    /// A request beyond what the device or marrow can address.
+    /// A request beyond what the device or marrow supports.
     #[error("{0}")]
-    TooLarge(String),
+    Unsupported(String),
     #[error("GPU memory still allocated at exit: {0}")]
     Leak(String),
 }

@@ -28,7 +28,7 @@ pub struct VertexAttribute {
     pub offset: u32,
 }
 
-/// One interleaved vertex buffer, storage buffers at bindings 0.. of set 0 for the vertex
+/// One interleaved vertex buffer, descriptors of `bindings`' types at bindings 0.. of set 0 for the vertex
 /// stage, push constants for both stages, viewport and scissor set per frame.
 pub struct GraphicsPipelineDesc<'a> {
     pub name: &'a str,
@@ -36,7 +36,9 @@ pub struct GraphicsPipelineDesc<'a> {
     pub fragment: &'a [u8],
     pub stride: u32,
     pub attributes: &'a [VertexAttribute],
-    pub storage_buffers: u32,
+    pub bindings: &'a [vk::DescriptorType],
+    /// Values of the vertex shader's specialization constants 0, 1, … (32-bit each).
+    pub specialization: &'a [u32],
     pub push_bytes: u32,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
@@ -64,11 +66,12 @@ impl GraphicsPipeline {
             layout: vk::PipelineLayout::null(),
             raw: vk::Pipeline::null(),
         };
-        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..desc.storage_buffers)
-            .map(|b| {
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
+            .zip(desc.bindings)
+            .map(|(b, &kind)| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(kind)
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::VERTEX)
             })
@@ -102,11 +105,24 @@ impl GraphicsPipeline {
                 return Err(e);
             }
         };
+        let entries: Vec<vk::SpecializationMapEntry> = (0u32..)
+            .zip(desc.specialization)
+            .map(|(id, _)| {
+                vk::SpecializationMapEntry::default()
+                    .constant_id(id)
+                    .offset(4 * id)
+                    .size(4)
+            })
+            .collect();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(bytemuck::cast_slice(desc.specialization));
         let stages = [
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::VERTEX)
                 .module(vertex)
-                .name(c"main"),
+                .name(c"main")
+                .specialization_info(&specialization),
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::FRAGMENT)
                 .module(fragment)

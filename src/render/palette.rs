@@ -3,7 +3,7 @@
 //! may still read frame N's.
 
 use crate::anim::Pose;
-use crate::gpu::{Buffer, Context, DescriptorPool, GpuError};
+use crate::gpu::{Binding, Buffer, Check, Context, DescriptorPool, GpuError};
 use crate::model::Model;
 use ash::vk;
 use glam::{Mat4, Vec4};
@@ -74,9 +74,14 @@ impl PaletteLayout {
 }
 
 /// The palettes of every instance of a model (instance i's at entries `i × layout.len`), one
-/// buffer per frame in flight, each bound to its own descriptor set when a set layout is given.
+/// buffer per frame in flight. With a set layout, each is also bound as a uniform texel buffer
+/// (one RGBA32F texel per row) to its own descriptor set: `mesh.vert` reads its rows through the
+/// texture units, which serve loads whose address differs per vertex better than storage
+/// buffer loads do on CPU devices (see docs/PERFORMANCE.md).
 pub struct PaletteRing {
+    ctx: Arc<Context>,
     buffers: Vec<Buffer>,
+    views: Vec<vk::BufferView>,
     sets: Vec<vk::DescriptorSet>,
     staging: Vec<JointRows>,
     _pool: DescriptorPool,
@@ -93,32 +98,59 @@ impl PaletteRing {
     ) -> Result<Self, GpuError> {
         let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
         let len = entries.max(1) * instances.max(1) as usize;
-        let mut buffers = Vec::new();
-        let mut sets = Vec::new();
+        let texels = 3 * len as u64;
+        if set_layout.is_some() && texels > ctx.limits.max_texel_buffer_elements as u64 {
+            return Err(GpuError::Unsupported(format!(
+                "{texels} palette rows are more than this device's texel buffers hold ({}); \
+                 use fewer instances or --skinning compute",
+                ctx.limits.max_texel_buffer_elements
+            )));
+        }
+        let mut ring = Self {
+            ctx: ctx.clone(),
+            buffers: Vec::new(),
+            views: Vec::new(),
+            sets: Vec::new(),
+            staging: vec![rows(&Mat4::IDENTITY); len],
+            _pool: pool,
+        };
         for f in 0..in_flight {
             let buffer = Buffer::new(
                 ctx,
                 &format!("joint palette, frame {f}"),
                 (len * std::mem::size_of::<JointRows>()) as u64,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?;
+            let raw = buffer.raw;
+            ring.buffers.push(buffer);
             if let Some(layout) = set_layout {
-                sets.push(pool.storage_set(layout, &[&buffer])?);
+                let view = unsafe {
+                    ctx.device.create_buffer_view(
+                        &vk::BufferViewCreateInfo::default()
+                            .buffer(raw)
+                            .format(vk::Format::R32G32B32A32_SFLOAT)
+                            .range(vk::WHOLE_SIZE),
+                        None,
+                    )
+                }
+                .check(format!("creating the texel view of joint palette {f}"))?;
+                ring.views.push(view);
+                ring.sets
+                    .push(ring._pool.set(layout, &[Binding::Texels(view)])?);
             }
-            buffers.push(buffer);
         }
-        Ok(Self {
-            buffers,
-            sets,
-            staging: vec![rows(&Mat4::IDENTITY); len],
-            _pool: pool,
-        })
+        Ok(ring)
     }
 
     /// The descriptor set that binds frame `f`'s buffer, if there are sets.
     pub fn set(&self, f: usize) -> Option<vk::DescriptorSet> {
         self.sets.get(f).copied()
+    }
+
+    /// The texel view of frame `f`'s buffer, when made with a set layout.
+    pub fn view(&self, f: usize) -> Option<vk::BufferView> {
+        self.views.get(f).copied()
     }
 
     pub fn buffer(&self, f: usize) -> &Buffer {
@@ -137,5 +169,13 @@ impl PaletteRing {
     /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
     pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
         self.buffers[f].write(&self.staging)
+    }
+}
+
+impl Drop for PaletteRing {
+    fn drop(&mut self) {
+        for &view in &self.views {
+            unsafe { self.ctx.device.destroy_buffer_view(view, None) };
+        }
     }
 }

@@ -5,8 +5,8 @@
 use super::crowd::Crowd;
 use super::palette::{PaletteLayout, PaletteRing};
 use crate::gpu::{
-    Buffer, ComputePipeline, Context, DescriptorPool, GpuError, GraphicsPipeline,
-    GraphicsPipelineDesc, VertexAttribute,
+    submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool, GpuError,
+    GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
 };
 use crate::model::{Model, Primitive, Topology};
 use ash::vk;
@@ -85,6 +85,17 @@ struct SkinPush {
 
 const SKIN_WORKGROUP: u32 = 64;
 
+/// `VkDrawIndexedIndirectCommand`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct IndirectDraw {
+    index_count: u32,
+    instance_count: u32,
+    first_index: u32,
+    vertex_offset: i32,
+    first_instance: u32,
+}
+
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// A primitive's place in the shared vertex and index buffers.
@@ -112,6 +123,9 @@ struct ComputeSkinning {
     skinned: Vec<Buffer>,
     sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
+    /// Per draw, one indexed draw per instance at its skinned copy's vertex offset, issued in one
+    /// indirect call where the device draws many at once.
+    indirect: Option<Buffer>,
 }
 
 /// What a model is seen with: camera (with the model's placement folded in) and light.
@@ -122,6 +136,23 @@ pub struct FrameView {
     pub light_direction: Vec3,
     /// (skin, joint index in it) whose weights are drawn as a heat map instead of the material.
     pub weights_of: Option<(u32, u32)>,
+}
+
+/// [`Vertex`] as the pipelines see it.
+fn vertex_attributes() -> [VertexAttribute; 6] {
+    let f = |location, format, offset| VertexAttribute {
+        location,
+        format,
+        offset,
+    };
+    [
+        f(0, vk::Format::R32G32B32_SFLOAT, 0),
+        f(1, vk::Format::R32G32B32_SFLOAT, 12),
+        f(2, vk::Format::R16G16B16A16_UINT, 24),
+        f(3, vk::Format::R32G32B32A32_SFLOAT, 32),
+        f(4, vk::Format::R16G16B16A16_UINT, 48),
+        f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
+    ]
 }
 
 /// A primitive's vertices as the mesh pass reads them.
@@ -148,6 +179,7 @@ pub struct SceneRenderer {
     /// For double-sided materials; its layouts are identical, so the same sets bind to it.
     double_sided: GraphicsPipeline,
     vertices: Buffer,
+    vertex_count: u32,
     indices: Buffer,
     primitives: Vec<PrimitiveRange>,
     draws: Vec<Draw>,
@@ -167,37 +199,26 @@ impl SceneRenderer {
         instances: u32,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let f = |location, format, offset| VertexAttribute {
-            location,
-            format,
-            offset,
-        };
-        let skinned_attributes = [
-            f(0, vk::Format::R32G32B32_SFLOAT, 0),
-            f(1, vk::Format::R32G32B32_SFLOAT, 12),
-            f(2, vk::Format::R16G16B16A16_UINT, 24),
-            f(3, vk::Format::R32G32B32A32_SFLOAT, 32),
-            f(4, vk::Format::R16G16B16A16_UINT, 48),
-            f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
-        ];
-        let (vertex, stride, attributes, storage_buffers) = match skinning {
+        let skinned_attributes = vertex_attributes();
+        let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER];
+        let (vertex, stride, attributes, bindings) = match skinning {
             Skinning::Vertex => (
                 crate::shaders::MESH_VERT,
                 std::mem::size_of::<Vertex>() as u32,
                 &skinned_attributes[..],
-                1,
+                &palette_texels[..],
             ),
             Skinning::Compute => (
                 crate::shaders::MESH_UNSKINNED_VERT,
                 SKINNED_STRIDE,
                 &skinned_attributes[..2],
-                0,
+                &[][..],
             ),
             Skinning::None => (
                 crate::shaders::MESH_UNSKINNED_VERT,
                 std::mem::size_of::<Vertex>() as u32,
                 &skinned_attributes[..2],
-                0,
+                &[][..],
             ),
         };
         let desc = |name, cull_back| GraphicsPipelineDesc {
@@ -206,7 +227,8 @@ impl SceneRenderer {
             fragment: crate::shaders::MESH_FRAG,
             stride,
             attributes,
-            storage_buffers,
+            bindings,
+            specialization: &[],
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
@@ -281,6 +303,7 @@ impl SceneRenderer {
         // Single-sided draws first, so the pipeline changes at most once per model.
         draws.sort_by_key(|d| d.double_sided);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let vertex_count = vertices.len() as u32;
         let vertices = Buffer::upload(
             ctx,
             &format!("{} vertices", model.name),
@@ -304,7 +327,7 @@ impl SceneRenderer {
             Skinning::Compute => {
                 // Vertex offsets of the draws are 32-bit.
                 if skinned_vertices > i32::MAX as u64 {
-                    return Err(GpuError::TooLarge(format!(
+                    return Err(GpuError::Unsupported(format!(
                         "{}: {skinned_vertices} skinned vertices are more than the compute path \
                          can address; use fewer instances",
                         model.name
@@ -325,20 +348,53 @@ impl SceneRenderer {
                         ctx,
                         &format!("{} skinned vertices, frame {f}", model.name),
                         skinned_vertices * SKINNED_STRIDE as u64,
-                        vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+                        // Copied from only by `read_back_positions`.
+                        vk::BufferUsageFlags::VERTEX_BUFFER
+                            | storage
+                            | vk::BufferUsageFlags::TRANSFER_SRC,
                         MemoryLocation::GpuOnly,
                     )?;
-                    sets.push(pool.storage_set(
+                    sets.push(pool.set(
                         pipeline.set_layout(),
-                        &[palettes.buffer(f), &vertices, &buffer],
+                        &[
+                            Binding::Storage(palettes.buffer(f)),
+                            Binding::Storage(&vertices),
+                            Binding::Storage(&buffer),
+                        ],
                     )?);
                     skinned.push(buffer);
                 }
+                let many = ctx.features.multi_draw_indirect == vk::TRUE
+                    && instances <= ctx.limits.max_draw_indirect_count;
+                let indirect = if many {
+                    let commands: Vec<IndirectDraw> = draws
+                        .iter()
+                        .flat_map(|d| {
+                            let range = &primitives[d.primitive];
+                            (0..instances.max(1)).map(move |i| IndirectDraw {
+                                index_count: range.index_count,
+                                instance_count: 1,
+                                first_index: range.first_index,
+                                vertex_offset: (d.first_out + i * range.vertex_count) as i32,
+                                first_instance: i,
+                            })
+                        })
+                        .collect();
+                    Some(Buffer::upload(
+                        ctx,
+                        &format!("{} instance draws", model.name),
+                        vk::BufferUsageFlags::INDIRECT_BUFFER,
+                        &commands,
+                    )?)
+                } else {
+                    None
+                };
                 Some(ComputeSkinning {
                     pipeline,
                     skinned,
                     sets,
                     _pool: pool,
+                    indirect,
                 })
             }
             _ => None,
@@ -349,6 +405,7 @@ impl SceneRenderer {
             pipeline,
             double_sided,
             vertices,
+            vertex_count,
             indices,
             primitives,
             draws,
@@ -404,9 +461,38 @@ impl SceneRenderer {
         crowd: &Crowd,
         view: &FrameView,
     ) {
+        let source = match &self.compute {
+            Some(c) => c.skinned[f].raw,
+            None => self.vertices.raw,
+        };
+        let pipelines = [&self.pipeline, &self.double_sided];
+        self.record_draws(
+            cmd,
+            extent,
+            pipelines,
+            self.palettes.set(f),
+            source,
+            crowd,
+            view,
+        );
+    }
+
+    /// The draws of [`SceneRenderer::draw`] through `pipelines` (single-sided, double-sided),
+    /// with `set` bound and vertices from `source`.
+    #[allow(clippy::too_many_arguments)]
+    fn record_draws(
+        &self,
+        cmd: vk::CommandBuffer,
+        extent: vk::Extent2D,
+        pipelines: [&GraphicsPipeline; 2],
+        set: Option<vk::DescriptorSet>,
+        source: vk::Buffer,
+        crowd: &Crowd,
+        view: &FrameView,
+    ) {
         let device = &self.ctx.device;
         unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline.raw);
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipelines[0].raw);
             let viewport = vk::Viewport {
                 x: 0.0,
                 y: 0.0,
@@ -417,31 +503,23 @@ impl SceneRenderer {
             };
             device.cmd_set_viewport(cmd, 0, &[viewport]);
             device.cmd_set_scissor(cmd, 0, &[extent.into()]);
-            if let Some(set) = self.palettes.set(f) {
+            if let Some(set) = set {
                 device.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::GRAPHICS,
-                    self.pipeline.layout,
+                    pipelines[0].layout,
                     0,
                     &[set],
                     &[],
                 );
             }
-            let source = match &self.compute {
-                Some(c) => c.skinned[f].raw,
-                None => self.vertices.raw,
-            };
             device.cmd_bind_vertex_buffers(cmd, 0, &[source], &[0]);
             device.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
             let mut double_sided = false;
-            for draw in &self.draws {
+            for (d, draw) in self.draws.iter().enumerate() {
                 if draw.double_sided != double_sided {
                     double_sided = draw.double_sided;
-                    let pipeline = if double_sided {
-                        &self.double_sided
-                    } else {
-                        &self.pipeline
-                    };
+                    let pipeline = pipelines[double_sided as usize];
                     device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.raw);
                 }
                 let range = &self.primitives[draw.primitive];
@@ -462,14 +540,25 @@ impl SceneRenderer {
                 };
                 device.cmd_push_constants(
                     cmd,
-                    self.pipeline.layout,
+                    pipelines[0].layout,
                     vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                     0,
                     bytemuck::bytes_of(&push),
                 );
-                match self.skinning {
+                let indirect = self.compute.as_ref().and_then(|c| c.indirect.as_ref());
+                match (self.skinning, indirect) {
                     // Each instance's skinned copy sits at its own vertex offset.
-                    Skinning::Compute => {
+                    (Skinning::Compute, Some(commands)) => {
+                        let stride = std::mem::size_of::<IndirectDraw>();
+                        device.cmd_draw_indexed_indirect(
+                            cmd,
+                            commands.raw,
+                            (d * crowd.count as usize * stride) as u64,
+                            crowd.count,
+                            stride as u32,
+                        );
+                    }
+                    (Skinning::Compute, None) => {
                         for i in 0..crowd.count {
                             let first = draw.first_out + i * range.vertex_count;
                             device.cmd_draw_indexed(
@@ -482,7 +571,7 @@ impl SceneRenderer {
                             );
                         }
                     }
-                    Skinning::Vertex | Skinning::None => device.cmd_draw_indexed(
+                    _ => device.cmd_draw_indexed(
                         cmd,
                         range.index_count,
                         crowd.count,
@@ -493,6 +582,176 @@ impl SceneRenderer {
                 }
             }
         }
+    }
+
+    /// Every instance's skinned vertex positions from frame `f`'s palettes as this renderer's
+    /// path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
+    /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
+    /// vertex path runs a variant of its vertex shader that also stores what it computes; the
+    /// compute path's output is copied back. Each mesh must be drawn by one node at most.
+    pub fn read_back_positions(
+        &self,
+        f: usize,
+        crowd: &Crowd,
+        view: &FrameView,
+    ) -> Result<Vec<Vec3>, GpuError> {
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        let ctx = &self.ctx;
+        let total = self.vertex_count as usize;
+        let n = crowd.count as usize * total;
+        let mut out = vec![Vec3::NAN; n];
+        let to_host = |src_stage, src_access| {
+            [vk::MemoryBarrier2::default()
+                .src_stage_mask(src_stage)
+                .src_access_mask(src_access)
+                .dst_stage_mask(S::HOST)
+                .dst_access_mask(A::HOST_READ)]
+        };
+        match &self.compute {
+            Some(compute) => {
+                let skinned = &compute.skinned[f];
+                let mut host = Buffer::new(
+                    ctx,
+                    "skinned vertices readback",
+                    skinned.size,
+                    vk::BufferUsageFlags::TRANSFER_DST,
+                    MemoryLocation::GpuToCpu,
+                )?;
+                submit_once(ctx, |cmd| unsafe {
+                    self.record_before_pass(cmd, f, crowd);
+                    let to_copy = [vk::MemoryBarrier2::default()
+                        .src_stage_mask(S::COMPUTE_SHADER)
+                        .src_access_mask(A::SHADER_STORAGE_WRITE)
+                        .dst_stage_mask(S::COPY)
+                        .dst_access_mask(A::TRANSFER_READ)];
+                    ctx.device.cmd_pipeline_barrier2(
+                        cmd,
+                        &vk::DependencyInfo::default().memory_barriers(&to_copy),
+                    );
+                    let region = [vk::BufferCopy::default().size(skinned.size)];
+                    ctx.device
+                        .cmd_copy_buffer(cmd, skinned.raw, host.raw, &region);
+                    ctx.device.cmd_pipeline_barrier2(
+                        cmd,
+                        &vk::DependencyInfo::default()
+                            .memory_barriers(&to_host(S::COPY, A::TRANSFER_WRITE)),
+                    );
+                })?;
+                let values: Vec<f32> = host.read(skinned.size as usize / 4)?;
+                for draw in &self.draws {
+                    let range = &self.primitives[draw.primitive];
+                    let per = range.vertex_count as usize;
+                    for i in 0..crowd.count as usize {
+                        for v in 0..per {
+                            let at = 6 * (draw.first_out as usize + i * per + v);
+                            // The grid offset is added as the skinned copies are drawn.
+                            out[i * total + range.first_vertex as usize + v] =
+                                Vec3::from_slice(&values[at..at + 3]) + crowd.offset(i as u32);
+                        }
+                    }
+                }
+            }
+            None if self.skinning == Skinning::Vertex => {
+                if ctx.features.vertex_pipeline_stores_and_atomics != vk::TRUE {
+                    return Err(GpuError::Unsupported(
+                        "this device's vertex shaders cannot store, so the vertex path cannot \
+                         be read back"
+                            .into(),
+                    ));
+                }
+                let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+                let mut recorded = Buffer::with_data(
+                    ctx,
+                    "recorded vertex positions",
+                    storage,
+                    &vec![f32::NAN; 3 * n],
+                )?;
+                let attributes = vertex_attributes();
+                let bindings = [
+                    vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                    vk::DescriptorType::STORAGE_BUFFER,
+                ];
+                let pipeline = GraphicsPipeline::new(
+                    ctx,
+                    &GraphicsPipelineDesc {
+                        name: "mesh, recording positions",
+                        vertex: crate::shaders::MESH_RECORD_VERT,
+                        fragment: crate::shaders::MESH_FRAG,
+                        stride: std::mem::size_of::<Vertex>() as u32,
+                        attributes: &attributes,
+                        bindings: &bindings,
+                        specialization: &[self.vertex_count],
+                        push_bytes: std::mem::size_of::<MeshPush>() as u32,
+                        color_format: super::OFFSCREEN_FORMAT,
+                        depth_format: DEPTH_FORMAT,
+                        topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                        depth_test: true,
+                        cull_back: false,
+                    },
+                )?;
+                let pool = DescriptorPool::new(ctx, 1, 2)?;
+                let view_of_palette = self.palettes.view(f).expect("the vertex path has views");
+                let set = pool.set(
+                    pipeline.set_layout,
+                    &[
+                        Binding::Texels(view_of_palette),
+                        Binding::Storage(&recorded),
+                    ],
+                )?;
+                let extent = vk::Extent2D {
+                    width: 1,
+                    height: 1,
+                };
+                let image = |name, format, usage, aspect| {
+                    crate::gpu::Image::new_2d(ctx, name, extent, format, usage, aspect)
+                };
+                let color = image(
+                    "recording colour",
+                    super::OFFSCREEN_FORMAT,
+                    vk::ImageUsageFlags::COLOR_ATTACHMENT,
+                    vk::ImageAspectFlags::COLOR,
+                )?;
+                let depth = image(
+                    "recording depth",
+                    DEPTH_FORMAT,
+                    vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                    vk::ImageAspectFlags::DEPTH,
+                )?;
+                let target = ColorTarget {
+                    image: color.raw,
+                    view: color.view,
+                    last_use: (S::NONE, A::NONE),
+                };
+                submit_once(ctx, |cmd| unsafe {
+                    begin_pass(ctx, cmd, &target, &depth, extent, [0.0; 4]);
+                    self.record_draws(
+                        cmd,
+                        extent,
+                        [&pipeline, &pipeline],
+                        Some(set),
+                        self.vertices.raw,
+                        crowd,
+                        view,
+                    );
+                    end_pass(ctx, cmd);
+                    ctx.device.cmd_pipeline_barrier2(
+                        cmd,
+                        &vk::DependencyInfo::default()
+                            .memory_barriers(&to_host(S::VERTEX_SHADER, A::SHADER_STORAGE_WRITE)),
+                    );
+                })?;
+                let values: Vec<f32> = recorded.read(3 * n)?;
+                for (p, xyz) in out.iter_mut().zip(values.chunks_exact(3)) {
+                    *p = Vec3::from_slice(xyz);
+                }
+            }
+            None => {
+                return Err(GpuError::Unsupported(
+                    "the unskinned path computes no skinned positions to read back".into(),
+                ))
+            }
+        }
+        Ok(out)
     }
 }
 

@@ -47,6 +47,17 @@ impl Actor {
         )
     }
 
+    /// Every instance's skinned positions from frame `f`'s palettes as the GPU computes them (see
+    /// [`SceneRenderer::read_back_positions`]), in model space plus each instance's grid offset.
+    pub fn read_back_positions(&self, f: usize) -> Result<Vec<Vec3>, GpuError> {
+        let view = FrameView {
+            view_proj: Mat4::IDENTITY,
+            light_direction: Vec3::NEG_Y,
+            weights_of: None,
+        };
+        self.renderer.read_back_positions(f, &self.crowd, &view)
+    }
+
     /// Instance 0's model space to world.
     fn model_to_world(&self) -> Mat4 {
         self.placement * self.crowd.centring()

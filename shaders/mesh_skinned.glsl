@@ -1,0 +1,59 @@
+// The vertex shader of the skinned mesh pass (mesh.vert, and mesh_record.vert, which also
+// stores what it computes): every vertex is placed by its instance's palette slice through
+// skinning.glsl, then moved to its instance's place in the grid. Rigid meshes use a one-entry
+// slice (their node's world matrix) and weight (1, 0, 0, 0).
+
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+layout(location = 2) in uvec4 in_joints0;
+layout(location = 3) in vec4 in_weights0;
+layout(location = 4) in uvec4 in_joints1;
+layout(location = 5) in vec4 in_weights1;
+
+// One texel per palette row (see src/render/palette.rs for why not a storage buffer).
+layout(set = 0, binding = 0) uniform samplerBuffer palette;
+
+vec4 palette_row(uint i) {
+    return texelFetch(palette, int(i));
+}
+
+#include "mesh_push.glsl"
+
+#ifdef RECORD_POSITIONS
+// Vertices of the whole model: instance i's vertex v is stored at i * RECORD_STRIDE + v.
+layout(constant_id = 0) const uint RECORD_STRIDE = 1u;
+layout(std430, set = 0, binding = 1) writeonly buffer Recorded { float xyz[]; } recorded;
+#endif
+#include "skinning.glsl"
+
+layout(location = 0) out vec3 out_normal;
+layout(location = 1) out float out_weight;
+layout(location = 2) out vec3 out_position;
+
+// The weight of joint `joint` in one influence set (unused slots have weight 0).
+float weight_of(uint joint, uvec4 joints, vec4 weights) {
+    return dot(vec4(equal(joints, uvec4(joint))), weights);
+}
+
+void main() {
+    uint base = push.palette_base + uint(gl_InstanceIndex) * push.instance_joints;
+    Skin m = no_skin();
+    add_influences(m, base, in_joints0, in_weights0);
+    // Most vertices have at most four influences: skip the second set's loads then.
+    if (in_weights1 != vec4(0.0)) {
+        add_influences(m, base, in_joints1, in_weights1);
+    }
+    out_position = skin_point(m, in_position) + grid_offset(uint(gl_InstanceIndex));
+#ifdef RECORD_POSITIONS
+    uint at = 3u * (uint(gl_InstanceIndex) * RECORD_STRIDE + uint(gl_VertexIndex));
+    recorded.xyz[at] = out_position.x;
+    recorded.xyz[at + 1u] = out_position.y;
+    recorded.xyz[at + 2u] = out_position.z;
+#endif
+    gl_Position = push.view_proj * vec4(out_position, 1.0);
+    out_normal = normal_matrix(m) * in_normal;
+    out_weight = push.weight_joint < 0
+        ? -1.0
+        : weight_of(uint(push.weight_joint), in_joints0, in_weights0)
+            + weight_of(uint(push.weight_joint), in_joints1, in_weights1);
+}
