@@ -416,3 +416,47 @@ fn an_interrupted_capture_leaves_only_whole_frames() {
         "{names:?}"
     );
 }
+
+/// A crowd of nine Foxes, each at its own time of its own clip: the vertex and compute paths
+/// draw the golden picture, and the unskinned draw (bind pose) visibly does not.
+#[test]
+fn a_crowd_looks_the_same_by_every_skinning_path() {
+    let dir = scratch("crowd");
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let render = |skinning: &str| {
+        let out = dir.join(skinning);
+        succeeded(&capture(&[
+            fox.to_str().unwrap(),
+            "--instances",
+            "9",
+            "--mixed-clips",
+            "--skinning",
+            skinning,
+            "--time",
+            "0.4",
+            "--size",
+            "320x240",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        out.join("frame_0000.png")
+    };
+    let golden = Path::new("tests/golden/fox_crowd_9.png");
+    let vertex = render("vertex");
+    if std::env::var_os("MARROW_BLESS").is_some() {
+        std::fs::copy(&vertex, golden).unwrap();
+    }
+    let (_, _, want) = decode(golden);
+    for skinning in ["vertex", "compute"] {
+        let (_, _, got) = decode(&render(skinning));
+        let share = differing(&want, &got, 8);
+        assert!(share < 0.005, "{skinning}: {:.2}% differ", share * 100.0);
+    }
+    let (_, _, unskinned) = decode(&render("none"));
+    let share = differing(&want, &unskinned, 8);
+    assert!(
+        share > 0.01,
+        "bind pose differs by only {:.2}%",
+        share * 100.0
+    );
+}

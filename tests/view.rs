@@ -405,6 +405,39 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     assert!(stderr(&bad).contains("X,Y,Z"), "{}", stderr(&bad));
 }
 
+/// The crowd of the capture golden, in the window, by both skinning paths.
+#[test]
+fn a_crowd_in_the_window_matches_the_capture_golden() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_crowd");
+    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let (_, _, want) = pixels(std::path::Path::new("tests/golden/fox_crowd_9.png"));
+    for skinning in ["vertex", "compute"] {
+        let shot = dir.join(format!("{skinning}.png"));
+        view_cleanly(
+            &display,
+            &[
+                &[fox.to_str().unwrap()][..],
+                &["--instances", "9", "--mixed-clips", "--skinning", skinning],
+                &["--time", "0.4", "--size", "320x240", "--paused"],
+                &["--exit-after-frames", "4"],
+                &["--screenshot-at-exit", shot.to_str().unwrap()],
+            ],
+        );
+        let (_, _, got) = pixels(&shot);
+        let differing = want
+            .chunks(4)
+            .zip(got.chunks(4))
+            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+            .count();
+        assert!(
+            (differing as f64) < 0.005 * (want.len() / 4) as f64,
+            "{skinning}: {differing} pixels differ"
+        );
+    }
+}
+
 #[test]
 fn the_key_list_is_drawn_on_screen() {
     let _one_at_a_time = serial();

@@ -314,7 +314,13 @@ fn measure(
             let previous = i - IN_FLIGHT as u32;
             let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
             if let (Some(marks), true) = (marks, previous >= args.warmup) {
-                series[7].push(marks[1] * 1e-6);
+                // Other paths record nothing between the first two marks.
+                let compute = if skinning == Skinning::Compute {
+                    marks[1]
+                } else {
+                    0.0
+                };
+                series[7].push(compute * 1e-6);
                 series[8].push((marks[2] - marks[1]) * 1e-6);
                 series[9].push(marks[2] * 1e-6);
             }

@@ -1,0 +1,131 @@
+//! `marrow bench`: a short sweep over every skinning path writes a table, JSON with every
+//! figure, CSV and an SVG plot, validation on; bad requests fail before anything is measured.
+
+mod common;
+use common::*;
+use std::process::Command;
+
+fn bench(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .arg("bench")
+        .args(args)
+        .env("MARROW_VALIDATION", "1")
+        .output()
+        .expect("marrow runs")
+}
+
+const STATS: [&str; 10] = [
+    "frame_ms",
+    "sample_ms",
+    "hierarchy_ms",
+    "palette_ms",
+    "animate_wall_ms",
+    "upload_ms",
+    "record_ms",
+    "gpu_compute_ms",
+    "gpu_pass_ms",
+    "gpu_total_ms",
+];
+
+#[test]
+fn a_short_sweep_reports_every_figure() {
+    let dir = scratch("bench_sweep");
+    let (json, csv, svg) = (dir.join("b.json"), dir.join("b.csv"), dir.join("b.svg"));
+    let o = bench(&[
+        "--sweep",
+        "1,4",
+        "--frames",
+        "4",
+        "--warmup",
+        "2",
+        "--size",
+        "160x90",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    for path in ["vertex", "compute", "none"] {
+        assert!(table.contains(path), "{table}");
+    }
+    assert!(table.contains("skinning overhead"), "{table}");
+
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(!r["device"]["name"].as_str().unwrap().is_empty());
+    assert!(!r["device"]["driver"].as_str().unwrap().is_empty());
+    assert_eq!(r["model"], "Fox.glb");
+    assert_eq!(r["vertices_per_instance"], 1728);
+    assert_eq!(r["joints_per_instance"], 24);
+    assert_eq!(
+        (r["width"].as_u64(), r["height"].as_u64()),
+        (Some(160), Some(90))
+    );
+    assert_eq!(r["gpu_timestamps"], true, "lavapipe has timestamps");
+    let configs = r["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 6);
+    for c in configs {
+        let instances = c["instances"].as_u64().unwrap();
+        assert_eq!(c["skinned_vertices"].as_u64(), Some(1728 * instances));
+        assert!(c["frames_per_second"].as_f64().unwrap() > 0.0);
+        for stat in STATS {
+            let s = &c[stat];
+            let (min, median, p95, max) = (
+                s["min"].as_f64().unwrap(),
+                s["median"].as_f64().unwrap(),
+                s["p95"].as_f64().unwrap(),
+                s["max"].as_f64().unwrap(),
+            );
+            assert!(
+                0.0 <= min && min <= median && median <= p95 && p95 <= max,
+                "{stat} of {c}"
+            );
+        }
+        assert!(c["frame_ms"]["min"].as_f64().unwrap() > 0.0, "{c}");
+        assert!(c["gpu_pass_ms"]["median"].as_f64().unwrap() > 0.0, "{c}");
+        let compute = c["gpu_compute_ms"]["median"].as_f64().unwrap();
+        assert_eq!(c["skinning"] == "compute", compute > 0.0, "{c}");
+    }
+    let ratios = r["ratios"].as_array().unwrap();
+    assert_eq!(ratios.len(), 2);
+    for x in ratios {
+        assert!(x["vertex_over_none"].as_f64().unwrap() > 0.0);
+        assert!(x["compute_over_none"].as_f64().unwrap() > 0.0);
+    }
+    let overhead = r["skinning_overhead_ratio"].as_f64().unwrap();
+    assert_eq!(Some(overhead), ratios[1]["vertex_over_none"].as_f64());
+    assert!(["vertex", "compute"].contains(&r["fastest"].as_str().unwrap()));
+
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 7, "{csv}");
+    let columns = lines[0].split(',').count();
+    assert_eq!(columns, 4 + 4 * STATS.len());
+    assert!(lines.iter().all(|l| l.split(',').count() == columns));
+
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert_eq!(svg.matches("<polyline").count(), 3);
+    assert_eq!(svg.matches("<circle").count(), 6);
+    // Only the three outputs were written: no temporary or probe files left.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
+}
+
+#[test]
+fn bad_requests_fail_before_measuring() {
+    let o = bench(&["--sweep", "1,0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = bench(&["--instances", "3", "--sweep", "1,2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = bench(&["--frames", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let started = std::time::Instant::now();
+    let o = bench(&["--json", "/nonexistent-folder/b.json", "--frames", "100000"]);
+    assert_one_line_error(&o, 1, "/nonexistent-folder/b.json", "does not exist");
+    assert!(started.elapsed().as_secs() < 20);
+    let o = bench(&["tests/models/missing.glb"]);
+    assert_one_line_error(&o, 1, "missing.glb", "");
+}
