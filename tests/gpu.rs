@@ -177,6 +177,47 @@ fn running_out_of_device_memory_is_one_clear_line() {
     assert!(std::fs::read_dir(&dir).map_or(true, |d| d.count() == 0));
 }
 
+/// A device lost mid-run (rehearsed with MARROW_LOSE_DEVICE_AT): one line, exit 1, no panic
+/// and no validation error on the way out; the frames captured before it are whole.
+#[test]
+fn a_lost_device_is_one_clear_line_and_a_clean_exit() {
+    let dir = scratch("device_lost");
+    let run = |args: &[&str], at: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .args(args)
+            .env("MARROW_LOSE_DEVICE_AT", at)
+            .env("MARROW_VALIDATION", "1")
+            .output()
+            .unwrap()
+    };
+    let out = dir.join("frames");
+    let capture = ["capture", "--frames", "8", "--size", "160x90", "--out"];
+    let o = run(&[&capture[..], &[out.to_str().unwrap()]].concat(), "6");
+    assert_one_line_error(&o, 1, "submitting a frame", "the GPU device was lost");
+    let mut written: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(written, ["frame_0000.png", "frame_0001.png"]);
+    for name in &written {
+        let decoder = png::Decoder::new(std::io::BufReader::new(
+            std::fs::File::open(out.join(name)).unwrap(),
+        ));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).expect("a whole PNG");
+    }
+    for at in ["1", "40"] {
+        let o = run(&["bench", "--frames", "30", "--size", "160x90"], at);
+        assert_one_line_error(&o, 1, "", "the GPU device was lost");
+        let o = run(&["pose", "--gpu", "--time", "0"], at);
+        if at == "1" {
+            assert_one_line_error(&o, 1, "", "the GPU device was lost");
+        }
+    }
+}
+
 /// Every vertex of every instance of a crowd, as the vertex path's shader and the compute
 /// path's pass compute it on the GPU (read back), equals the CPU reference skinning of that
 /// instance's clip time plus its grid offset, within 1e-5 of the model's size.

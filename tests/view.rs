@@ -590,3 +590,28 @@ fn dragging_orbits_and_keys_reach_the_viewer() {
             .count();
     assert!(cyan > 30, "K did not show the skeleton");
 }
+
+/// A device lost while the window is open (rehearsed with MARROW_LOSE_DEVICE_AT): one line,
+/// exit 1, the window closed, no panic and no validation error.
+#[test]
+fn a_lost_device_closes_the_viewer_with_one_line() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let started = std::time::Instant::now();
+    let out = view(
+        &display,
+        &["--size", "320x240", "--exit-after-frames", "1000"],
+    )
+    .env("MARROW_LOSE_DEVICE_AT", "10")
+    .output()
+    .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("the GPU device was lost"), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("validation"),
+        "{err}"
+    );
+    assert!(started.elapsed().as_secs() < 20);
+}

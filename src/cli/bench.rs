@@ -296,8 +296,10 @@ fn measure(
     let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
     let view_proj = camera.view_projection(aspect);
     let light = camera.light_direction();
-    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
+    // Declared before the target, so that on failure the target (waiting for frames in flight)
+    // is dropped first.
     let timer = GpuTimer::new(ctx, IN_FLIGHT, MARKS)?;
+    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
     let duration = clip.map_or(0.0, |c| model.clips[c].duration());
     let total = args.warmup + args.frames;
     let measured = args.frames as usize;
@@ -369,7 +371,7 @@ fn measure(
         }
         progress.step(&format!("{} ×{instances}", skinning.name()));
     }
-    drop((stage, target, timer));
+    drop((target, timer, stage));
     ctx.check_validation()?;
     let [frame, sample, hierarchy, palette, wall, upload, record, compute, pass, gpu] =
         series.map(|mut s| Stats::of(&mut s));

@@ -309,36 +309,43 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let slots = target.in_flight();
     // Frame i renders in slot i % slots; its pixels are collected when the slot comes round
     // again, so the GPU draws one frame while the CPU poses the next and workers encode.
-    for (i, &t) in times.iter().enumerate() {
-        let slot = i % slots;
-        if let Some(rgba) = target.take_pixels(slot)? {
-            encoders.send(i - slots, rgba);
+    let mut render = || -> Result<()> {
+        for (i, &t) in times.iter().enumerate() {
+            let slot = i % slots;
+            if let Some(rgba) = target.take_pixels(slot)? {
+                encoders.send(i - slots, rgba);
+            }
+            if encoders.failed() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+                drawn = i;
+                break;
+            }
+            for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
+                actor.animate((*clip, looped(t, d)), None);
+            }
+            stage.prepare(slot, Overlays::default())?;
+            target.draw(
+                slot,
+                args.background,
+                true,
+                |cmd| stage.record_before_pass(cmd, slot),
+                |cmd, extent| stage.draw(cmd, extent, slot, view_proj, light, Overlays::default()),
+            )?;
+            if progress {
+                eprint!("\rframe {}/{}", i + 1, times.len());
+            }
         }
-        if encoders.failed() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
-            drawn = i;
-            break;
+        for i in drawn.saturating_sub(slots)..drawn {
+            if let Some(rgba) = target.take_pixels(i % slots)? {
+                encoders.send(i, rgba);
+            }
         }
-        for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
-            actor.animate((*clip, looped(t, d)), None);
-        }
-        stage.prepare(slot, Overlays::default())?;
-        target.draw(
-            slot,
-            args.background,
-            true,
-            |cmd| stage.record_before_pass(cmd, slot),
-            |cmd, extent| stage.draw(cmd, extent, slot, view_proj, light, Overlays::default()),
-        )?;
-        if progress {
-            eprint!("\rframe {}/{}", i + 1, times.len());
-        }
-    }
-    for i in drawn.saturating_sub(slots)..drawn {
-        if let Some(rgba) = target.take_pixels(i % slots)? {
-            encoders.send(i, rgba);
-        }
-    }
-    encoders.finish()?;
+        Ok(())
+    };
+    // Frames already handed to the encoders are written whole even when rendering fails.
+    let rendered = render();
+    let encoded = encoders.finish();
+    rendered?;
+    encoded?;
     if progress {
         eprint!("\r\x1b[K");
     }

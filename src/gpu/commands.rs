@@ -12,6 +12,8 @@ pub struct FrameCommands {
     pool: vk::CommandPool,
     pub buffers: Vec<vk::CommandBuffer>,
     pub fences: Vec<vk::Fence>,
+    /// Whether fence i waits for a submission that was made (a failed one never signals it).
+    pending: Vec<std::cell::Cell<bool>>,
 }
 
 impl FrameCommands {
@@ -31,6 +33,7 @@ impl FrameCommands {
             pool,
             buffers: Vec::new(),
             fences: Vec::new(),
+            pending: vec![std::cell::Cell::new(false); count as usize],
         };
         me.buffers = unsafe {
             device.allocate_command_buffers(
@@ -56,6 +59,9 @@ impl FrameCommands {
 
     /// Waits until frame `i`'s previous submission has finished.
     pub fn wait(&self, i: usize) -> Result<(), GpuError> {
+        if !self.pending[i].get() {
+            return Ok(());
+        }
         unsafe {
             self.ctx
                 .device
@@ -72,6 +78,8 @@ impl FrameCommands {
             device
                 .reset_fences(&[self.fences[i]])
                 .check("resetting a frame fence")?;
+            // Unsignalled until a submission succeeds: never waited on before then.
+            self.pending[i].set(false);
             device
                 .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
                 .check("resetting a command buffer")?;
@@ -126,10 +134,12 @@ impl FrameCommands {
                 .command_buffer_infos(&cmds)
                 .wait_semaphore_infos(&waits)
                 .signal_semaphore_infos(&signals)];
-            device
-                .queue_submit2(self.ctx.queue, &submit, self.fences[i])
-                .check("submitting a frame")
+            self.ctx
+                .submit(&submit, self.fences[i])
+                .check("submitting a frame")?;
         }
+        self.pending[i].set(true);
+        Ok(())
     }
 }
 
@@ -137,7 +147,16 @@ impl Drop for FrameCommands {
     fn drop(&mut self) {
         let device = &self.ctx.device;
         unsafe {
-            let _ = device.wait_for_fences(&self.fences, true, u64::MAX);
+            let pending: Vec<vk::Fence> = self
+                .fences
+                .iter()
+                .zip(&self.pending)
+                .filter(|(_, p)| p.get())
+                .map(|(&f, _)| f)
+                .collect();
+            if !pending.is_empty() {
+                let _ = device.wait_for_fences(&pending, true, u64::MAX);
+            }
             for &f in &self.fences {
                 device.destroy_fence(f, None);
             }

@@ -18,18 +18,22 @@ pub struct ContextOptions {
     pub device: Option<usize>,
     /// Refuse allocations beyond this many bytes in all (to rehearse running out of memory).
     pub memory_budget: Option<u64>,
+    /// Report the device lost at this queue submission (1 = the first) instead of making it,
+    /// to rehearse a GPU reset.
+    pub lose_device_at: Option<u64>,
 }
 
 impl ContextOptions {
     /// Validation on when `MARROW_VALIDATION` is set to anything but `0`; a device memory
-    /// budget in bytes from `MARROW_GPU_MEMORY_BUDGET`.
+    /// budget in bytes from `MARROW_GPU_MEMORY_BUDGET`; a lost device at the submission
+    /// numbered by `MARROW_LOSE_DEVICE_AT`.
     pub fn from_env(device: Option<usize>) -> Self {
+        let number = |name| std::env::var(name).ok().and_then(|v| v.trim().parse().ok());
         Self {
             validation: std::env::var("MARROW_VALIDATION").is_ok_and(|v| v != "0"),
             device,
-            memory_budget: std::env::var("MARROW_GPU_MEMORY_BUDGET")
-                .ok()
-                .and_then(|v| v.trim().parse().ok()),
+            memory_budget: number("MARROW_GPU_MEMORY_BUDGET"),
+            lose_device_at: number("MARROW_LOSE_DEVICE_AT"),
         }
     }
 }
@@ -204,6 +208,8 @@ pub struct Context {
     allocator: ManuallyDrop<Mutex<Allocator>>,
     memory_budget: Option<u64>,
     allocated: std::sync::atomic::AtomicU64,
+    lose_device_at: Option<u64>,
+    submissions: std::sync::atomic::AtomicU64,
     debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// The window surface, for contexts made with [`Context::with_window`].
     pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
@@ -417,6 +423,8 @@ impl Context {
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             memory_budget: options.memory_budget,
             allocated: std::sync::atomic::AtomicU64::new(0),
+            lose_device_at: options.lose_device_at,
+            submissions: std::sync::atomic::AtomicU64::new(0),
             debug,
             surface,
             validation_errors,
@@ -424,6 +432,19 @@ impl Context {
     }
 
     /// Allocates memory for `desc`, within the memory budget if one is set.
+    /// Submits to the queue; every submission goes through here.
+    pub(crate) fn submit(
+        &self,
+        submits: &[vk::SubmitInfo2],
+        fence: vk::Fence,
+    ) -> Result<(), vk::Result> {
+        let n = self.submissions.fetch_add(1, Ordering::Relaxed) + 1;
+        if self.lose_device_at.is_some_and(|at| n >= at) {
+            return Err(vk::Result::ERROR_DEVICE_LOST);
+        }
+        unsafe { self.device.queue_submit2(self.queue, submits, fence) }
+    }
+
     pub(crate) fn allocate(
         &self,
         desc: &gpu_allocator::vulkan::AllocationCreateDesc,

@@ -62,6 +62,8 @@ pub enum GpuError {
         size: u64,
         budget: u64,
     },
+    #[error("{0}: the GPU device was lost (a driver reset or a hang); nothing more can be drawn")]
+    DeviceLost(String),
     /// A request beyond what the device or marrow supports.
     #[error("{0}")]
     Unsupported(String),
@@ -76,9 +78,12 @@ pub trait Check<T> {
 
 impl<T> Check<T> for Result<T, vk::Result> {
     fn check(self, what: impl Into<String>) -> Result<T, GpuError> {
-        self.map_err(|result| GpuError::Vulkan {
-            what: what.into(),
-            result,
+        self.map_err(|result| match result {
+            vk::Result::ERROR_DEVICE_LOST => GpuError::DeviceLost(what.into()),
+            result => GpuError::Vulkan {
+                what: what.into(),
+                result,
+            },
         })
     }
 }

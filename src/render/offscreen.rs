@@ -21,8 +21,9 @@ struct Target {
 pub struct Offscreen {
     ctx: Arc<Context>,
     pub extent: vk::Extent2D,
-    targets: Vec<Target>,
+    // Dropped first: waits for frames in flight before their targets go.
     commands: FrameCommands,
+    targets: Vec<Target>,
 }
 
 impl Offscreen {
