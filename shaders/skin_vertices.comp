@@ -1,18 +1,17 @@
 #version 450
 // The compute skinning path: skins one draw's vertices for every instance of a crowd into a
-// vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own interleaved
-// vertices (src/render/scene.rs `Vertex`, 18 words each) and writes position and normal (6
-// floats) per vertex, instance after instance. Invocation (x, y): vertex x of instance y.
+// vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own vertices
+// (src/render/scene.rs `Vertex`, five RGBA32UI texels each) and writes two RGBA32F texels per
+// vertex, position then normal (w: the weight of the joint the heat map shows), instance after
+// instance. Invocation (x, y): vertex x of
+// instance y. Every buffer is a texel buffer: on CPU devices texel fetches gather per lane
+// where storage buffer loads loop over lanes.
 
 layout(local_size_x = 64) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Palette { vec4 rows[]; } palette;
-
-vec4 palette_row(uint i) {
-    return palette.rows[i];
-}
-layout(std430, set = 0, binding = 1) readonly buffer Vertices { uint words[]; } vertices;
-layout(std430, set = 0, binding = 2) writeonly buffer Skinned { float values[]; } skinned;
+layout(set = 0, binding = 0) uniform samplerBuffer palette;
+layout(set = 0, binding = 1) uniform usamplerBuffer vertices;
+layout(set = 0, binding = 2, rgba32f) uniform writeonly imageBuffer skinned;
 
 layout(push_constant) uniform Push {
     uint vertex_count;     // vertices of the draw
@@ -20,26 +19,22 @@ layout(push_constant) uniform Push {
     uint palette_base;     // its first palette entry in instance 0's palette
     uint instance_joints;  // palette entries per instance
     uint first_out;        // where instance 0's first skinned vertex goes in `skinned`
+    int weight_joint;      // joint whose weight goes in the normal's w for the heat map; -1: none
 } push;
+
+vec4 palette_row(uint i) {
+    return texelFetch(palette, int(i));
+}
 
 #include "skinning.glsl"
 
-const uint WORDS = 18u;
-
-vec3 vec3_at(uint w) {
-    return uintBitsToFloat(uvec3(vertices.words[w], vertices.words[w + 1u], vertices.words[w + 2u]));
-}
-
-vec4 vec4_at(uint w) {
-    return uintBitsToFloat(
-        uvec4(vertices.words[w], vertices.words[w + 1u], vertices.words[w + 2u], vertices.words[w + 3u]));
+float weight_of(uint joint, uvec4 joints, vec4 weights) {
+    return dot(vec4(equal(joints, uvec4(joint))), weights);
 }
 
 // Four u16 joint indices packed in two words.
-uvec4 joints_at(uint w) {
-    uint a = vertices.words[w];
-    uint b = vertices.words[w + 1u];
-    return uvec4(a & 0xffffu, a >> 16, b & 0xffffu, b >> 16);
+uvec4 unpack_joints(uvec2 w) {
+    return uvec4(w.x & 0xffffu, w.x >> 16, w.y & 0xffffu, w.y >> 16);
 }
 
 void main() {
@@ -48,21 +43,25 @@ void main() {
     if (v >= push.vertex_count) {
         return;
     }
-    uint w = (push.first_vertex + v) * WORDS;
+    int t = 5 * int(push.first_vertex + v);
+    uvec4 a = texelFetch(vertices, t);      // position.xyz, normal.x
+    uvec4 b = texelFetch(vertices, t + 1);  // normal.yz, joints0
+    vec4 weights0 = uintBitsToFloat(texelFetch(vertices, t + 2));
     uint base = push.palette_base + instance * push.instance_joints;
     Skin m = no_skin();
-    add_influences(m, base, joints_at(w + 6u), vec4_at(w + 8u));
-    vec4 weights1 = vec4_at(w + 14u);
+    uvec4 joints0 = unpack_joints(b.zw);
+    add_influences(m, base, joints0, weights0);
+    uint shown = uint(max(push.weight_joint, 0));
+    float weight = weight_of(shown, joints0, weights0);
+    vec4 weights1 = uintBitsToFloat(texelFetch(vertices, t + 4));
     if (weights1 != vec4(0.0)) {
-        add_influences(m, base, joints_at(w + 12u), weights1);
+        uvec4 joints1 = unpack_joints(texelFetch(vertices, t + 3).xy);
+        add_influences(m, base, joints1, weights1);
+        weight += weight_of(shown, joints1, weights1);
     }
-    vec3 p = skin_point(m, vec3_at(w));
-    vec3 n = normal_matrix(m) * vec3_at(w + 3u);
-    uint o = 6u * (push.first_out + instance * push.vertex_count + v);
-    skinned.values[o] = p.x;
-    skinned.values[o + 1u] = p.y;
-    skinned.values[o + 2u] = p.z;
-    skinned.values[o + 3u] = n.x;
-    skinned.values[o + 4u] = n.y;
-    skinned.values[o + 5u] = n.z;
+    vec3 position = uintBitsToFloat(a.xyz);
+    vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
+    int o = 2 * int(push.first_out + instance * push.vertex_count + v);
+    imageStore(skinned, o, vec4(skin_point(m, position), 1.0));
+    imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, push.weight_joint < 0 ? 0.0 : weight));
 }

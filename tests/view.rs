@@ -329,6 +329,29 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
     assert_eq!(count(&plain, &hot), 0);
     assert!(count(&shown, &cyan) > 30, "no bones drawn");
     assert!(count(&shown, &hot) > 30, "no heat map drawn");
+    // The compute path carries the weights through its skinned vertices: the same picture.
+    let by_compute = shown.with_file_name("shown_compute.png");
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &[
+                "--skeleton",
+                "--weights",
+                "b_Neck_04",
+                "--skinning",
+                "compute",
+            ],
+            &["--screenshot-at-exit", by_compute.to_str().unwrap()],
+        ],
+    );
+    let (a, b) = (pixels(&shown).2, pixels(&by_compute).2);
+    let differing = a
+        .chunks(4)
+        .zip(b.chunks(4))
+        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    assert!(differing < a.len() / 4 / 200, "{differing} pixels differ");
     let bad = view(
         &display,
         &[&common[..], &["--weights", "b_Tentacle"]].concat(),

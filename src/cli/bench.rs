@@ -198,7 +198,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     progress.finish();
     ctx.check_teardown()?;
-    let vertices_per_instance = vertices_drawn(&model);
+    let vertices_per_instance = crate::render::drawn_vertices(&model);
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
@@ -264,20 +264,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// Vertices the default scene draws per instance.
-fn vertices_drawn(model: &crate::model::Model) -> u64 {
-    let drawn = crate::render::drawn_nodes(model);
-    model
-        .nodes
-        .iter()
-        .zip(&drawn)
-        .filter(|(_, &d)| d)
-        .filter_map(|(n, _)| n.mesh)
-        .flat_map(|m| &model.meshes[m as usize].primitives)
-        .map(|p| p.vertex_count() as u64)
-        .sum()
-}
-
 #[allow(clippy::too_many_arguments)]
 fn measure(
     ctx: &std::sync::Arc<Context>,
@@ -290,7 +276,7 @@ fn measure(
 ) -> Result<ConfigReport> {
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, skinning);
+    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, Some(skinning));
     stage.add(model.clone(), None, clip, instances, args.mixed_clips)?;
     let (lo, hi) = stage.world_bounds().expect("one actor");
     let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
@@ -349,7 +335,7 @@ fn measure(
                     timer.reset(cmd, slot);
                     timer.mark(cmd, slot, 0);
                 }
-                stage.record_before_pass(cmd, slot);
+                stage.record_before_pass(cmd, slot, Overlays::default());
                 if let Some(timer) = &timer {
                     timer.mark(cmd, slot, 1);
                 }
@@ -378,7 +364,7 @@ fn measure(
     Ok(ConfigReport {
         instances,
         skinning: skinning.name(),
-        skinned_vertices: vertices_drawn(model) * instances as u64,
+        skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
         frames_per_second: if frame.median > 0.0 {
             1e3 / frame.median
         } else {

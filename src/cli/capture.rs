@@ -275,7 +275,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning(&ctx));
+    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning);
     for ((model, placement), clip) in models.into_iter().zip(&clips) {
         stage.add(
             model,
@@ -327,7 +327,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
                 slot,
                 args.background,
                 true,
-                |cmd| stage.record_before_pass(cmd, slot),
+                |cmd| stage.record_before_pass(cmd, slot, Overlays::default()),
                 |cmd, extent| stage.draw(cmd, extent, slot, view_proj, light, Overlays::default()),
             )?;
             if progress {

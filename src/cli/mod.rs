@@ -80,13 +80,6 @@ pub struct CrowdArgs {
     pub skinning: Option<crate::render::Skinning>,
 }
 
-impl CrowdArgs {
-    pub fn skinning(&self, ctx: &crate::gpu::Context) -> crate::render::Skinning {
-        self.skinning
-            .unwrap_or_else(|| crate::render::Skinning::fastest_on(ctx))
-    }
-}
-
 /// A model on the command line, optionally placed: `PATH@X,Y,Z[,YAW[,SCALE]]` puts it at
 /// (X, Y, Z), turned YAW degrees about +Y and scaled uniformly by SCALE.
 #[derive(Clone, Debug)]

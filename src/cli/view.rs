@@ -251,12 +251,7 @@ impl Viewer {
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
         let screen = Screen::new(&ctx, &window, args.present_mode)?;
         let size = window.inner_size();
-        let stage = Stage::new(
-            &ctx,
-            screen.color_format,
-            IN_FLIGHT,
-            args.crowd.skinning(&ctx),
-        );
+        let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT, args.crowd.skinning);
         let keys = TextOverlay::new(&ctx, screen.color_format, IN_FLIGHT)?;
         let mut viewer = Self {
             args: ViewArgsCopy {
@@ -456,7 +451,7 @@ impl Viewer {
             .view_projection(extent.width as f32 / extent.height as f32);
         let light = self.camera.light_direction();
         let cmd = self.screen.commands.begin(f)?;
-        self.stage.record_before_pass(cmd, f);
+        self.stage.record_before_pass(cmd, f, overlays);
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
         // The image was last read by the presentation engine, which the acquire semaphore
         // orders before colour output.
@@ -610,7 +605,7 @@ impl Viewer {
             0,
             self.args.background,
             true,
-            |cmd| stage.record_before_pass(cmd, 0),
+            |cmd| stage.record_before_pass(cmd, 0, overlays),
             |cmd, extent| {
                 stage.draw(cmd, extent, 0, view_proj, light, overlays);
                 if show_keys {

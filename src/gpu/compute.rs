@@ -6,7 +6,8 @@ use super::{Buffer, Check, Context, GpuError};
 use ash::vk;
 use std::sync::Arc;
 
-/// A compute pipeline whose bindings 0..n are storage buffers, with a push-constant block.
+/// A compute pipeline whose bindings 0..n are descriptors of the given types, with a
+/// push-constant block.
 pub struct ComputePipeline {
     ctx: Arc<Context>,
     name: String,
@@ -21,16 +22,17 @@ impl ComputePipeline {
         ctx: &Arc<Context>,
         name: &str,
         spirv: &[u8],
-        bindings: u32,
+        bindings: &[vk::DescriptorType],
         push_bytes: u32,
     ) -> Result<Self, GpuError> {
         let device = &ctx.device;
         let module = shader_module(ctx, name, spirv)?;
-        let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..bindings)
-            .map(|b| {
+        let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
+            .zip(bindings)
+            .map(|(b, &kind)| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(kind)
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -41,7 +43,7 @@ impl ComputePipeline {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             pipeline: vk::Pipeline::null(),
-            bindings,
+            bindings: bindings.len() as u32,
         };
         // Whatever is created below is destroyed by `pipeline`'s Drop if a later step fails.
         let result = (|| {
@@ -168,6 +170,7 @@ impl DescriptorPool {
         let sizes = [
             size(vk::DescriptorType::STORAGE_BUFFER),
             size(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
+            size(vk::DescriptorType::STORAGE_TEXEL_BUFFER),
         ];
         let pool = unsafe {
             ctx.device.create_descriptor_pool(
@@ -205,7 +208,9 @@ impl DescriptorPool {
                 Binding::Storage(buffer) => [vk::DescriptorBufferInfo::default()
                     .buffer(buffer.raw)
                     .range(vk::WHOLE_SIZE)],
-                Binding::Texels(_) => [vk::DescriptorBufferInfo::default()],
+                Binding::Texels(_) | Binding::StorageTexels(_) => {
+                    [vk::DescriptorBufferInfo::default()]
+                }
             })
             .collect();
         let writes: Vec<vk::WriteDescriptorSet> = (0u32..)
@@ -221,6 +226,9 @@ impl DescriptorPool {
                     Binding::Texels(view) => write
                         .descriptor_type(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
                         .texel_buffer_view(std::slice::from_ref(view)),
+                    Binding::StorageTexels(view) => write
+                        .descriptor_type(vk::DescriptorType::STORAGE_TEXEL_BUFFER)
+                        .texel_buffer_view(std::slice::from_ref(view)),
                 }
             })
             .collect();
@@ -234,6 +242,8 @@ pub enum Binding<'a> {
     Storage(&'a Buffer),
     /// A uniform texel buffer's view.
     Texels(vk::BufferView),
+    /// A storage texel buffer's view.
+    StorageTexels(vk::BufferView),
 }
 
 impl Drop for DescriptorPool {

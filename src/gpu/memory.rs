@@ -153,3 +153,34 @@ impl Buffer {
         Ok(buffer)
     }
 }
+
+/// A view of a whole buffer as texels of one format, for texel-buffer descriptors.
+pub struct TexelView {
+    ctx: Arc<Context>,
+    pub raw: vk::BufferView,
+}
+
+impl TexelView {
+    pub fn new(ctx: &Arc<Context>, buffer: &Buffer, format: vk::Format) -> Result<Self, GpuError> {
+        let raw = unsafe {
+            ctx.device.create_buffer_view(
+                &vk::BufferViewCreateInfo::default()
+                    .buffer(buffer.raw)
+                    .format(format)
+                    .range(vk::WHOLE_SIZE),
+                None,
+            )
+        }
+        .check(format!("creating a texel view of {}", buffer.name))?;
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+        })
+    }
+}
+
+impl Drop for TexelView {
+    fn drop(&mut self) {
+        unsafe { self.ctx.device.destroy_buffer_view(self.raw, None) };
+    }
+}

@@ -19,7 +19,7 @@ pub use commands::{submit_once, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
 pub use image::{transition, Image};
-pub use memory::Buffer;
+pub use memory::{Buffer, TexelView};
 pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
 pub use swapchain::{Acquired, PresentMode, Swapchain};
 pub use timer::GpuTimer;

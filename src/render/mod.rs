@@ -29,6 +29,19 @@ pub use text::TextOverlay;
 
 use crate::model::Model;
 
+/// Vertices the default scene draws: those of every mesh of every drawn node.
+pub fn drawn_vertices(model: &Model) -> u64 {
+    model
+        .nodes
+        .iter()
+        .zip(drawn_nodes(model))
+        .filter(|(_, drawn)| *drawn)
+        .filter_map(|(n, _)| n.mesh)
+        .flat_map(|m| &model.meshes[m as usize].primitives)
+        .map(|p| p.vertex_count() as u64)
+        .sum()
+}
+
 /// Nodes the default scene draws: its roots and everything below them.
 pub fn drawn_nodes(model: &Model) -> Vec<bool> {
     let mut drawn = vec![false; model.nodes.len()];

@@ -3,7 +3,7 @@
 //! may still read frame N's.
 
 use crate::anim::Pose;
-use crate::gpu::{Binding, Buffer, Check, Context, DescriptorPool, GpuError};
+use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, TexelView};
 use crate::model::Model;
 use ash::vk;
 use glam::{Mat4, Vec4};
@@ -74,17 +74,17 @@ impl PaletteLayout {
 }
 
 /// The palettes of every instance of a model (instance i's at entries `i × layout.len`), one
-/// buffer per frame in flight. With a set layout, each is also bound as a uniform texel buffer
-/// (one RGBA32F texel per row) to its own descriptor set: `mesh.vert` reads its rows through the
+/// buffer per frame in flight, each seen as a uniform texel buffer (one RGBA32F texel per row)
+/// and, with a set layout, bound to its own descriptor set. The shaders read rows through the
 /// texture units, which serve loads whose address differs per vertex better than storage
 /// buffer loads do on CPU devices (see docs/PERFORMANCE.md).
 pub struct PaletteRing {
-    ctx: Arc<Context>,
-    buffers: Vec<Buffer>,
-    views: Vec<vk::BufferView>,
+    // Views and sets before the buffers they refer to.
     sets: Vec<vk::DescriptorSet>,
-    staging: Vec<JointRows>,
     _pool: DescriptorPool,
+    views: Vec<TexelView>,
+    buffers: Vec<Buffer>,
+    staging: Vec<JointRows>,
 }
 
 impl PaletteRing {
@@ -96,51 +96,41 @@ impl PaletteRing {
         in_flight: usize,
         set_layout: Option<vk::DescriptorSetLayout>,
     ) -> Result<Self, GpuError> {
-        let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
         let len = entries.max(1) * instances.max(1) as usize;
         let texels = 3 * len as u64;
-        if set_layout.is_some() && texels > ctx.limits.max_texel_buffer_elements as u64 {
+        if texels > ctx.limits.max_texel_buffer_elements as u64 {
             return Err(GpuError::Unsupported(format!(
-                "{texels} palette rows are more than this device's texel buffers hold ({}); \
-                 use fewer instances or --skinning compute",
+                "{instances} instances need {texels} palette rows, more than this device's \
+                 texel buffers hold ({}); use fewer instances",
                 ctx.limits.max_texel_buffer_elements
             )));
         }
-        let mut ring = Self {
-            ctx: ctx.clone(),
-            buffers: Vec::new(),
-            views: Vec::new(),
-            sets: Vec::new(),
-            staging: vec![rows(&Mat4::IDENTITY); len],
-            _pool: pool,
-        };
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
+        let mut buffers = Vec::new();
+        let mut views = Vec::new();
+        let mut sets = Vec::new();
         for f in 0..in_flight {
             let buffer = Buffer::new(
                 ctx,
                 &format!("joint palette, frame {f}"),
                 (len * std::mem::size_of::<JointRows>()) as u64,
-                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?;
-            let raw = buffer.raw;
-            ring.buffers.push(buffer);
+            let view = TexelView::new(ctx, &buffer, vk::Format::R32G32B32A32_SFLOAT)?;
             if let Some(layout) = set_layout {
-                let view = unsafe {
-                    ctx.device.create_buffer_view(
-                        &vk::BufferViewCreateInfo::default()
-                            .buffer(raw)
-                            .format(vk::Format::R32G32B32A32_SFLOAT)
-                            .range(vk::WHOLE_SIZE),
-                        None,
-                    )
-                }
-                .check(format!("creating the texel view of joint palette {f}"))?;
-                ring.views.push(view);
-                ring.sets
-                    .push(ring._pool.set(layout, &[Binding::Texels(view)])?);
+                sets.push(pool.set(layout, &[Binding::Texels(view.raw)])?);
             }
+            views.push(view);
+            buffers.push(buffer);
         }
-        Ok(ring)
+        Ok(Self {
+            sets,
+            _pool: pool,
+            views,
+            buffers,
+            staging: vec![rows(&Mat4::IDENTITY); len],
+        })
     }
 
     /// The descriptor set that binds frame `f`'s buffer, if there are sets.
@@ -148,13 +138,9 @@ impl PaletteRing {
         self.sets.get(f).copied()
     }
 
-    /// The texel view of frame `f`'s buffer, when made with a set layout.
-    pub fn view(&self, f: usize) -> Option<vk::BufferView> {
-        self.views.get(f).copied()
-    }
-
-    pub fn buffer(&self, f: usize) -> &Buffer {
-        &self.buffers[f]
+    /// The texel view of frame `f`'s buffer.
+    pub fn view(&self, f: usize) -> vk::BufferView {
+        self.views[f].raw
     }
 
     /// Where the next frame's palettes are assembled before [`PaletteRing::upload`].
@@ -169,13 +155,5 @@ impl PaletteRing {
     /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
     pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
         self.buffers[f].write(&self.staging)
-    }
-}
-
-impl Drop for PaletteRing {
-    fn drop(&mut self) {
-        for &view in &self.views {
-            unsafe { self.ctx.device.destroy_buffer_view(view, None) };
-        }
     }
 }

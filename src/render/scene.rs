@@ -6,7 +6,7 @@ use super::crowd::Crowd;
 use super::palette::{PaletteLayout, PaletteRing};
 use crate::gpu::{
     submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool, GpuError,
-    GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute,
+    GraphicsPipeline, GraphicsPipelineDesc, TexelView, VertexAttribute,
 };
 use crate::model::{Model, Primitive, Topology};
 use ash::vk;
@@ -27,9 +27,16 @@ pub enum Skinning {
 }
 
 impl Skinning {
-    /// The path `marrow bench` measured fastest on devices like `ctx`'s.
-    pub fn fastest_on(_ctx: &Context) -> Self {
-        Skinning::Vertex
+    /// The path `marrow bench` measured fastest on devices like `ctx`'s for `vertices` skinned
+    /// vertices a frame (docs/PERFORMANCE.md): on CPU devices, which shade vertices on one
+    /// thread, the compute pass (spread over every core) from about a hundred Foxes up.
+    pub fn fastest_on(ctx: &Context, vertices: u64) -> Self {
+        const CPU_COMPUTE_FROM: u64 = 150_000;
+        if ctx.info.kind == "CPU" && vertices >= CPU_COMPUTE_FROM {
+            Skinning::Compute
+        } else {
+            Skinning::Vertex
+        }
     }
 
     pub fn name(self) -> &'static str {
@@ -41,8 +48,8 @@ impl Skinning {
     }
 }
 
-/// The vertex layout of `mesh.vert` (and what `skin_vertices.comp` reads): 72 bytes,
-/// interleaved.
+/// The vertex layout of `mesh.vert`, interleaved; 80 bytes, so that `skin_vertices.comp` reads
+/// it as five 16-byte texels.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Vertex {
@@ -51,11 +58,15 @@ struct Vertex {
     joints0: [u16; 4],
     weights0: [f32; 4],
     joints1: [u16; 4],
+    padding: [u32; 2],
     weights1: [f32; 4],
 }
 
-/// What `skin_vertices.comp` writes per vertex and `mesh_unskinned.vert` reads.
-const SKINNED_STRIDE: u32 = 24;
+const VERTEX_TEXELS: u64 = 5;
+
+/// What `skin_vertices.comp` writes per vertex (position, normal: two RGBA32F texels) and
+/// `mesh_unskinned.vert` reads.
+const SKINNED_STRIDE: u32 = 32;
 
 /// `mesh_push.glsl`, byte for byte.
 #[repr(C)]
@@ -81,6 +92,17 @@ struct SkinPush {
     palette_base: u32,
     instance_joints: u32,
     first_out: u32,
+    weight_joint: i32,
+}
+
+/// The `weight_joint` push constant of a draw of `skin`: the joint whose weights are shown,
+/// `i32::MAX` (matches nothing) for other skins while weights are shown, -1 when they are not.
+fn weight_joint(skin: Option<u32>, weights_of: Option<(u32, u32)>) -> i32 {
+    match weights_of {
+        Some((s, joint)) if skin == Some(s) => joint as i32,
+        Some(_) => i32::MAX,
+        None => -1,
+    }
 }
 
 const SKIN_WORKGROUP: u32 = 64;
@@ -120,9 +142,11 @@ struct Draw {
 /// The compute path's per-frame outputs and the sets that bind them.
 struct ComputeSkinning {
     pipeline: ComputePipeline,
-    skinned: Vec<Buffer>,
     sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
+    /// The vertices' view, and each frame's output view; dropped before what they view.
+    _views: (TexelView, Vec<TexelView>),
+    skinned: Vec<Buffer>,
     /// Per draw, one indexed draw per instance at its skinned copy's vertex offset, issued in one
     /// indirect call where the device draws many at once.
     indirect: Option<Buffer>,
@@ -151,7 +175,7 @@ fn vertex_attributes() -> [VertexAttribute; 6] {
         f(2, vk::Format::R16G16B16A16_UINT, 24),
         f(3, vk::Format::R32G32B32A32_SFLOAT, 32),
         f(4, vk::Format::R16G16B16A16_UINT, 48),
-        f(5, vk::Format::R32G32B32A32_SFLOAT, 56),
+        f(5, vk::Format::R32G32B32A32_SFLOAT, 64),
     ]
 }
 
@@ -166,6 +190,7 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
             // A mesh without influences is placed whole by palette entry 0.
             weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
             joints1: set(1).map_or([0; 4], |s| s.joints[v]),
+            padding: [0; 2],
             weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
         })
         .collect()
@@ -201,26 +226,38 @@ impl SceneRenderer {
     ) -> Result<Self, GpuError> {
         let skinned_attributes = vertex_attributes();
         let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER];
-        let (vertex, stride, attributes, bindings) = match skinning {
+        // mesh_unskinned.vert's constant 0: whether its normals carry a heat-map weight.
+        let (vertex, stride, attributes, bindings, weights_in_normals) = match skinning {
             Skinning::Vertex => (
                 crate::shaders::MESH_VERT,
                 std::mem::size_of::<Vertex>() as u32,
                 &skinned_attributes[..],
                 &palette_texels[..],
+                0,
             ),
             Skinning::Compute => (
                 crate::shaders::MESH_UNSKINNED_VERT,
                 SKINNED_STRIDE,
-                &skinned_attributes[..2],
+                &[
+                    skinned_attributes[0],
+                    VertexAttribute {
+                        format: vk::Format::R32G32B32A32_SFLOAT,
+                        offset: 16,
+                        ..skinned_attributes[1]
+                    },
+                ][..],
                 &[][..],
+                1,
             ),
             Skinning::None => (
                 crate::shaders::MESH_UNSKINNED_VERT,
                 std::mem::size_of::<Vertex>() as u32,
                 &skinned_attributes[..2],
                 &[][..],
+                0,
             ),
         };
+        let specialization = [weights_in_normals];
         let desc = |name, cull_back| GraphicsPipelineDesc {
             name,
             vertex,
@@ -228,7 +265,7 @@ impl SceneRenderer {
             stride,
             attributes,
             bindings,
-            specialization: &[],
+            specialization: &specialization,
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
@@ -302,12 +339,11 @@ impl SceneRenderer {
         }
         // Single-sided draws first, so the pipeline changes at most once per model.
         draws.sort_by_key(|d| d.double_sided);
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let vertex_count = vertices.len() as u32;
         let vertices = Buffer::upload(
             ctx,
             &format!("{} vertices", model.name),
-            vk::BufferUsageFlags::VERTEX_BUFFER | storage,
+            vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
             &vertices,
         )?;
         let indices = Buffer::upload(
@@ -325,11 +361,12 @@ impl SceneRenderer {
         )?;
         let compute = match skinning {
             Skinning::Compute => {
-                // Vertex offsets of the draws are 32-bit.
-                if skinned_vertices > i32::MAX as u64 {
+                let limit = ctx.limits.max_texel_buffer_elements as u64;
+                if 2 * skinned_vertices > limit || VERTEX_TEXELS * vertex_count as u64 > limit {
                     return Err(GpuError::Unsupported(format!(
-                        "{}: {skinned_vertices} skinned vertices are more than the compute path \
-                         can address; use fewer instances",
+                        "{}: {skinned_vertices} skinned vertices are more than this device's \
+                         texel buffers hold for the compute path ({limit} texels); use fewer \
+                         instances or --skinning vertex",
                         model.name
                     )));
                 }
@@ -337,11 +374,17 @@ impl SceneRenderer {
                     ctx,
                     "skin_vertices.comp",
                     crate::shaders::SKIN_VERTICES_COMP,
-                    3,
+                    &[
+                        vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                        vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                        vk::DescriptorType::STORAGE_TEXEL_BUFFER,
+                    ],
                     std::mem::size_of::<SkinPush>() as u32,
                 )?;
                 let pool = DescriptorPool::new(ctx, in_flight as u32, 3)?;
+                let vertex_texels = TexelView::new(ctx, &vertices, vk::Format::R32G32B32A32_UINT)?;
                 let mut skinned = Vec::new();
+                let mut views = Vec::new();
                 let mut sets = Vec::new();
                 for f in 0..in_flight {
                     let buffer = Buffer::new(
@@ -350,18 +393,20 @@ impl SceneRenderer {
                         skinned_vertices * SKINNED_STRIDE as u64,
                         // Copied from only by `read_back_positions`.
                         vk::BufferUsageFlags::VERTEX_BUFFER
-                            | storage
+                            | vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER
                             | vk::BufferUsageFlags::TRANSFER_SRC,
                         MemoryLocation::GpuOnly,
                     )?;
+                    let view = TexelView::new(ctx, &buffer, vk::Format::R32G32B32A32_SFLOAT)?;
                     sets.push(pool.set(
                         pipeline.set_layout(),
                         &[
-                            Binding::Storage(palettes.buffer(f)),
-                            Binding::Storage(&vertices),
-                            Binding::Storage(&buffer),
+                            Binding::Texels(palettes.view(f)),
+                            Binding::Texels(vertex_texels.raw),
+                            Binding::StorageTexels(view.raw),
                         ],
                     )?);
+                    views.push(view);
                     skinned.push(buffer);
                 }
                 let many = ctx.features.multi_draw_indirect == vk::TRUE
@@ -391,9 +436,10 @@ impl SceneRenderer {
                 };
                 Some(ComputeSkinning {
                     pipeline,
-                    skinned,
                     sets,
                     _pool: pool,
+                    _views: (vertex_texels, views),
+                    skinned,
                     indirect,
                 })
             }
@@ -416,8 +462,15 @@ impl SceneRenderer {
     }
 
     /// Records what must run before the pass for frame `f`: the compute path's skinning of every
-    /// instance, and the barrier that makes it visible to the draws. Nothing for other paths.
-    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, crowd: &Crowd) {
+    /// instance (with the weights of `weights_of` for the heat map), and the barrier that makes
+    /// it visible to the draws. Nothing for other paths.
+    pub fn record_before_pass(
+        &self,
+        cmd: vk::CommandBuffer,
+        f: usize,
+        crowd: &Crowd,
+        weights_of: Option<(u32, u32)>,
+    ) {
         let Some(compute) = &self.compute else {
             return;
         };
@@ -429,6 +482,7 @@ impl SceneRenderer {
                 palette_base: draw.palette_base,
                 instance_joints: self.palette.len as u32,
                 first_out: draw.first_out,
+                weight_joint: weight_joint(draw.skin, weights_of),
             };
             compute.pipeline.record(
                 cmd,
@@ -528,11 +582,7 @@ impl SceneRenderer {
                     base_color: draw.base_color.to_array(),
                     light_direction: view.light_direction.extend(0.3).to_array(),
                     palette_base: draw.palette_base,
-                    weight_joint: match view.weights_of {
-                        Some((skin, joint)) if draw.skin == Some(skin) => joint as i32,
-                        Some(_) => i32::MAX,
-                        None => -1,
-                    },
+                    weight_joint: weight_joint(draw.skin, view.weights_of),
                     flat_normals: draw.flat_normals as u32,
                     instance_joints: self.palette.len as u32,
                     grid_columns: crowd.columns,
@@ -618,7 +668,7 @@ impl SceneRenderer {
                     MemoryLocation::GpuToCpu,
                 )?;
                 submit_once(ctx, |cmd| unsafe {
-                    self.record_before_pass(cmd, f, crowd);
+                    self.record_before_pass(cmd, f, crowd, view.weights_of);
                     let to_copy = [vk::MemoryBarrier2::default()
                         .src_stage_mask(S::COMPUTE_SHADER)
                         .src_access_mask(A::SHADER_STORAGE_WRITE)
@@ -643,7 +693,7 @@ impl SceneRenderer {
                     let per = range.vertex_count as usize;
                     for i in 0..crowd.count as usize {
                         for v in 0..per {
-                            let at = 6 * (draw.first_out as usize + i * per + v);
+                            let at = 8 * (draw.first_out as usize + i * per + v);
                             // The grid offset is added as the skinned copies are drawn.
                             out[i * total + range.first_vertex as usize + v] =
                                 Vec3::from_slice(&values[at..at + 3]) + crowd.offset(i as u32);
@@ -690,7 +740,7 @@ impl SceneRenderer {
                     },
                 )?;
                 let pool = DescriptorPool::new(ctx, 1, 2)?;
-                let view_of_palette = self.palettes.view(f).expect("the vertex path has views");
+                let view_of_palette = self.palettes.view(f);
                 let set = pool.set(
                     pipeline.set_layout,
                     &[

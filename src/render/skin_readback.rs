@@ -31,7 +31,7 @@ impl SkinReadback {
                 ctx,
                 "skin_pose.comp",
                 crate::shaders::SKIN_POSE_COMP,
-                5,
+                &[vk::DescriptorType::STORAGE_BUFFER; 5],
                 12,
             )?,
         })

@@ -94,11 +94,22 @@ pub struct Overlays {
     pub weights: Option<(usize, u32)>,
 }
 
+/// What actor `n` shows as a weight heat map: (skin, joint), or a skin that matches nothing.
+fn weights_of(n: usize, overlays: Overlays) -> Option<(u32, u32)> {
+    match overlays.weights {
+        Some((actor, joint)) if actor == n => Some((0, joint)),
+        // Everything else is neutral while weights are shown.
+        Some(_) => Some((u32::MAX, 0)),
+        None => None,
+    }
+}
+
 pub struct Stage {
     ctx: Arc<Context>,
     color_format: vk::Format,
     in_flight: usize,
-    skinning: Skinning,
+    /// `None`: each actor by the path fastest for its size on this device.
+    skinning: Option<Skinning>,
     pub actors: Vec<Actor>,
 }
 
@@ -107,7 +118,7 @@ impl Stage {
         ctx: &Arc<Context>,
         color_format: vk::Format,
         in_flight: usize,
-        skinning: Skinning,
+        skinning: Option<Skinning>,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
@@ -147,11 +158,15 @@ impl Stage {
                 Mat4::from_translation(Vec3::new(hi.x + gap - lo.x, 0.0, 0.0))
             }
         });
+        let skinning = self.skinning.unwrap_or_else(|| {
+            let vertices = super::drawn_vertices(&model) * crowd.count as u64;
+            Skinning::fastest_on(&self.ctx, vertices)
+        });
         let renderer = SceneRenderer::new(
             &self.ctx,
             &model,
             self.color_format,
-            self.skinning,
+            skinning,
             crowd.count,
             self.in_flight,
         )?;
@@ -185,7 +200,7 @@ impl Stage {
                 &self.ctx,
                 &a.model,
                 color_format,
-                self.skinning,
+                a.renderer.skinning,
                 a.crowd.count,
                 in_flight,
             )?;
@@ -234,9 +249,10 @@ impl Stage {
     }
 
     /// Records what frame `f` runs before its pass (the compute path's skinning).
-    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize) {
-        for a in &self.actors {
-            a.renderer.record_before_pass(cmd, f, &a.crowd);
+    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, overlays: Overlays) {
+        for (n, a) in self.actors.iter().enumerate() {
+            a.renderer
+                .record_before_pass(cmd, f, &a.crowd, weights_of(n, overlays));
         }
     }
 
@@ -257,12 +273,7 @@ impl Stage {
             .map(|(n, a)| FrameView {
                 view_proj: view_proj * a.model_to_world(),
                 light_direction,
-                weights_of: match overlays.weights {
-                    Some((actor, joint)) if actor == n => Some((0, joint)),
-                    // Everything else is neutral while weights are shown.
-                    Some(_) => Some((u32::MAX, 0)),
-                    None => None,
-                },
+                weights_of: weights_of(n, overlays),
             })
             .collect();
         for (a, view) in self.actors.iter().zip(&views) {
