@@ -1,13 +1,29 @@
 #version 450
-// One directional light plus ambient over the material's base colour factor, lit on both sides.
-// In the bone-weight view the base colour is a heat map of the selected joint's weight.
+// The material of the mesh pass: glTF metallic-roughness under one directional light plus an
+// ambient share, base colour and emissive textures (sRGB, decoded by the sampler),
+// metallic-roughness texture, alpha MASK and BLEND. Lit on both sides: a back face turns its
+// normal towards the eye. In the bone-weight view the base colour is a heat map of the selected
+// joint's weight.
 
 layout(location = 0) in vec3 in_normal;
 layout(location = 1) in float in_weight;
 layout(location = 2) in vec3 in_position;
+layout(location = 3) in vec2 in_uv;
 layout(location = 0) out vec4 out_color;
 
 #include "mesh_push.glsl"
+
+// src/render/material.rs `MaterialBlock`.
+layout(std140, set = 1, binding = 0) uniform Material {
+    vec4 base_color;  // linear RGBA factor
+    vec4 emissive;    // rgb: factor × strength
+    vec4 params;      // metallic, roughness, alpha cutoff (< 0: not MASK), 1 for BLEND
+} material;
+layout(set = 1, binding = 1) uniform sampler2D base_color_texture;
+layout(set = 1, binding = 2) uniform sampler2D emissive_texture;
+layout(set = 1, binding = 3) uniform sampler2D metallic_roughness_texture;
+
+const float PI = 3.14159265;
 
 // 0: neutral grey; towards 1: dark red, red, orange, yellow.
 vec3 heat(float w) {
@@ -19,11 +35,53 @@ vec3 heat(float w) {
 }
 
 void main() {
+    bool plain = (push.flags & PLAIN) != 0u;
+    vec4 base = material.base_color;
+    vec3 emissive = material.emissive.rgb;
+    float metallic = material.params.x;
+    float roughness = material.params.y;
+    if (!plain) {
+        base *= texture(base_color_texture, in_uv);
+        emissive *= texture(emissive_texture, in_uv).rgb;
+        vec4 mr = texture(metallic_roughness_texture, in_uv);
+        roughness *= mr.g;
+        metallic *= mr.b;
+    }
+    if (material.params.z >= 0.0 && base.a < material.params.z) {
+        discard;
+    }
+    if (push.weight_joint >= 0) {
+        base = vec4(heat(in_weight), 1.0);
+        emissive = vec3(0.0);
+        metallic = 0.0;
+        roughness = 1.0;
+    }
     // Without normals in the file, each face is shaded flat from its own plane.
-    vec3 n = push.flat_normals != 0u ? normalize(cross(dFdx(in_position), dFdy(in_position)))
-                                     : normalize(in_normal);
-    float diffuse = abs(dot(n, -push.light_direction.xyz));
-    vec3 base = push.weight_joint < 0 ? push.base_color.rgb : heat(in_weight);
-    vec3 color = base * (push.light_direction.w + (1.0 - push.light_direction.w) * diffuse);
-    out_color = vec4(color, 1.0);
+    vec3 n = (push.flags & FLAT_NORMALS) != 0u ? cross(dFdx(in_position), dFdy(in_position))
+                                                : in_normal;
+    n = normalize(n);
+    vec3 v = normalize(push.camera.xyz - in_position);
+    if (dot(n, v) < 0.0) {
+        n = -n;
+    }
+    vec3 l = -normalize(push.light_direction.xyz);
+    float ambient = push.light_direction.w;
+    float n_l = max(dot(n, l), 0.0);
+    float n_v = max(dot(n, v), 1e-4);
+    vec3 h = normalize(l + v);
+    float n_h = max(dot(n, h), 0.0);
+    // GGX distribution, Smith-Schlick visibility, Schlick Fresnel (glTF Appendix B).
+    float a = max(roughness * roughness, 1e-3);
+    float a2 = a * a;
+    float d = a2 / (PI * pow(n_h * n_h * (a2 - 1.0) + 1.0, 2.0));
+    float k = a / 2.0;
+    float vis = 0.25 / ((n_l * (1.0 - k) + k) * (n_v * (1.0 - k) + k));
+    vec3 f0 = mix(vec3(0.04), base.rgb, metallic);
+    vec3 fresnel = f0 + (1.0 - f0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    vec3 diffuse = (1.0 - fresnel) * (1.0 - metallic) * base.rgb;
+    vec3 specular = fresnel * d * vis;
+    vec3 lit = (diffuse + PI * specular) * n_l * (1.0 - ambient);
+    vec3 color = base.rgb * ambient + lit + emissive;
+    float alpha = material.params.w > 0.5 ? base.a : 1.0;
+    out_color = vec4(color, alpha);
 }

@@ -1,15 +1,20 @@
 // Push constants of the mesh pass; src/render/scene.rs `MeshPush` is the same layout.
 layout(push_constant) uniform Push {
     mat4 view_proj;
-    vec4 base_color;       // linear RGBA
+    vec4 camera;           // xyz: the eye, in the space positions are drawn in
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw, in instance 0's palette
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown; -1: none
-    uint flat_normals;     // 1: the file had no normals, shade each face flat (glTF 3.7.2.1)
+    uint flags;            // FLAT_NORMALS | PLAIN
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
 } push;
+
+// The file had no normals: shade each face flat (glTF 3.7.2.1).
+const uint FLAT_NORMALS = 1u;
+// Textures off: the material's factors alone, to look at form.
+const uint PLAIN = 2u;
 
 // Instance `i`'s offset from instance 0; src/render/crowd.rs `Crowd::offset` mirrors it.
 vec3 grid_offset(uint i) {

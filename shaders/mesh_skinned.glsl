@@ -9,6 +9,7 @@ layout(location = 2) in uvec4 in_joints0;
 layout(location = 3) in vec4 in_weights0;
 layout(location = 4) in uvec4 in_joints1;
 layout(location = 5) in vec4 in_weights1;
+layout(location = 6) in vec2 in_uv;
 
 // One texel per palette row (see src/render/palette.rs for why not a storage buffer).
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
@@ -29,6 +30,7 @@ layout(std430, set = 0, binding = 1) writeonly buffer Recorded { float xyz[]; } 
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
 layout(location = 2) out vec3 out_position;
+layout(location = 3) out vec2 out_uv;
 
 // The weight of joint `joint` in one influence set (unused slots have weight 0).
 float weight_of(uint joint, uvec4 joints, vec4 weights) {
@@ -52,6 +54,7 @@ void main() {
 #endif
     gl_Position = push.view_proj * vec4(out_position, 1.0);
     out_normal = normal_matrix(m) * in_normal;
+    out_uv = in_uv;
     out_weight = push.weight_joint < 0
         ? -1.0
         : weight_of(uint(push.weight_joint), in_joints0, in_weights0)

@@ -1,9 +1,9 @@
 #version 450
 // The compute skinning path: skins one draw's vertices for every instance of a crowd into a
 // vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own vertices
-// (src/render/scene.rs `Vertex`, five RGBA32UI texels each) and writes two RGBA32F texels per
-// vertex, position then normal (w: the weight of the joint the heat map shows), instance after
-// instance. Invocation (x, y): vertex x of
+// (src/render/scene.rs `Vertex`, five RGBA32UI texels each) and writes three RGBA32F texels per
+// vertex: position (w: the weight of the joint the heat map shows), normal, texture
+// coordinates; instance after instance. Invocation (x, y): vertex x of
 // instance y. Every buffer is a texel buffer: on CPU devices texel fetches gather per lane
 // where storage buffer loads loop over lanes.
 
@@ -54,14 +54,16 @@ void main() {
     uint shown = uint(max(push.weight_joint, 0));
     float weight = weight_of(shown, joints0, weights0);
     vec4 weights1 = uintBitsToFloat(texelFetch(vertices, t + 4));
+    uvec4 d = texelFetch(vertices, t + 3);  // joints1, uv
     if (weights1 != vec4(0.0)) {
-        uvec4 joints1 = unpack_joints(texelFetch(vertices, t + 3).xy);
+        uvec4 joints1 = unpack_joints(d.xy);
         add_influences(m, base, joints1, weights1);
         weight += weight_of(shown, joints1, weights1);
     }
     vec3 position = uintBitsToFloat(a.xyz);
     vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
-    int o = 2 * int(push.first_out + instance * push.vertex_count + v);
-    imageStore(skinned, o, vec4(skin_point(m, position), 1.0));
-    imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, push.weight_joint < 0 ? 0.0 : weight));
+    int o = 3 * int(push.first_out + instance * push.vertex_count + v);
+    imageStore(skinned, o, vec4(skin_point(m, position), push.weight_joint < 0 ? 0.0 : weight));
+    imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, 0.0));
+    imageStore(skinned, o + 2, vec4(uintBitsToFloat(d.zw), 0.0, 0.0));
 }

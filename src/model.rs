@@ -141,6 +141,8 @@ pub struct Material {
     pub base_color_texture: Option<TextureRef>,
     pub metallic: f32,
     pub roughness: f32,
+    /// Roughness in green, metalness in blue (glTF 3.9.2).
+    pub metallic_roughness_texture: Option<TextureRef>,
     pub emissive: Vec3,
     pub emissive_strength: f32,
     pub emissive_texture: Option<TextureRef>,
@@ -159,6 +161,7 @@ impl Default for Material {
             base_color_texture: None,
             metallic: 1.0,
             roughness: 1.0,
+            metallic_roughness_texture: None,
             emissive: Vec3::ZERO,
             emissive_strength: 1.0,
             emissive_texture: None,

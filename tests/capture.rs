@@ -219,6 +219,12 @@ fn golden_images() {
             "0",
             "1.0",
         ),
+        (
+            "animated_cube_1.0",
+            "AnimatedCube/glTF/AnimatedCube.gltf",
+            "0",
+            "1.0",
+        ),
     ] {
         let out = dir.join(name);
         let path = shared(model);

@@ -288,7 +288,9 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
     let dir = scratch("view_overlays");
     let plain = dir.join("plain.png");
     let shown = dir.join("shown.png");
+    // Textures off: the Fox's own orange would pass for heat.
     let common = [
+        "--plain",
         "--clip",
         "Walk",
         "--time",

@@ -45,6 +45,9 @@ pub struct BenchArgs {
     /// Instance i plays the clip i places after the chosen one
     #[arg(long)]
     mixed_clips: bool,
+    /// Textures off: materials drawn with their factors alone
+    #[arg(long)]
+    plain: bool,
     /// Write every figure as JSON
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
@@ -111,6 +114,8 @@ pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
     pub skinned_vertices: u64,
+    /// Decoding and uploading the model's images, once, before the first frame.
+    pub texture_upload_ms: f64,
     /// Start of one frame to the start of the next, frames in flight overlapping.
     pub frame_ms: Stats,
     pub frames_per_second: f64,
@@ -156,6 +161,8 @@ pub struct BenchReport {
     pub joints_per_instance: usize,
     pub clip: Option<String>,
     pub mixed_clips: bool,
+    /// Textures off (`--plain`).
+    pub plain: bool,
     pub width: u32,
     pub height: u32,
     pub frames: u32,
@@ -240,6 +247,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .map_or_else(|| c.to_string(), str::to_string)
         }),
         mixed_clips: args.mixed_clips,
+        plain: args.plain,
         width: args.size.0,
         height: args.size.1,
         frames: args.frames,
@@ -277,14 +285,21 @@ fn measure(
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
     let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, Some(skinning));
-    stage.add(model.clone(), None, clip, instances, args.mixed_clips)?;
+    let warnings = stage.add(model.clone(), None, clip, instances, args.mixed_clips)?;
+    // Said once, for the first configuration.
+    if progress.done == 0 {
+        super::warn(&warnings);
+    }
+    let texture_upload = stage.actors[0].texture_upload();
     let (lo, hi) = stage.world_bounds().expect("one actor");
     let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
-    let view_proj = camera.view_projection(aspect);
-    let light = camera.light_direction();
     // Declared before the target, so that on failure the target (waiting for frames in flight)
     // is dropped first.
     let timer = GpuTimer::new(ctx, IN_FLIGHT, MARKS)?;
+    let overlays = Overlays {
+        plain: args.plain,
+        ..Overlays::default()
+    };
     let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
     let duration = clip.map_or(0.0, |c| model.clips[c].duration());
     let total = args.warmup + args.frames;
@@ -324,7 +339,7 @@ fn measure(
         let t = i as f32 / 60.0;
         let t = if duration > 0.0 { t % duration } else { 0.0 };
         let times = stage.actors[0].animate((clip, t), None);
-        let upload = stage.prepare(slot, Overlays::default())?;
+        let upload = stage.prepare(slot, overlays)?;
         let recording = Instant::now();
         target.draw(
             slot,
@@ -335,13 +350,13 @@ fn measure(
                     timer.reset(cmd, slot);
                     timer.mark(cmd, slot, 0);
                 }
-                stage.record_before_pass(cmd, slot, Overlays::default());
+                stage.record_before_pass(cmd, slot, overlays);
                 if let Some(timer) = &timer {
                     timer.mark(cmd, slot, 1);
                 }
             },
             |cmd, extent| {
-                stage.draw(cmd, extent, slot, view_proj, light, Overlays::default());
+                stage.draw(cmd, extent, slot, &camera, overlays);
                 if let Some(timer) = &timer {
                     timer.mark(cmd, slot, 2);
                 }
@@ -365,6 +380,7 @@ fn measure(
         instances,
         skinning: skinning.name(),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
+        texture_upload_ms: ms(texture_upload),
         frames_per_second: if frame.median > 0.0 {
             1e3 / frame.median
         } else {

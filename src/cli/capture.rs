@@ -58,6 +58,9 @@ pub struct CaptureArgs {
     background: [f32; 4],
     #[command(flatten)]
     crowd: CrowdArgs,
+    /// Textures off: materials drawn with their factors alone
+    #[arg(long)]
+    plain: bool,
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
@@ -277,22 +280,25 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let aspect = width as f32 / height as f32;
     let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning);
     for ((model, placement), clip) in models.into_iter().zip(&clips) {
-        stage.add(
+        let warnings = stage.add(
             model,
             placement,
             *clip,
             args.crowd.instances,
             args.crowd.mixed_clips,
         )?;
+        super::warn(&warnings);
     }
     let (lo, hi) = stage.world_bounds().expect("at least one model");
     let yaw = args.yaw.unwrap_or(30.0);
     let pitch = args.pitch.unwrap_or(15.0).clamp(-90.0, 90.0);
     let mut camera = Camera::framing(lo, hi, aspect, yaw, pitch);
     camera.distance = args.distance.unwrap_or(camera.distance);
-    let view_proj = camera.view_projection(aspect);
-    let light = camera.light_direction();
     let mut target = Offscreen::new(&ctx, vk::Extent2D { width, height }, 2)?;
+    let overlays = Overlays {
+        plain: args.plain,
+        ..Overlays::default()
+    };
     let encoders = Encoders::new(&args.out, args.size);
     let progress = times.len() > 1 && std::io::stderr().is_terminal();
     // Ctrl-C stops the capture between frames; the frames already drawn are still written
@@ -322,13 +328,13 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
             for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
                 actor.animate((*clip, looped(t, d)), None);
             }
-            stage.prepare(slot, Overlays::default())?;
+            stage.prepare(slot, overlays)?;
             target.draw(
                 slot,
                 args.background,
                 true,
-                |cmd| stage.record_before_pass(cmd, slot, Overlays::default()),
-                |cmd, extent| stage.draw(cmd, extent, slot, view_proj, light, Overlays::default()),
+                |cmd| stage.record_before_pass(cmd, slot, overlays),
+                |cmd, extent| stage.draw(cmd, extent, slot, &camera, overlays),
             )?;
             if progress {
                 eprint!("\rframe {}/{}", i + 1, times.len());

@@ -160,6 +160,13 @@ pub fn load_models(
     }
 }
 
+/// Prints each warning on its own line.
+pub(crate) fn warn(warnings: &[String]) {
+    for w in warnings {
+        eprintln!("marrow: warning: {w}");
+    }
+}
+
 /// Resolves `--clip NAME|INDEX`: a clip name first, then an index; `None` without clips.
 pub fn choose_clip(model: &Model, wanted: Option<&str>) -> Result<Option<usize>> {
     let Some(wanted) = wanted else {

@@ -74,6 +74,9 @@ pub struct ViewArgs {
     /// Start with the key list shown (H toggles it)
     #[arg(long)]
     keys: bool,
+    /// Start with textures off, materials drawn with their factors alone (T toggles it)
+    #[arg(long)]
+    plain: bool,
     /// Start with the bone-weight view of this joint (name or index in the first skin; W toggles)
     #[arg(long, value_name = "JOINT")]
     weights: Option<String>,
@@ -225,6 +228,8 @@ struct Viewer {
     selected: Option<usize>,
     /// H: the key list over the frame.
     show_keys: bool,
+    /// T: materials without their textures.
+    plain: bool,
     keys: TextOverlay,
 }
 
@@ -279,6 +284,7 @@ impl Viewer {
             weights: false,
             selected: None,
             show_keys: args.keys,
+            plain: args.plain,
             keys,
         };
         for (model, placement) in models {
@@ -340,8 +346,10 @@ impl Viewer {
             LoopMode::Loop,
         );
         clock.seek(time);
-        self.stage
-            .add(model, placement, chosen, crowd.instances, crowd.mixed_clips)?;
+        let warnings =
+            self.stage
+                .add(model, placement, chosen, crowd.instances, crowd.mixed_clips)?;
+        super::warn(&warnings);
         self.clocks.push(ActorClock {
             clip: chosen,
             clock,
@@ -367,6 +375,7 @@ impl Viewer {
     fn overlays(&self) -> Overlays {
         Overlays {
             skeleton: self.show_skeleton,
+            plain: self.plain,
             weights: match (self.weights, self.selected) {
                 (true, Some(j)) => Some((0, j as u32)),
                 (true, None) => Some((usize::MAX, 0)),
@@ -446,10 +455,6 @@ impl Viewer {
                 key_scale(extent),
             )?;
         }
-        let view_proj = self
-            .camera
-            .view_projection(extent.width as f32 / extent.height as f32);
-        let light = self.camera.light_direction();
         let cmd = self.screen.commands.begin(f)?;
         self.stage.record_before_pass(cmd, f, overlays);
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
@@ -461,7 +466,7 @@ impl Viewer {
             last_use: (S::COLOR_ATTACHMENT_OUTPUT, A::NONE),
         };
         begin_pass(&self.ctx, cmd, &color, depth, extent, self.args.background);
-        self.stage.draw(cmd, extent, f, view_proj, light, overlays);
+        self.stage.draw(cmd, extent, f, &self.camera, overlays);
         if self.show_keys {
             self.keys.draw(cmd, f);
         }
@@ -585,11 +590,8 @@ impl Viewer {
         // The window's stage draws in the swapchain's format; screenshots need their own.
         let mut stage = self.stage.twin(OFFSCREEN_FORMAT, 1)?;
         let overlays = self.overlays();
+        let camera = self.camera;
         stage.prepare(0, overlays)?;
-        let view_proj = self
-            .camera
-            .view_projection(extent.width as f32 / extent.height as f32);
-        let light = self.camera.light_direction();
         let mut keys = TextOverlay::new(&self.ctx, OFFSCREEN_FORMAT, 1)?;
         let show_keys = self.show_keys;
         if show_keys {
@@ -607,7 +609,7 @@ impl Viewer {
             true,
             |cmd| stage.record_before_pass(cmd, 0, overlays),
             |cmd, extent| {
-                stage.draw(cmd, extent, 0, view_proj, light, overlays);
+                stage.draw(cmd, extent, 0, &camera, overlays);
                 if show_keys {
                     keys.draw(cmd, 0);
                 }
@@ -650,6 +652,7 @@ impl Viewer {
                     }
                 }
                 "h" | "H" => self.show_keys = !self.show_keys,
+                "t" | "T" => self.plain = !self.plain,
                 "r" | "R" => self.camera = self.home,
                 "l" | "L" => self.clocks.iter_mut().for_each(|i| {
                     i.clock.mode = i.clock.mode.next();
@@ -724,7 +727,7 @@ space         play/pause     left/right  step a frame (paused)
 Home          restart        [ ]  previous/next clip
 + -           speed          L  loop, once, ping-pong
 K             skeleton       W  bone weights   Tab/Shift-Tab  joint
-F12           screenshot     H  hide these keys";
+T             textures       F12  screenshot   H  hide these keys";
 
 /// Glyph pixel size for the key list: 1 on small windows, 2 from 1000 pixels wide.
 fn key_scale(extent: vk::Extent2D) -> f32 {

@@ -171,6 +171,8 @@ impl DescriptorPool {
             size(vk::DescriptorType::STORAGE_BUFFER),
             size(vk::DescriptorType::UNIFORM_TEXEL_BUFFER),
             size(vk::DescriptorType::STORAGE_TEXEL_BUFFER),
+            size(vk::DescriptorType::UNIFORM_BUFFER),
+            size(vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
         ];
         let pool = unsafe {
             ctx.device.create_descriptor_pool(
@@ -208,14 +210,26 @@ impl DescriptorPool {
                 Binding::Storage(buffer) => [vk::DescriptorBufferInfo::default()
                     .buffer(buffer.raw)
                     .range(vk::WHOLE_SIZE)],
-                Binding::Texels(_) | Binding::StorageTexels(_) => {
-                    [vk::DescriptorBufferInfo::default()]
-                }
+                Binding::Uniform(buffer, offset, range) => [vk::DescriptorBufferInfo::default()
+                    .buffer(buffer.raw)
+                    .offset(*offset)
+                    .range(*range)],
+                _ => [vk::DescriptorBufferInfo::default()],
+            })
+            .collect();
+        let images: Vec<[vk::DescriptorImageInfo; 1]> = bindings
+            .iter()
+            .map(|b| match b {
+                Binding::Texture(view, sampler) => [vk::DescriptorImageInfo::default()
+                    .image_view(*view)
+                    .sampler(*sampler)
+                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
+                _ => [vk::DescriptorImageInfo::default()],
             })
             .collect();
         let writes: Vec<vk::WriteDescriptorSet> = (0u32..)
-            .zip(bindings.iter().zip(&infos))
-            .map(|(i, (binding, info))| {
+            .zip(bindings.iter().zip(infos.iter().zip(&images)))
+            .map(|(i, (binding, (info, image)))| {
                 let write = vk::WriteDescriptorSet::default()
                     .dst_set(set)
                     .dst_binding(i);
@@ -229,6 +243,12 @@ impl DescriptorPool {
                     Binding::StorageTexels(view) => write
                         .descriptor_type(vk::DescriptorType::STORAGE_TEXEL_BUFFER)
                         .texel_buffer_view(std::slice::from_ref(view)),
+                    Binding::Uniform(..) => write
+                        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                        .buffer_info(info),
+                    Binding::Texture(..) => write
+                        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                        .image_info(image),
                 }
             })
             .collect();
@@ -244,6 +264,10 @@ pub enum Binding<'a> {
     Texels(vk::BufferView),
     /// A storage texel buffer's view.
     StorageTexels(vk::BufferView),
+    /// `range` bytes of a uniform buffer from `offset`.
+    Uniform(&'a Buffer, u64, u64),
+    /// An image view in the shader-read layout, sampled by a sampler.
+    Texture(vk::ImageView, vk::Sampler),
 }
 
 impl Drop for DescriptorPool {

@@ -361,9 +361,11 @@ impl Context {
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(info.queue_family)
             .queue_priorities(&priorities)];
+        // `discard` compiles to demote-to-helper for Vulkan 1.3, a feature 1.3 requires.
         let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
-            .synchronization2(true);
+            .synchronization2(true)
+            .shader_demote_to_helper_invocation(true);
         let supported = unsafe { instance.get_physical_device_features(physical) };
         // Optional features used where present: one indirect call for many draws, and vertex
         // shaders that store (the readback of what the vertex path computes).

@@ -1,4 +1,4 @@
-//! Images and their views, for render targets.
+//! Images and their views: render targets, and sampled textures with mipmaps and samplers.
 
 use super::{Check, Context, GpuError};
 use ash::vk;
@@ -12,6 +12,7 @@ pub struct Image {
     pub view: vk::ImageView,
     pub format: vk::Format,
     pub extent: vk::Extent2D,
+    pub levels: u32,
     allocation: Option<Allocation>,
 }
 
@@ -25,6 +26,18 @@ impl Image {
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
     ) -> Result<Self, GpuError> {
+        Self::with_levels(ctx, name, extent, format, usage, aspect, 1)
+    }
+
+    fn with_levels(
+        ctx: &Arc<Context>,
+        name: &str,
+        extent: vk::Extent2D,
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+        levels: u32,
+    ) -> Result<Self, GpuError> {
         let device = &ctx.device;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
@@ -34,7 +47,7 @@ impl Image {
                 height: extent.height,
                 depth: 1,
             })
-            .mip_levels(1)
+            .mip_levels(levels)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
@@ -62,6 +75,7 @@ impl Image {
             view: vk::ImageView::null(),
             format,
             extent,
+            levels,
             allocation: Some(allocation),
         };
         let a = image.allocation.as_ref().expect("just set");
@@ -71,7 +85,7 @@ impl Image {
             .image(raw)
             .view_type(vk::ImageViewType::TYPE_2D)
             .format(format)
-            .subresource_range(Self::range(aspect));
+            .subresource_range(Self::range(aspect).level_count(levels));
         image.view = unsafe { device.create_image_view(&view, None) }
             .check(format!("creating the view of {name}"))?;
         Ok(image)
@@ -82,6 +96,220 @@ impl Image {
             .aspect_mask(aspect)
             .level_count(1)
             .layer_count(1)
+    }
+}
+
+impl Image {
+    /// A sampled RGBA8 sRGB texture of `rgba` (`extent.width × extent.height × 4` bytes) with a
+    /// full mip chain made on the device by linear blits (one level where the format cannot be
+    /// blitted linearly), left in the shader-read layout.
+    pub fn texture(
+        ctx: &Arc<Context>,
+        name: &str,
+        extent: vk::Extent2D,
+        rgba: &[u8],
+    ) -> Result<Self, GpuError> {
+        use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
+        const FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+        assert_eq!(
+            rgba.len() as u64,
+            extent.width as u64 * extent.height as u64 * 4
+        );
+        let features = unsafe {
+            ctx.instance
+                .get_physical_device_format_properties(ctx.physical, FORMAT)
+        }
+        .optimal_tiling_features;
+        let blits = features.contains(
+            vk::FormatFeatureFlags::BLIT_SRC
+                | vk::FormatFeatureFlags::BLIT_DST
+                | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR,
+        );
+        let levels = if blits {
+            32 - extent.width.max(extent.height).max(1).leading_zeros()
+        } else {
+            1
+        };
+        let image = Self::with_levels(
+            ctx,
+            name,
+            extent,
+            FORMAT,
+            vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_DST
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageAspectFlags::COLOR,
+            levels,
+        )?;
+        let staging = super::Buffer::with_data(
+            ctx,
+            &format!("{name} (staging)"),
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            rgba,
+        )?;
+        let level = |l: u32| {
+            vk::ImageSubresourceRange::default()
+                .aspect_mask(vk::ImageAspectFlags::COLOR)
+                .base_mip_level(l)
+                .level_count(1)
+                .layer_count(1)
+        };
+        let barrier = |l: u32, from: (L, S, A), to: (L, S, A)| {
+            vk::ImageMemoryBarrier2::default()
+                .image(image.raw)
+                .subresource_range(level(l))
+                .old_layout(from.0)
+                .src_stage_mask(from.1)
+                .src_access_mask(from.2)
+                .new_layout(to.0)
+                .dst_stage_mask(to.1)
+                .dst_access_mask(to.2)
+        };
+        let device = &ctx.device;
+        let size = |l: u32| {
+            (
+                (extent.width >> l).max(1) as i32,
+                (extent.height >> l).max(1) as i32,
+            )
+        };
+        super::submit_once(ctx, |cmd| unsafe {
+            let all = vk::ImageMemoryBarrier2::default()
+                .image(image.raw)
+                .subresource_range(Self::range(vk::ImageAspectFlags::COLOR).level_count(levels))
+                .old_layout(L::UNDEFINED)
+                .src_stage_mask(S::NONE)
+                .new_layout(L::TRANSFER_DST_OPTIMAL)
+                .dst_stage_mask(S::COPY | S::BLIT)
+                .dst_access_mask(A::TRANSFER_WRITE);
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&[all]),
+            );
+            let copy = vk::BufferImageCopy::default()
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .layer_count(1),
+                )
+                .image_extent(vk::Extent3D {
+                    width: extent.width,
+                    height: extent.height,
+                    depth: 1,
+                });
+            device.cmd_copy_buffer_to_image(
+                cmd,
+                staging.raw,
+                image.raw,
+                L::TRANSFER_DST_OPTIMAL,
+                &[copy],
+            );
+            // Level l - 1, written, becomes the source of level l.
+            for l in 1..levels {
+                let to_source = barrier(
+                    l - 1,
+                    (
+                        L::TRANSFER_DST_OPTIMAL,
+                        S::COPY | S::BLIT,
+                        A::TRANSFER_WRITE,
+                    ),
+                    (L::TRANSFER_SRC_OPTIMAL, S::BLIT, A::TRANSFER_READ),
+                );
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&[to_source]),
+                );
+                let layers = |l| {
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .mip_level(l)
+                        .layer_count(1)
+                };
+                let ((sw, sh), (dw, dh)) = (size(l - 1), size(l));
+                let blit = vk::ImageBlit::default()
+                    .src_subresource(layers(l - 1))
+                    .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: sw, y: sh, z: 1 }])
+                    .dst_subresource(layers(l))
+                    .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: dw, y: dh, z: 1 }]);
+                device.cmd_blit_image(
+                    cmd,
+                    image.raw,
+                    L::TRANSFER_SRC_OPTIMAL,
+                    image.raw,
+                    L::TRANSFER_DST_OPTIMAL,
+                    &[blit],
+                    vk::Filter::LINEAR,
+                );
+            }
+            let to_shaders: Vec<vk::ImageMemoryBarrier2> = (0..levels)
+                .map(|l| {
+                    let from = if l + 1 < levels {
+                        (L::TRANSFER_SRC_OPTIMAL, S::BLIT, A::TRANSFER_READ)
+                    } else {
+                        (
+                            L::TRANSFER_DST_OPTIMAL,
+                            S::COPY | S::BLIT,
+                            A::TRANSFER_WRITE,
+                        )
+                    };
+                    barrier(
+                        l,
+                        from,
+                        (
+                            L::SHADER_READ_ONLY_OPTIMAL,
+                            S::FRAGMENT_SHADER,
+                            A::SHADER_SAMPLED_READ,
+                        ),
+                    )
+                })
+                .collect();
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_shaders),
+            );
+        })?;
+        Ok(image)
+    }
+}
+
+/// A texture sampler.
+pub struct Sampler {
+    ctx: Arc<Context>,
+    pub raw: vk::Sampler,
+}
+
+impl Sampler {
+    /// `mipmap`: how levels are blended, or `None` to sample the base level only.
+    pub fn new(
+        ctx: &Arc<Context>,
+        mag: vk::Filter,
+        min: vk::Filter,
+        mipmap: Option<vk::SamplerMipmapMode>,
+        wrap: [vk::SamplerAddressMode; 2],
+    ) -> Result<Self, GpuError> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(mag)
+            .min_filter(min)
+            .mipmap_mode(mipmap.unwrap_or(vk::SamplerMipmapMode::NEAREST))
+            .address_mode_u(wrap[0])
+            .address_mode_v(wrap[1])
+            .address_mode_w(vk::SamplerAddressMode::REPEAT)
+            .min_lod(0.0)
+            .max_lod(if mipmap.is_some() {
+                vk::LOD_CLAMP_NONE
+            } else {
+                0.0
+            });
+        let raw = unsafe { ctx.device.create_sampler(&info, None) }.check("creating a sampler")?;
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+        })
+    }
+}
+
+impl Drop for Sampler {
+    fn drop(&mut self) {
+        unsafe { self.ctx.device.destroy_sampler(self.raw, None) };
     }
 }
 

@@ -18,7 +18,7 @@ mod timer;
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
-pub use image::{transition, Image};
+pub use image::{transition, Image, Sampler};
 pub use memory::{Buffer, TexelView};
 pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
 pub use swapchain::{Acquired, PresentMode, Swapchain};

@@ -37,6 +37,10 @@ pub struct GraphicsPipelineDesc<'a> {
     pub stride: u32,
     pub attributes: &'a [VertexAttribute],
     pub bindings: &'a [vk::DescriptorType],
+    /// Descriptors of set 1, for the fragment stage (a material's), when not empty.
+    pub fragment_bindings: &'a [vk::DescriptorType],
+    /// Blend by source alpha over what is drawn, testing depth without writing it.
+    pub blend: bool,
     /// Values of the vertex shader's specialization constants 0, 1, … (32-bit each).
     pub specialization: &'a [u32],
     pub push_bytes: u32,
@@ -52,6 +56,8 @@ pub struct GraphicsPipelineDesc<'a> {
 pub struct GraphicsPipeline {
     ctx: Arc<Context>,
     pub set_layout: vk::DescriptorSetLayout,
+    /// Set 1's layout; null without fragment bindings.
+    pub fragment_set_layout: vk::DescriptorSetLayout,
     pub layout: vk::PipelineLayout,
     pub raw: vk::Pipeline,
 }
@@ -63,30 +69,39 @@ impl GraphicsPipeline {
         let mut me = Self {
             ctx: ctx.clone(),
             set_layout: vk::DescriptorSetLayout::null(),
+            fragment_set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             raw: vk::Pipeline::null(),
         };
-        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
-            .zip(desc.bindings)
-            .map(|(b, &kind)| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(kind)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::VERTEX)
-            })
-            .collect();
-        me.set_layout = unsafe {
-            device.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                None,
-            )
+        let set_layout = |kinds: &[vk::DescriptorType], stage| {
+            let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
+                .zip(kinds)
+                .map(|(b, &kind)| {
+                    vk::DescriptorSetLayoutBinding::default()
+                        .binding(b)
+                        .descriptor_type(kind)
+                        .descriptor_count(1)
+                        .stage_flags(stage)
+                })
+                .collect();
+            unsafe {
+                device.create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                    None,
+                )
+            }
+            .check(format!("creating a descriptor set layout of {name}"))
+        };
+        me.set_layout = set_layout(desc.bindings, vk::ShaderStageFlags::VERTEX)?;
+        let mut set_layouts = vec![me.set_layout];
+        if !desc.fragment_bindings.is_empty() {
+            me.fragment_set_layout =
+                set_layout(desc.fragment_bindings, vk::ShaderStageFlags::FRAGMENT)?;
+            set_layouts.push(me.fragment_set_layout);
         }
-        .check(format!("creating the descriptor set layout of {name}"))?;
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(desc.push_bytes)];
-        let set_layouts = [me.set_layout];
         me.layout = unsafe {
             device.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
@@ -165,10 +180,17 @@ impl GraphicsPipeline {
             .rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(desc.depth_test)
-            .depth_write_enable(desc.depth_test)
+            .depth_write_enable(desc.depth_test && !desc.blend)
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-            .color_write_mask(vk::ColorComponentFlags::RGBA)];
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+            .blend_enable(desc.blend)
+            .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ONE)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .alpha_blend_op(vk::BlendOp::ADD)];
         let blend =
             vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
@@ -209,6 +231,7 @@ impl Drop for GraphicsPipeline {
             device.destroy_pipeline(self.raw, None);
             device.destroy_pipeline_layout(self.layout, None);
             device.destroy_descriptor_set_layout(self.set_layout, None);
+            device.destroy_descriptor_set_layout(self.fragment_set_layout, None);
         }
     }
 }

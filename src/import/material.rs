@@ -21,6 +21,7 @@ pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
                 base_color_texture: reference(pbr.base_color_texture()),
                 metallic: pbr.metallic_factor(),
                 roughness: pbr.roughness_factor(),
+                metallic_roughness_texture: reference(pbr.metallic_roughness_texture()),
                 emissive: Vec3::from(m.emissive_factor()),
                 emissive_strength: m.emissive_strength().unwrap_or(1.0),
                 emissive_texture: reference(m.emissive_texture()),

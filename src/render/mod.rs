@@ -6,6 +6,7 @@
 
 mod camera;
 mod crowd;
+mod material;
 mod offscreen;
 mod overlay;
 mod palette;

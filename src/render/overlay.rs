@@ -39,6 +39,8 @@ pub fn overlay_pipeline(
                 f(1, vk::Format::R32G32B32A32_SFLOAT, 12),
             ],
             bindings: &[],
+            fragment_bindings: &[],
+            blend: false,
             specialization: &[],
             push_bytes: 64,
             color_format,

@@ -3,14 +3,15 @@
 //! every instance into a colour and depth target by one of three [`Skinning`] paths.
 
 use super::crowd::Crowd;
+use super::material::{Materials, MATERIAL_BINDINGS};
 use super::palette::{PaletteLayout, PaletteRing};
 use crate::gpu::{
     submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool, GpuError,
     GraphicsPipeline, GraphicsPipelineDesc, TexelView, VertexAttribute,
 };
-use crate::model::{Model, Primitive, Topology};
+use crate::model::{AlphaMode, Model, Primitive, Topology};
 use ash::vk;
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
@@ -58,26 +59,26 @@ struct Vertex {
     joints0: [u16; 4],
     weights0: [f32; 4],
     joints1: [u16; 4],
-    padding: [u32; 2],
+    uv: [f32; 2],
     weights1: [f32; 4],
 }
 
 const VERTEX_TEXELS: u64 = 5;
 
-/// What `skin_vertices.comp` writes per vertex (position, normal: two RGBA32F texels) and
-/// `mesh_unskinned.vert` reads.
-const SKINNED_STRIDE: u32 = 32;
+/// What `skin_vertices.comp` writes per vertex (position, normal, texture coordinates: three
+/// RGBA32F texels) and `mesh_unskinned.vert` reads.
+const SKINNED_STRIDE: u32 = 48;
 
 /// `mesh_push.glsl`, byte for byte.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct MeshPush {
     view_proj: [f32; 16],
-    base_color: [f32; 4],
+    camera: [f32; 4],
     light_direction: [f32; 4],
     palette_base: u32,
     weight_joint: i32,
-    flat_normals: u32,
+    flags: u32,
     instance_joints: u32,
     grid_columns: u32,
     grid_spacing: f32,
@@ -120,6 +121,10 @@ struct IndirectDraw {
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
+/// `mesh_push.glsl`'s flags.
+const FLAT_NORMALS: u32 = 1;
+const PLAIN: u32 = 2;
+
 /// A primitive's place in the shared vertex and index buffers.
 struct PrimitiveRange {
     first_vertex: u32,
@@ -132,9 +137,12 @@ struct Draw {
     primitive: usize,
     palette_base: u32,
     skin: Option<u32>,
-    base_color: Vec4,
+    material: Option<u32>,
     double_sided: bool,
+    blend: bool,
     flat_normals: bool,
+    /// The middle of the primitive's bounds, model space: what blended draws are sorted by.
+    centre: Vec3,
     /// Where the compute path writes this draw's skinned vertices (instance 0's first).
     first_out: u32,
 }
@@ -156,14 +164,18 @@ struct ComputeSkinning {
 #[derive(Clone, Copy, Debug)]
 pub struct FrameView {
     pub view_proj: Mat4,
+    /// The eye, in the model space `view_proj` starts from.
+    pub camera: Vec3,
     /// The direction the light travels, world space.
     pub light_direction: Vec3,
+    /// Textures off: materials' factors alone.
+    pub plain: bool,
     /// (skin, joint index in it) whose weights are drawn as a heat map instead of the material.
     pub weights_of: Option<(u32, u32)>,
 }
 
 /// [`Vertex`] as the pipelines see it.
-fn vertex_attributes() -> [VertexAttribute; 6] {
+fn vertex_attributes() -> [VertexAttribute; 7] {
     let f = |location, format, offset| VertexAttribute {
         location,
         format,
@@ -176,6 +188,7 @@ fn vertex_attributes() -> [VertexAttribute; 6] {
         f(3, vk::Format::R32G32B32A32_SFLOAT, 32),
         f(4, vk::Format::R16G16B16A16_UINT, 48),
         f(5, vk::Format::R32G32B32A32_SFLOAT, 64),
+        f(6, vk::Format::R32G32_SFLOAT, 56),
     ]
 }
 
@@ -190,7 +203,7 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
             // A mesh without influences is placed whole by palette entry 0.
             weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
             joints1: set(1).map_or([0; 4], |s| s.joints[v]),
-            padding: [0; 2],
+            uv: prim.uvs.as_ref().map_or([0.0; 2], |uv| uv[v].to_array()),
             weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
         })
         .collect()
@@ -199,10 +212,10 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
 pub struct SceneRenderer {
     ctx: Arc<Context>,
     pub skinning: Skinning,
-    /// Back faces culled.
-    pipeline: GraphicsPipeline,
-    /// For double-sided materials; its layouts are identical, so the same sets bind to it.
-    double_sided: GraphicsPipeline,
+    /// Indexed by `double_sided + 2 × blend`: back faces culled or not, opaque or blended.
+    /// Their layouts are identical, so the same sets bind to all of them.
+    pipelines: [GraphicsPipeline; 4],
+    materials: Materials,
     vertices: Buffer,
     vertex_count: u32,
     indices: Buffer,
@@ -226,8 +239,8 @@ impl SceneRenderer {
     ) -> Result<Self, GpuError> {
         let skinned_attributes = vertex_attributes();
         let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER];
-        // mesh_unskinned.vert's constant 0: whether its normals carry a heat-map weight.
-        let (vertex, stride, attributes, bindings, weights_in_normals) = match skinning {
+        // mesh_unskinned.vert's constant 0: whether positions carry a heat-map weight.
+        let (vertex, stride, attributes, bindings, weight_in_position) = match skinning {
             Skinning::Vertex => (
                 crate::shaders::MESH_VERT,
                 std::mem::size_of::<Vertex>() as u32,
@@ -239,11 +252,18 @@ impl SceneRenderer {
                 crate::shaders::MESH_UNSKINNED_VERT,
                 SKINNED_STRIDE,
                 &[
-                    skinned_attributes[0],
                     VertexAttribute {
                         format: vk::Format::R32G32B32A32_SFLOAT,
+                        ..skinned_attributes[0]
+                    },
+                    VertexAttribute {
                         offset: 16,
                         ..skinned_attributes[1]
+                    },
+                    VertexAttribute {
+                        location: 2,
+                        offset: 32,
+                        ..skinned_attributes[6]
                     },
                 ][..],
                 &[][..],
@@ -252,19 +272,28 @@ impl SceneRenderer {
             Skinning::None => (
                 crate::shaders::MESH_UNSKINNED_VERT,
                 std::mem::size_of::<Vertex>() as u32,
-                &skinned_attributes[..2],
+                &[
+                    skinned_attributes[0],
+                    skinned_attributes[1],
+                    VertexAttribute {
+                        location: 2,
+                        ..skinned_attributes[6]
+                    },
+                ][..],
                 &[][..],
                 0,
             ),
         };
-        let specialization = [weights_in_normals];
-        let desc = |name, cull_back| GraphicsPipelineDesc {
+        let specialization = [weight_in_position];
+        let desc = |name, cull_back, blend| GraphicsPipelineDesc {
             name,
             vertex,
             fragment: crate::shaders::MESH_FRAG,
             stride,
             attributes,
             bindings,
+            fragment_bindings: &MATERIAL_BINDINGS,
+            blend,
             specialization: &specialization,
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
@@ -273,8 +302,13 @@ impl SceneRenderer {
             depth_test: true,
             cull_back,
         };
-        let pipeline = GraphicsPipeline::new(ctx, &desc("mesh", true))?;
-        let double_sided = GraphicsPipeline::new(ctx, &desc("mesh, double-sided", false))?;
+        let pipelines = [
+            GraphicsPipeline::new(ctx, &desc("mesh", true, false))?,
+            GraphicsPipeline::new(ctx, &desc("mesh, double-sided", false, false))?,
+            GraphicsPipeline::new(ctx, &desc("mesh, blended", true, true))?,
+            GraphicsPipeline::new(ctx, &desc("mesh, blended, double-sided", false, true))?,
+        ];
+        let materials = Materials::new(ctx, model, pipelines[0].fragment_set_layout)?;
         let drawn = super::drawn_nodes(model);
         let palette = PaletteLayout::new(model, &drawn);
         let mut primitives = Vec::new();
@@ -320,25 +354,24 @@ impl SceneRenderer {
                 if range.index_count == 0 {
                     continue;
                 }
-                let base_color = prim
-                    .material
-                    .map_or(Vec4::ONE, |m| model.materials[m as usize].base_color);
+                let material = prim.material.map(|m| &model.materials[m as usize]);
                 draws.push(Draw {
                     primitive,
                     palette_base,
                     skin: node.skin,
-                    base_color,
+                    material: prim.material,
                     flat_normals: prim.normals_generated,
-                    double_sided: prim
-                        .material
-                        .is_some_and(|m| model.materials[m as usize].double_sided),
+                    double_sided: material.is_some_and(|m| m.double_sided),
+                    blend: material.is_some_and(|m| m.alpha_mode == AlphaMode::Blend),
+                    centre: 0.5 * (prim.min + prim.max),
                     first_out: skinned_vertices as u32,
                 });
                 skinned_vertices += range.vertex_count as u64 * instances.max(1) as u64;
             }
         }
-        // Single-sided draws first, so the pipeline changes at most once per model.
-        draws.sort_by_key(|d| d.double_sided);
+        // Opaque before blended, and single-sided first within each, so the pipeline changes
+        // at most three times per model.
+        draws.sort_by_key(|d| (d.blend, d.double_sided));
         let vertex_count = vertices.len() as u32;
         let vertices = Buffer::upload(
             ctx,
@@ -357,7 +390,7 @@ impl SceneRenderer {
             palette.len,
             instances,
             in_flight,
-            (skinning == Skinning::Vertex).then_some(pipeline.set_layout),
+            (skinning == Skinning::Vertex).then_some(pipelines[0].set_layout),
         )?;
         let compute = match skinning {
             Skinning::Compute => {
@@ -448,8 +481,8 @@ impl SceneRenderer {
         Ok(Self {
             ctx: ctx.clone(),
             skinning,
-            pipeline,
-            double_sided,
+            pipelines,
+            materials,
             vertices,
             vertex_count,
             indices,
@@ -459,6 +492,16 @@ impl SceneRenderer {
             palettes,
             compute,
         })
+    }
+
+    /// One line per image of the model that could not be used.
+    pub fn warnings(&self) -> &[String] {
+        &self.materials.warnings
+    }
+
+    /// How long decoding and uploading the model's images took.
+    pub fn texture_upload(&self) -> std::time::Duration {
+        self.materials.upload
     }
 
     /// Records what must run before the pass for frame `f`: the compute path's skinning of every
@@ -519,7 +562,8 @@ impl SceneRenderer {
             Some(c) => c.skinned[f].raw,
             None => self.vertices.raw,
         };
-        let pipelines = [&self.pipeline, &self.double_sided];
+        let [a, b, c, d] = &self.pipelines;
+        let pipelines = [a, b, c, d];
         self.record_draws(
             cmd,
             extent,
@@ -531,14 +575,15 @@ impl SceneRenderer {
         );
     }
 
-    /// The draws of [`SceneRenderer::draw`] through `pipelines` (single-sided, double-sided),
-    /// with `set` bound and vertices from `source`.
+    /// The draws of [`SceneRenderer::draw`] through `pipelines` (as `self.pipelines`), with
+    /// `set` bound and vertices from `source`: opaque draws first, then blended ones from the
+    /// farthest to the nearest.
     #[allow(clippy::too_many_arguments)]
     fn record_draws(
         &self,
         cmd: vk::CommandBuffer,
         extent: vk::Extent2D,
-        pipelines: [&GraphicsPipeline; 2],
+        pipelines: [&GraphicsPipeline; 4],
         set: Option<vk::DescriptorSet>,
         source: vk::Buffer,
         crowd: &Crowd,
@@ -569,21 +614,37 @@ impl SceneRenderer {
             }
             device.cmd_bind_vertex_buffers(cmd, 0, &[source], &[0]);
             device.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-            let mut double_sided = false;
-            for (d, draw) in self.draws.iter().enumerate() {
-                if draw.double_sided != double_sided {
-                    double_sided = draw.double_sided;
-                    let pipeline = pipelines[double_sided as usize];
+            let opaque = self.draws.iter().take_while(|d| !d.blend).count();
+            let mut order: Vec<usize> = (0..self.draws.len()).collect();
+            let depth = |d: &usize| view.view_proj.project_point3(self.draws[*d].centre).z;
+            order[opaque..].sort_by(|a, b| depth(b).total_cmp(&depth(a)));
+            let mut bound = 0;
+            for d in order {
+                let draw = &self.draws[d];
+                let which = draw.double_sided as usize + 2 * draw.blend as usize;
+                if which != bound {
+                    bound = which;
+                    let pipeline = pipelines[which];
                     device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.raw);
                 }
+                device.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    pipelines[0].layout,
+                    1,
+                    &[self.materials.set(draw.material)],
+                    &[],
+                );
                 let range = &self.primitives[draw.primitive];
+                let flags = if draw.flat_normals { FLAT_NORMALS } else { 0 }
+                    | if view.plain { PLAIN } else { 0 };
                 let push = MeshPush {
                     view_proj: view.view_proj.to_cols_array(),
-                    base_color: draw.base_color.to_array(),
+                    camera: view.camera.extend(1.0).to_array(),
                     light_direction: view.light_direction.extend(0.3).to_array(),
                     palette_base: draw.palette_base,
                     weight_joint: weight_joint(draw.skin, view.weights_of),
-                    flat_normals: draw.flat_normals as u32,
+                    flags,
                     instance_joints: self.palette.len as u32,
                     grid_columns: crowd.columns,
                     grid_spacing: crowd.spacing,
@@ -693,7 +754,7 @@ impl SceneRenderer {
                     let per = range.vertex_count as usize;
                     for i in 0..crowd.count as usize {
                         for v in 0..per {
-                            let at = 8 * (draw.first_out as usize + i * per + v);
+                            let at = 12 * (draw.first_out as usize + i * per + v);
                             // The grid offset is added as the skinned copies are drawn.
                             out[i * total + range.first_vertex as usize + v] =
                                 Vec3::from_slice(&values[at..at + 3]) + crowd.offset(i as u32);
@@ -730,6 +791,8 @@ impl SceneRenderer {
                         stride: std::mem::size_of::<Vertex>() as u32,
                         attributes: &attributes,
                         bindings: &bindings,
+                        fragment_bindings: &MATERIAL_BINDINGS,
+                        blend: false,
                         specialization: &[self.vertex_count],
                         push_bytes: std::mem::size_of::<MeshPush>() as u32,
                         color_format: super::OFFSCREEN_FORMAT,
@@ -777,7 +840,7 @@ impl SceneRenderer {
                     self.record_draws(
                         cmd,
                         extent,
-                        [&pipeline, &pipeline],
+                        [&pipeline; 4],
                         Some(set),
                         self.vertices.raw,
                         crowd,
@@ -919,21 +982,21 @@ mod tests {
             members,
             [
                 "mat4 view_proj",
-                "vec4 base_color",
+                "vec4 camera",
                 "vec4 light_direction",
                 "uint palette_base",
                 "int weight_joint",
-                "uint flat_normals",
+                "uint flags",
                 "uint instance_joints",
                 "uint grid_columns",
                 "float grid_spacing"
             ]
         );
-        assert_eq!(std::mem::offset_of!(MeshPush, base_color), 64);
+        assert_eq!(std::mem::offset_of!(MeshPush, camera), 64);
         assert_eq!(std::mem::offset_of!(MeshPush, light_direction), 80);
         assert_eq!(std::mem::offset_of!(MeshPush, palette_base), 96);
         assert_eq!(std::mem::offset_of!(MeshPush, weight_joint), 100);
-        assert_eq!(std::mem::offset_of!(MeshPush, flat_normals), 104);
+        assert_eq!(std::mem::offset_of!(MeshPush, flags), 104);
         assert_eq!(std::mem::offset_of!(MeshPush, instance_joints), 108);
         assert_eq!(std::mem::offset_of!(MeshPush, grid_spacing), 116);
         assert_eq!(std::mem::size_of::<MeshPush>(), 120);

@@ -3,7 +3,7 @@
 //! all draw through it.
 
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{animated_bounds, FrameView, SceneRenderer, SkeletonOverlay, Skinning};
+use super::{animated_bounds, Camera, FrameView, SceneRenderer, SkeletonOverlay, Skinning};
 use crate::anim::Pose;
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -52,10 +52,17 @@ impl Actor {
     pub fn read_back_positions(&self, f: usize) -> Result<Vec<Vec3>, GpuError> {
         let view = FrameView {
             view_proj: Mat4::IDENTITY,
+            camera: Vec3::Z,
             light_direction: Vec3::NEG_Y,
+            plain: false,
             weights_of: None,
         };
         self.renderer.read_back_positions(f, &self.crowd, &view)
+    }
+
+    /// How long decoding and uploading this model's images took.
+    pub fn texture_upload(&self) -> Duration {
+        self.renderer.texture_upload()
     }
 
     /// Instance 0's model space to world.
@@ -90,6 +97,8 @@ impl Actor {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overlays {
     pub skeleton: bool,
+    /// Textures off: materials drawn with their factors alone.
+    pub plain: bool,
     /// (actor, joint index in its first skin) whose weights are shown as a heat map.
     pub weights: Option<(usize, u32)>,
 }
@@ -131,7 +140,8 @@ impl Stage {
 
     /// Adds `instances` of `model` (a crowd when more than one; `mixed_clips`: see [`Crowd`])
     /// at `placement`, or when `None`, to the right of the models already there (a gap of a
-    /// tenth of the larger width), bounds measured over `clip`.
+    /// tenth of the larger width), bounds measured over `clip`. Returns the warnings of images
+    /// that could not be used (their materials fall back to their factors).
     pub fn add(
         &mut self,
         model: Model,
@@ -139,7 +149,7 @@ impl Stage {
         clip: Option<usize>,
         instances: u32,
         mixed_clips: bool,
-    ) -> Result<(), GpuError> {
+    ) -> Result<Vec<String>, GpuError> {
         let bounds = animated_bounds(&model, clip, 32);
         let crowd = Crowd::new(instances, bounds, mixed_clips);
         let placement = placement.unwrap_or_else(|| match self.world_bounds() {
@@ -181,7 +191,13 @@ impl Stage {
             renderer,
             skeleton,
         });
-        Ok(())
+        Ok(self
+            .actors
+            .last()
+            .expect("just added")
+            .renderer
+            .warnings()
+            .to_vec())
     }
 
     /// The union of every actor's world bounds.
@@ -256,23 +272,26 @@ impl Stage {
         }
     }
 
-    /// Records frame `f`'s draws into a pass begun after [`Stage::record_before_pass`].
+    /// Records frame `f`'s draws, seen by `camera`, into a pass begun after
+    /// [`Stage::record_before_pass`].
     pub fn draw(
         &self,
         cmd: vk::CommandBuffer,
         extent: vk::Extent2D,
         f: usize,
-        view_proj: Mat4,
-        light_direction: Vec3,
+        camera: &Camera,
         overlays: Overlays,
     ) {
+        let view_proj = camera.view_projection(extent.width as f32 / extent.height.max(1) as f32);
         let views: Vec<FrameView> = self
             .actors
             .iter()
             .enumerate()
             .map(|(n, a)| FrameView {
                 view_proj: view_proj * a.model_to_world(),
-                light_direction,
+                camera: a.model_to_world().inverse().transform_point3(camera.eye()),
+                light_direction: camera.light_direction(),
+                plain: overlays.plain,
                 weights_of: weights_of(n, overlays),
             })
             .collect();

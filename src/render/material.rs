@@ -1,0 +1,327 @@
+//! A model's materials on the GPU: its images decoded (PNG, JPEG) and uploaded as sRGB textures
+//! with mipmaps, one sampler per texture, and one descriptor set per material (set 1 of the
+//! mesh pass: factors, base colour, emissive and metallic-roughness textures). An image that
+//! cannot be read or decoded becomes a warning, and its materials use their factors alone.
+
+use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
+use crate::model::{AlphaMode, Filter, ImageSource, Material, Model, TextureRef, Wrap};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// Set 1 of the mesh pass (`mesh.frag`).
+pub const MATERIAL_BINDINGS: [vk::DescriptorType; 4] = [
+    vk::DescriptorType::UNIFORM_BUFFER,
+    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+];
+
+/// The largest image side accepted (Vulkan guarantees 4096; marrow refuses more than this to
+/// bound memory before decoding).
+const MAX_SIDE: u32 = 16384;
+
+/// `mesh.frag`'s `Material` block, std140.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct MaterialBlock {
+    base_color: [f32; 4],
+    /// rgb: emissive factor × strength.
+    emissive: [f32; 4],
+    /// metallic, roughness, alpha cutoff (MASK; negative otherwise), blend (1 for BLEND).
+    params: [f32; 4],
+}
+
+/// Decoded RGBA8 pixels.
+pub struct Pixels {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// Decodes a PNG or JPEG (by content, whatever the MIME type says) to RGBA8.
+pub fn decode(bytes: &[u8]) -> Result<Pixels, String> {
+    let too_big = |w: u32, h: u32| {
+        (w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE)
+            .then(|| format!("{w}x{h} pixels is outside 1 to {MAX_SIDE} a side"))
+    };
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+        let mut reader = decoder.read_info().map_err(|e| format!("bad PNG: {e}"))?;
+        let (w, h) = (reader.info().width, reader.info().height);
+        if let Some(e) = too_big(w, h) {
+            return Err(e);
+        }
+        let size = reader
+            .output_buffer_size()
+            .ok_or_else(|| "bad PNG: no size".to_string())?;
+        let mut buf = vec![0; size];
+        let frame = reader
+            .next_frame(&mut buf)
+            .map_err(|e| format!("bad PNG: {e}"))?;
+        buf.truncate(frame.buffer_size());
+        let rgba = match frame.color_type {
+            png::ColorType::Rgba => buf,
+            png::ColorType::Rgb => buf
+                .chunks_exact(3)
+                .flat_map(|p| [p[0], p[1], p[2], 255])
+                .collect(),
+            png::ColorType::GrayscaleAlpha => buf
+                .chunks_exact(2)
+                .flat_map(|p| [p[0], p[0], p[0], p[1]])
+                .collect(),
+            png::ColorType::Grayscale => buf.iter().flat_map(|&g| [g, g, g, 255]).collect(),
+            png::ColorType::Indexed => return Err("bad PNG: palette not expanded".into()),
+        };
+        return Ok(Pixels {
+            width: w,
+            height: h,
+            rgba,
+        });
+    }
+    if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
+        use zune_core::colorspace::ColorSpace;
+        use zune_core::options::DecoderOptions;
+        let options = DecoderOptions::default()
+            .jpeg_set_out_colorspace(ColorSpace::RGBA)
+            .set_max_width(MAX_SIDE as usize)
+            .set_max_height(MAX_SIDE as usize);
+        let mut decoder = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
+        decoder
+            .decode_headers()
+            .map_err(|e| format!("bad JPEG: {e:?}"))?;
+        let (w, h) = decoder
+            .dimensions()
+            .ok_or_else(|| "bad JPEG: no size".to_string())?;
+        if let Some(e) = too_big(w as u32, h as u32) {
+            return Err(e);
+        }
+        let rgba = decoder.decode().map_err(|e| format!("bad JPEG: {e:?}"))?;
+        if rgba.len() != w * h * 4 {
+            return Err("bad JPEG: short image data".into());
+        }
+        return Ok(Pixels {
+            width: w as u32,
+            height: h as u32,
+            rgba,
+        });
+    }
+    Err("neither PNG nor JPEG".into())
+}
+
+/// The encoded bytes of `source`.
+fn read(source: &ImageSource) -> Result<Vec<u8>, String> {
+    match source {
+        ImageSource::Embedded(bytes) => Ok(bytes.to_vec()),
+        ImageSource::File(path) => std::fs::read(path).map_err(|e| e.to_string()),
+        ImageSource::Unreadable(why) => Err(why.clone()),
+    }
+}
+
+fn filter(f: Filter) -> vk::Filter {
+    match f {
+        Filter::Nearest => vk::Filter::NEAREST,
+        Filter::Linear => vk::Filter::LINEAR,
+    }
+}
+
+fn wrap(w: Wrap) -> vk::SamplerAddressMode {
+    match w {
+        Wrap::Repeat => vk::SamplerAddressMode::REPEAT,
+        Wrap::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+        Wrap::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+    }
+}
+
+pub struct Materials {
+    // Sets before the pool, the pool and buffer before the images they refer to.
+    sets: Vec<vk::DescriptorSet>,
+    _pool: DescriptorPool,
+    _blocks: Buffer,
+    _images: Vec<Option<Image>>,
+    _samplers: Vec<Sampler>,
+    _white: (Image, Sampler),
+    /// One line per image that could not be used.
+    pub warnings: Vec<String>,
+    /// Time spent decoding and uploading images.
+    pub upload: std::time::Duration,
+}
+
+impl Materials {
+    /// Decodes and uploads `model`'s images and makes a set for each material and one more for
+    /// primitives without one (glTF's default material), laid out for `set_layout`.
+    pub fn new(
+        ctx: &Arc<Context>,
+        model: &Model,
+        set_layout: vk::DescriptorSetLayout,
+    ) -> Result<Self, GpuError> {
+        let started = std::time::Instant::now();
+        let mut warnings = Vec::new();
+        // Only images some material uses are decoded.
+        let mut used = vec![false; model.images.len()];
+        for m in &model.materials {
+            for r in textures_of(m).into_iter().flatten() {
+                if let Some(t) = model.textures.get(r.texture as usize) {
+                    if let Some(u) = used.get_mut(t.image as usize) {
+                        *u = true;
+                    }
+                }
+            }
+        }
+        let mut images: Vec<Option<Image>> = Vec::new();
+        for (i, image) in model.images.iter().enumerate() {
+            if !used[i] {
+                images.push(None);
+                continue;
+            }
+            let name = image
+                .name
+                .as_deref()
+                .map_or_else(|| format!("images[{i}]"), |n| format!("images[{i}] '{n}'"));
+            match read(&image.source).and_then(|bytes| decode(&bytes)) {
+                Ok(p) => images.push(Some(Image::texture(
+                    ctx,
+                    &format!("{} {name}", model.name),
+                    vk::Extent2D {
+                        width: p.width,
+                        height: p.height,
+                    },
+                    &p.rgba,
+                )?)),
+                Err(problem) => {
+                    let place = match &image.source {
+                        ImageSource::File(path) => format!("{name} ({})", path.display()),
+                        _ => name,
+                    };
+                    warnings.push(format!(
+                        "{}: {place}: {problem}; its materials use their factors",
+                        model.name
+                    ));
+                    images.push(None);
+                }
+            }
+        }
+        let mut samplers = Vec::new();
+        for texture in &model.textures {
+            let s = texture.sampler;
+            samplers.push(Sampler::new(
+                ctx,
+                filter(s.mag),
+                filter(s.min),
+                s.mipmap.map(|m| match m {
+                    Filter::Nearest => vk::SamplerMipmapMode::NEAREST,
+                    Filter::Linear => vk::SamplerMipmapMode::LINEAR,
+                }),
+                [wrap(s.wrap_s), wrap(s.wrap_t)],
+            )?);
+        }
+        let white = (
+            Image::texture(
+                ctx,
+                "white texture",
+                vk::Extent2D {
+                    width: 1,
+                    height: 1,
+                },
+                &[255; 4],
+            )?,
+            Sampler::new(
+                ctx,
+                vk::Filter::NEAREST,
+                vk::Filter::NEAREST,
+                None,
+                [vk::SamplerAddressMode::REPEAT; 2],
+            )?,
+        );
+        let default = Material {
+            // Primitives without a material: glTF's default, but dielectric so that a single
+            // light shows their form instead of a dark metal.
+            metallic: 0.0,
+            ..Material::default()
+        };
+        let all: Vec<&Material> = model.materials.iter().chain([&default]).collect();
+        let stride = (std::mem::size_of::<MaterialBlock>() as u64)
+            .next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment.max(1));
+        let mut bytes = vec![0u8; stride as usize * all.len()];
+        for (k, m) in all.iter().enumerate() {
+            let block = MaterialBlock {
+                base_color: m.base_color.to_array(),
+                emissive: (m.emissive * m.emissive_strength).extend(0.0).to_array(),
+                params: [
+                    m.metallic,
+                    m.roughness,
+                    match m.alpha_mode {
+                        AlphaMode::Mask => m.alpha_cutoff,
+                        _ => -1.0,
+                    },
+                    (m.alpha_mode == AlphaMode::Blend) as u32 as f32,
+                ],
+            };
+            bytes[k * stride as usize..][..std::mem::size_of::<MaterialBlock>()]
+                .copy_from_slice(bytemuck::bytes_of(&block));
+        }
+        let blocks = Buffer::new(
+            ctx,
+            &format!("{} materials", model.name),
+            bytes.len() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let mut blocks = blocks;
+        blocks.write(&bytes)?;
+        let pool = DescriptorPool::new(ctx, all.len() as u32, 4)?;
+        let mut sets = Vec::new();
+        for (k, m) in all.iter().enumerate() {
+            // Only TEXCOORD_0 is drawn; other sets fall back to the factor.
+            let bind = |r: Option<TextureRef>| -> Binding {
+                let found = r.filter(|r| r.tex_coord == 0).and_then(|r| {
+                    let texture = model.textures.get(r.texture as usize)?;
+                    let image = images.get(texture.image as usize)?.as_ref()?;
+                    Some((image.view, samplers[r.texture as usize].raw))
+                });
+                let (view, sampler) = found.unwrap_or((white.0.view, white.1.raw));
+                Binding::Texture(view, sampler)
+            };
+            sets.push(pool.set(
+                set_layout,
+                &[
+                    Binding::Uniform(
+                        &blocks,
+                        k as u64 * stride,
+                        std::mem::size_of::<MaterialBlock>() as u64,
+                    ),
+                    bind(m.base_color_texture),
+                    bind(m.emissive_texture),
+                    bind(m.metallic_roughness_texture),
+                ],
+            )?);
+        }
+        Ok(Self {
+            sets,
+            _pool: pool,
+            _blocks: blocks,
+            _images: images,
+            _samplers: samplers,
+            _white: white,
+            warnings,
+            upload: started.elapsed(),
+        })
+    }
+
+    /// The set of material `m`, or of the default material.
+    pub fn set(&self, m: Option<u32>) -> vk::DescriptorSet {
+        match m {
+            Some(m) => self.sets[m as usize],
+            None => self.sets[self.sets.len() - 1],
+        }
+    }
+}
+
+fn textures_of(m: &Material) -> [Option<TextureRef>; 3] {
+    [
+        m.base_color_texture,
+        m.emissive_texture,
+        m.metallic_roughness_texture,
+    ]
+}
