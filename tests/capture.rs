@@ -6,7 +6,7 @@
 
 mod common;
 use common::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn capture(args: &[&str]) -> Output {
@@ -225,20 +225,28 @@ fn golden_images() {
             "0",
             "1.0",
         ),
+        // MASK, BLEND (sorted far to near), emissive strength, NEAREST + REPEAT, an image file.
+        ("materials", "tests/models/Materials.gltf", "", "0"),
     ] {
         let out = dir.join(name);
-        let path = shared(model);
-        succeeded(&capture(&[
-            path.to_str().unwrap(),
-            "--clip",
-            clip,
-            "--time",
-            time,
-            "--size",
-            "320x240",
-            "--out",
-            out.to_str().unwrap(),
-        ]));
+        let path = match model.strip_prefix("tests/") {
+            Some(_) => PathBuf::from(model),
+            None => shared(model),
+        };
+        let clip = if clip.is_empty() {
+            vec![]
+        } else {
+            vec!["--clip", clip]
+        };
+        succeeded(&capture(
+            &[
+                &[path.to_str().unwrap()][..],
+                &clip,
+                &["--time", time, "--size", "320x240"],
+                &["--out", out.to_str().unwrap()],
+            ]
+            .concat(),
+        ));
         let rendered = out.join("frame_0000.png");
         let golden = Path::new("tests/golden").join(format!("{name}.png"));
         if std::env::var_os("MARROW_BLESS").is_some() {
@@ -465,4 +473,70 @@ fn a_crowd_looks_the_same_by_every_skinning_path() {
         "bind pose differs by only {:.2}%",
         share * 100.0
     );
+}
+
+/// A missing image file and a corrupt embedded image: one warning line each, naming the model
+/// and the image, and the model still renders, its materials with their factors alone.
+#[test]
+fn broken_images_are_warnings_and_the_model_still_renders() {
+    let dir = scratch("broken_images");
+    let gltf = std::fs::read_to_string("tests/models/Materials.gltf").unwrap();
+    let ring = gltf
+        .split("data:image/png;base64,")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .unwrap()
+        .to_string();
+    // A PNG signature, then garbage; and no Materials_checker.png beside the copy.
+    let corrupt = gltf.replace(&ring, "iVBORw0KGgoAAAAAAAAAAAAAAAAAAAAAAAAA");
+    std::fs::write(dir.join("Broken.gltf"), corrupt).unwrap();
+    let out = dir.join("frames");
+    let o = capture(&[
+        dir.join("Broken.gltf").to_str().unwrap(),
+        "--size",
+        "320x240",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    succeeded(&o);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let warnings: Vec<&str> = err.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(warnings.len(), 2, "{err}");
+    assert!(
+        warnings[0].contains("Broken.gltf: images[0]")
+            && warnings[0].contains("Materials_checker.png"),
+        "{err}"
+    );
+    assert!(
+        warnings[1].contains("Broken.gltf: images[1]") && warnings[1].contains("bad PNG"),
+        "{err}"
+    );
+    assert!(
+        warnings.iter().all(|w| w.contains("use their factors")),
+        "{err}"
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("validation"),
+        "{err}"
+    );
+    // The floor is drawn in its white factor: the checker's blue squares are gone (what blue
+    // is left is the blue glass), the ring is a plain square.
+    let blue = |rgba: &[u8]| {
+        rgba.chunks(4)
+            .filter(|p| p[2] > 100 && p[0] < 70 && p[1] < 90)
+            .count()
+    };
+    let (_, _, broken) = decode(&out.join("frame_0000.png"));
+    let (_, _, intact) = decode(Path::new("tests/golden/materials.png"));
+    assert!(
+        blue(&broken) * 4 < blue(&intact),
+        "{} vs {}",
+        blue(&broken),
+        blue(&intact)
+    );
+    let white = broken
+        .chunks(4)
+        .filter(|p| p.iter().take(3).all(|&c| c > 200))
+        .count();
+    assert!(white > 5000, "the floor is drawn white: {white} pixels");
 }
