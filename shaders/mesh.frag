@@ -9,6 +9,7 @@ layout(location = 0) in vec3 in_normal;
 layout(location = 1) in float in_weight;
 layout(location = 2) in vec3 in_position;
 layout(location = 3) in vec2 in_uv;
+layout(location = 4) in vec4 in_tangent;
 layout(location = 0) out vec4 out_color;
 
 #include "mesh_push.glsl"
@@ -16,12 +17,13 @@ layout(location = 0) out vec4 out_color;
 // src/render/material.rs `MaterialBlock`.
 layout(std140, set = 1, binding = 0) uniform Material {
     vec4 base_color;  // linear RGBA factor
-    vec4 emissive;    // rgb: factor × strength
+    vec4 emissive;    // rgb: factor × strength; w: normal map scale (0: none)
     vec4 params;      // metallic, roughness, alpha cutoff (< 0: not MASK), 1 for BLEND
 } material;
 layout(set = 1, binding = 1) uniform sampler2D base_color_texture;
 layout(set = 1, binding = 2) uniform sampler2D emissive_texture;
 layout(set = 1, binding = 3) uniform sampler2D metallic_roughness_texture;
+layout(set = 1, binding = 4) uniform sampler2D normal_texture;
 
 const float PI = 3.14159265;
 
@@ -61,8 +63,19 @@ void main() {
                                                 : in_normal;
     n = normalize(n);
     vec3 v = normalize(push.camera.xyz - in_position);
-    if (dot(n, v) < 0.0) {
-        n = -n;
+    float facing = dot(n, v) < 0.0 ? -1.0 : 1.0;
+    n *= facing;
+    float normal_scale = material.emissive.w;
+    if (normal_scale != 0.0 && !plain) {
+        // Tangent space from the interpolated tangent, re-orthogonalised (glTF 3.9.3).
+        vec3 t = in_tangent.xyz - n * dot(n, in_tangent.xyz);
+        if (dot(t, t) > 1e-12) {
+            t = normalize(t);
+            vec3 b = cross(n, t) * in_tangent.w * facing;
+            vec3 m = texture(normal_texture, in_uv).xyz * 2.0 - 1.0;
+            m.xy *= normal_scale;
+            n = normalize(m.x * t + m.y * b + m.z * n);
+        }
     }
     vec3 l = -normalize(push.light_direction.xyz);
     float ambient = push.light_direction.w;

@@ -10,6 +10,7 @@ layout(location = 3) in vec4 in_weights0;
 layout(location = 4) in uvec4 in_joints1;
 layout(location = 5) in vec4 in_weights1;
 layout(location = 6) in vec2 in_uv;
+layout(location = 7) in vec4 in_tangent;
 
 // One texel per palette row (see src/render/palette.rs for why not a storage buffer).
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
@@ -31,6 +32,7 @@ layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
 layout(location = 2) out vec3 out_position;
 layout(location = 3) out vec2 out_uv;
+layout(location = 4) out vec4 out_tangent;
 
 // The weight of joint `joint` in one influence set (unused slots have weight 0).
 float weight_of(uint joint, uvec4 joints, vec4 weights) {
@@ -55,6 +57,7 @@ void main() {
     gl_Position = push.view_proj * vec4(out_position, 1.0);
     out_normal = normal_matrix(m) * in_normal;
     out_uv = in_uv;
+    out_tangent = vec4(skin_direction(m, in_tangent.xyz), in_tangent.w);
     out_weight = push.weight_joint < 0
         ? -1.0
         : weight_of(uint(push.weight_joint), in_joints0, in_weights0)

@@ -6,6 +6,7 @@
 layout(location = 0) in vec4 in_position;  // w: the heat map's weight, from the compute pass
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec2 in_uv;
+layout(location = 3) in vec4 in_tangent;
 
 // Whether in_position.w carries the weight the heat map shows (the compute pass's vertices).
 layout(constant_id = 0) const uint WEIGHT_IN_POSITION = 0u;
@@ -16,6 +17,7 @@ layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
 layout(location = 2) out vec3 out_position;
 layout(location = 3) out vec2 out_uv;
+layout(location = 4) out vec4 out_tangent;
 
 void main() {
     out_position = in_position.xyz + grid_offset(uint(gl_InstanceIndex));
@@ -23,4 +25,5 @@ void main() {
     out_normal = in_normal;
     out_weight = WEIGHT_IN_POSITION != 0u && push.weight_joint >= 0 ? in_position.w : -1.0;
     out_uv = in_uv;
+    out_tangent = in_tangent;
 }

@@ -1,9 +1,9 @@
 #version 450
 // The compute skinning path: skins one draw's vertices for every instance of a crowd into a
 // vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own vertices
-// (src/render/scene.rs `Vertex`, five RGBA32UI texels each) and writes three RGBA32F texels per
+// (src/render/scene.rs `Vertex`, six RGBA32UI texels each) and writes four RGBA32F texels per
 // vertex: position (w: the weight of the joint the heat map shows), normal, texture
-// coordinates; instance after instance. Invocation (x, y): vertex x of
+// coordinates, tangent; instance after instance. Invocation (x, y): vertex x of
 // instance y. Every buffer is a texel buffer: on CPU devices texel fetches gather per lane
 // where storage buffer loads loop over lanes.
 
@@ -43,7 +43,7 @@ void main() {
     if (v >= push.vertex_count) {
         return;
     }
-    int t = 5 * int(push.first_vertex + v);
+    int t = 6 * int(push.first_vertex + v);
     uvec4 a = texelFetch(vertices, t);      // position.xyz, normal.x
     uvec4 b = texelFetch(vertices, t + 1);  // normal.yz, joints0
     vec4 weights0 = uintBitsToFloat(texelFetch(vertices, t + 2));
@@ -62,8 +62,10 @@ void main() {
     }
     vec3 position = uintBitsToFloat(a.xyz);
     vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
-    int o = 3 * int(push.first_out + instance * push.vertex_count + v);
+    int o = 4 * int(push.first_out + instance * push.vertex_count + v);
     imageStore(skinned, o, vec4(skin_point(m, position), push.weight_joint < 0 ? 0.0 : weight));
     imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, 0.0));
     imageStore(skinned, o + 2, vec4(uintBitsToFloat(d.zw), 0.0, 0.0));
+    vec4 tangent = uintBitsToFloat(texelFetch(vertices, t + 5));
+    imageStore(skinned, o + 3, vec4(skin_direction(m, tangent.xyz), tangent.w));
 }

@@ -34,6 +34,11 @@ vec3 skin_point(Skin s, vec3 p) {
     return vec3(dot(s.r0, q), dot(s.r1, q), dot(s.r2, q));
 }
 
+// A direction along the surface (a tangent) under the linear part.
+vec3 skin_direction(Skin s, vec3 d) {
+    return vec3(dot(s.r0.xyz, d), dot(s.r1.xyz, d), dot(s.r2.xyz, d));
+}
+
 // Cofactor matrix of the linear part: the inverse transpose up to a positive factor, signed so
 // mirrored transforms keep normals outward.
 mat3 normal_matrix(Skin s) {

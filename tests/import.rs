@@ -93,3 +93,34 @@ fn external_files_need_a_folder() {
         "Eight.gltf: buffers[0]: refers to an external file, which this source cannot resolve"
     );
 }
+
+/// A normal-mapped primitive without TANGENT gets MikkTSpace tangents: along +u, unit length,
+/// with the handedness its texture coordinates give; primitives without normal maps get none.
+#[test]
+fn normal_maps_get_generated_tangents() {
+    let model = marrow::import::load(std::path::Path::new("tests/models/Materials.gltf")).unwrap();
+    let mut mapped = 0;
+    for mesh in &model.meshes {
+        for p in &mesh.primitives {
+            let material = &model.materials[p.material.unwrap() as usize];
+            match (&p.tangents, material.normal_texture) {
+                (Some(t), Some(_)) => {
+                    assert!(p.tangents_generated);
+                    for t in t {
+                        // The domes quad runs u along +x and v along +z, the normal +y.
+                        assert!((t.truncate() - glam::Vec3::X).length() < 1e-5, "{t}");
+                        assert_eq!(t.w, -1.0);
+                    }
+                    mapped += 1;
+                }
+                (None, None) => {}
+                other => panic!(
+                    "tangents {:?} for normal texture {:?}",
+                    other.0.is_some(),
+                    other.1
+                ),
+            }
+        }
+    }
+    assert_eq!(mapped, 1);
+}

@@ -100,24 +100,29 @@ impl Image {
 }
 
 impl Image {
-    /// A sampled RGBA8 sRGB texture of `rgba` (`extent.width × extent.height × 4` bytes) with a
-    /// full mip chain made on the device by linear blits (one level where the format cannot be
-    /// blitted linearly), left in the shader-read layout.
+    /// A sampled RGBA8 texture of `rgba` (`extent.width × extent.height × 4` bytes), sRGB-encoded
+    /// colour or linear data, with a full mip chain made on the device by linear blits (one
+    /// level where the format cannot be blitted linearly), left in the shader-read layout.
     pub fn texture(
         ctx: &Arc<Context>,
         name: &str,
         extent: vk::Extent2D,
         rgba: &[u8],
+        srgb: bool,
     ) -> Result<Self, GpuError> {
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
-        const FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+        let format = if srgb {
+            vk::Format::R8G8B8A8_SRGB
+        } else {
+            vk::Format::R8G8B8A8_UNORM
+        };
         assert_eq!(
             rgba.len() as u64,
             extent.width as u64 * extent.height as u64 * 4
         );
         let features = unsafe {
             ctx.instance
-                .get_physical_device_format_properties(ctx.physical, FORMAT)
+                .get_physical_device_format_properties(ctx.physical, format)
         }
         .optimal_tiling_features;
         let blits = features.contains(
@@ -134,7 +139,7 @@ impl Image {
             ctx,
             name,
             extent,
-            FORMAT,
+            format,
             vk::ImageUsageFlags::SAMPLED
                 | vk::ImageUsageFlags::TRANSFER_DST
                 | vk::ImageUsageFlags::TRANSFER_SRC,

@@ -29,6 +29,7 @@ pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
                     texture: n.texture().index() as u32,
                     tex_coord: n.tex_coord(),
                 }),
+                normal_scale: m.normal_texture().map_or(1.0, |n| n.scale()),
                 alpha_mode: match m.alpha_mode() {
                     gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
                     gltf::material::AlphaMode::Mask => AlphaMode::Mask,

@@ -3,7 +3,7 @@
 use super::accessor::{accessor_place, Accept, Data};
 use super::{Fault, Result};
 use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::Dimensions;
 use gltf::mesh::{Mode, Semantic};
 
@@ -83,7 +83,16 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
                 Accept::FloatOrUnorm,
             )?;
             same_count("TEXCOORD_0", uv.len())?;
-            Some(uv.into_iter().map(Vec2::from).collect())
+            Some(uv.into_iter().map(Vec2::from).collect::<Vec<_>>())
+        }
+        None => None,
+    };
+
+    let tangents = match primitive.get(&Semantic::Tangents) {
+        Some(a) => {
+            let t = data.floats::<4>(&a, &attribute("TANGENT"), Dimensions::Vec4, Accept::Float)?;
+            same_count("TANGENT", t.len())?;
+            Some(t.into_iter().map(Vec4::from).collect::<Vec<_>>())
         }
         None => None,
     };
@@ -173,6 +182,16 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
         Some(n) => (n, false),
         None => (face_normals(&positions, topology, indices.as_deref()), true),
     };
+    // Normal maps need tangents; glTF says to generate them with MikkTSpace when absent.
+    let normal_mapped = primitive.material().normal_texture().is_some();
+    let (tangents, tangents_generated) = match (tangents, &uvs) {
+        (Some(t), _) => (Some(t), false),
+        (None, Some(uvs)) if normal_mapped && topology == Topology::Triangles => (
+            Some(mikk_tangents(&positions, &normals, uvs, indices.as_deref())),
+            true,
+        ),
+        _ => (None, false),
+    };
     let material = primitive.material().index().map(|m| m as u32);
     let (min, max) = positions
         .iter()
@@ -186,6 +205,8 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
         normals,
         normals_generated,
         uvs,
+        tangents,
+        tangents_generated,
         influences,
         indices,
         material,
@@ -193,6 +214,69 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
         min,
         max,
     })
+}
+
+/// Per-vertex tangents (xyz, handedness in w) by MikkTSpace over triangles; where faces disagree
+/// on a shared vertex, the last face wins. Degenerate input leaves +X, right-handed.
+fn mikk_tangents(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    uvs: &[Vec2],
+    indices: Option<&[u32]>,
+) -> Vec<Vec4> {
+    struct Faces<'a> {
+        positions: &'a [Vec3],
+        normals: &'a [Vec3],
+        uvs: &'a [Vec2],
+        indices: Option<&'a [u32]>,
+        tangents: Vec<Vec4>,
+    }
+    impl Faces<'_> {
+        fn vertex(&self, face: usize, corner: usize) -> usize {
+            let i = face * 3 + corner;
+            self.indices.map_or(i, |ix| ix[i] as usize)
+        }
+    }
+    impl bevy_mikktspace::Geometry for Faces<'_> {
+        fn num_faces(&self) -> usize {
+            self.indices.map_or(self.positions.len(), <[u32]>::len) / 3
+        }
+        fn num_vertices_of_face(&self, _face: usize) -> usize {
+            3
+        }
+        fn position(&self, face: usize, corner: usize) -> [f32; 3] {
+            self.positions[self.vertex(face, corner)].to_array()
+        }
+        fn normal(&self, face: usize, corner: usize) -> [f32; 3] {
+            self.normals[self.vertex(face, corner)].to_array()
+        }
+        fn tex_coord(&self, face: usize, corner: usize) -> [f32; 2] {
+            self.uvs[self.vertex(face, corner)].to_array()
+        }
+        fn set_tangent(
+            &mut self,
+            tangent: Option<bevy_mikktspace::TangentSpace>,
+            face: usize,
+            corner: usize,
+        ) {
+            let v = self.vertex(face, corner);
+            if let Some(t) = tangent.map(|t| Vec4::from(t.tangent_encoded())) {
+                if t.is_finite() {
+                    self.tangents[v] = t;
+                }
+            }
+        }
+    }
+    let mut faces = Faces {
+        positions,
+        normals,
+        uvs,
+        indices,
+        tangents: vec![Vec4::new(1.0, 0.0, 0.0, 1.0); positions.len()],
+    };
+    // Degenerate geometry keeps the default tangents.
+    let _ = bevy_mikktspace::generate_tangents(&mut faces);
+    faces.tangents
 }
 
 /// Scales each vertex's weights (over all sets) to sum to 1, and zeroes the joints of zero

@@ -1,6 +1,6 @@
 //! A model's materials on the GPU: its images decoded (PNG, JPEG) and uploaded as sRGB textures
 //! with mipmaps, one sampler per texture, and one descriptor set per material (set 1 of the
-//! mesh pass: factors, base colour, emissive and metallic-roughness textures). An image that
+//! mesh pass: factors; base colour, emissive, metallic-roughness and normal textures). An image that
 //! cannot be read or decoded becomes a warning, and its materials use their factors alone.
 
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
@@ -10,8 +10,9 @@ use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
 /// Set 1 of the mesh pass (`mesh.frag`).
-pub const MATERIAL_BINDINGS: [vk::DescriptorType; 4] = [
+pub const MATERIAL_BINDINGS: [vk::DescriptorType; 5] = [
     vk::DescriptorType::UNIFORM_BUFFER,
+    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
@@ -26,7 +27,7 @@ const MAX_SIDE: u32 = 16384;
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct MaterialBlock {
     base_color: [f32; 4],
-    /// rgb: emissive factor × strength.
+    /// rgb: emissive factor × strength; w: normal map scale (0: no normal map).
     emissive: [f32; 4],
     /// metallic, roughness, alpha cutoff (MASK; negative otherwise), blend (1 for BLEND).
     params: [f32; 4],
@@ -139,9 +140,9 @@ pub struct Materials {
     sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
     _blocks: Buffer,
-    _images: Vec<Option<Image>>,
+    _images: Vec<[Option<Image>; 2]>,
     _samplers: Vec<Sampler>,
-    _white: (Image, Sampler),
+    _fallbacks: (Image, Image, Sampler),
     /// One line per image that could not be used.
     pub warnings: Vec<String>,
     /// Time spent decoding and uploading images.
@@ -158,21 +159,22 @@ impl Materials {
     ) -> Result<Self, GpuError> {
         let started = std::time::Instant::now();
         let mut warnings = Vec::new();
-        // Only images some material uses are decoded.
-        let mut used = vec![false; model.images.len()];
+        // Which images some material uses, as colour (sRGB) and as data (linear).
+        let mut used = vec![[false; 2]; model.images.len()];
         for m in &model.materials {
-            for r in textures_of(m).into_iter().flatten() {
-                if let Some(t) = model.textures.get(r.texture as usize) {
+            for (r, encoding) in textures_of(m) {
+                if let Some(t) = r.and_then(|r| model.textures.get(r.texture as usize)) {
                     if let Some(u) = used.get_mut(t.image as usize) {
-                        *u = true;
+                        u[encoding as usize] = true;
                     }
                 }
             }
         }
-        let mut images: Vec<Option<Image>> = Vec::new();
+        let mut images: Vec<[Option<Image>; 2]> = Vec::new();
         for (i, image) in model.images.iter().enumerate() {
-            if !used[i] {
-                images.push(None);
+            let mut uploaded = [None, None];
+            if used[i] == [false; 2] {
+                images.push(uploaded);
                 continue;
             }
             let name = image
@@ -180,15 +182,23 @@ impl Materials {
                 .as_deref()
                 .map_or_else(|| format!("images[{i}]"), |n| format!("images[{i}] '{n}'"));
             match read(&image.source).and_then(|bytes| decode(&bytes)) {
-                Ok(p) => images.push(Some(Image::texture(
-                    ctx,
-                    &format!("{} {name}", model.name),
-                    vk::Extent2D {
+                Ok(p) => {
+                    let extent = vk::Extent2D {
                         width: p.width,
                         height: p.height,
-                    },
-                    &p.rgba,
-                )?)),
+                    };
+                    for encoding in [Encoding::Srgb, Encoding::Linear] {
+                        if used[i][encoding as usize] {
+                            uploaded[encoding as usize] = Some(Image::texture(
+                                ctx,
+                                &format!("{} {name}", model.name),
+                                extent,
+                                &p.rgba,
+                                encoding == Encoding::Srgb,
+                            )?);
+                        }
+                    }
+                }
                 Err(problem) => {
                     let place = match &image.source {
                         ImageSource::File(path) => format!("{name} ({})", path.display()),
@@ -198,9 +208,9 @@ impl Materials {
                         "{}: {place}: {problem}; its materials use their factors",
                         model.name
                     ));
-                    images.push(None);
                 }
             }
+            images.push(uploaded);
         }
         let mut samplers = Vec::new();
         for texture in &model.textures {
@@ -216,24 +226,23 @@ impl Materials {
                 [wrap(s.wrap_s), wrap(s.wrap_t)],
             )?);
         }
-        let white = (
-            Image::texture(
-                ctx,
-                "white texture",
-                vk::Extent2D {
-                    width: 1,
-                    height: 1,
-                },
-                &[255; 4],
-            )?,
-            Sampler::new(
-                ctx,
-                vk::Filter::NEAREST,
-                vk::Filter::NEAREST,
-                None,
-                [vk::SamplerAddressMode::REPEAT; 2],
-            )?,
-        );
+        let one_pixel = |name, rgba: [u8; 4]| {
+            let extent = vk::Extent2D {
+                width: 1,
+                height: 1,
+            };
+            Image::texture(ctx, name, extent, &rgba, false)
+        };
+        // What a missing texture reads: white (factors alone), or a flat normal.
+        let white = one_pixel("white texture", [255; 4])?;
+        let flat = one_pixel("flat normal texture", [128, 128, 255, 255])?;
+        let nearest = Sampler::new(
+            ctx,
+            vk::Filter::NEAREST,
+            vk::Filter::NEAREST,
+            None,
+            [vk::SamplerAddressMode::REPEAT; 2],
+        )?;
         let default = Material {
             // Primitives without a material: glTF's default, but dielectric so that a single
             // light shows their form instead of a dark metal.
@@ -244,10 +253,23 @@ impl Materials {
         let stride = (std::mem::size_of::<MaterialBlock>() as u64)
             .next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment.max(1));
         let mut bytes = vec![0u8; stride as usize * all.len()];
+        let texture_of = |r: Option<TextureRef>, encoding: Encoding| {
+            // Only TEXCOORD_0 is drawn; other sets fall back to the factor.
+            let r = r.filter(|r| r.tex_coord == 0)?;
+            let texture = model.textures.get(r.texture as usize)?;
+            let image = images.get(texture.image as usize)?[encoding as usize].as_ref()?;
+            Some((image.view, samplers[r.texture as usize].raw))
+        };
         for (k, m) in all.iter().enumerate() {
+            let normal_scale = match texture_of(m.normal_texture, Encoding::Linear) {
+                Some(_) => m.normal_scale,
+                None => 0.0,
+            };
             let block = MaterialBlock {
                 base_color: m.base_color.to_array(),
-                emissive: (m.emissive * m.emissive_strength).extend(0.0).to_array(),
+                emissive: (m.emissive * m.emissive_strength)
+                    .extend(normal_scale)
+                    .to_array(),
                 params: [
                     m.metallic,
                     m.roughness,
@@ -261,26 +283,20 @@ impl Materials {
             bytes[k * stride as usize..][..std::mem::size_of::<MaterialBlock>()]
                 .copy_from_slice(bytemuck::bytes_of(&block));
         }
-        let blocks = Buffer::new(
+        let mut blocks = Buffer::new(
             ctx,
             &format!("{} materials", model.name),
             bytes.len() as u64,
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
-        let mut blocks = blocks;
         blocks.write(&bytes)?;
-        let pool = DescriptorPool::new(ctx, all.len() as u32, 4)?;
+        let pool = DescriptorPool::new(ctx, all.len() as u32, MATERIAL_BINDINGS.len() as u32)?;
         let mut sets = Vec::new();
         for (k, m) in all.iter().enumerate() {
-            // Only TEXCOORD_0 is drawn; other sets fall back to the factor.
-            let bind = |r: Option<TextureRef>| -> Binding {
-                let found = r.filter(|r| r.tex_coord == 0).and_then(|r| {
-                    let texture = model.textures.get(r.texture as usize)?;
-                    let image = images.get(texture.image as usize)?.as_ref()?;
-                    Some((image.view, samplers[r.texture as usize].raw))
-                });
-                let (view, sampler) = found.unwrap_or((white.0.view, white.1.raw));
+            let bind = |r, encoding, fallback: &Image| {
+                let (view, sampler) =
+                    texture_of(r, encoding).unwrap_or((fallback.view, nearest.raw));
                 Binding::Texture(view, sampler)
             };
             sets.push(pool.set(
@@ -291,9 +307,10 @@ impl Materials {
                         k as u64 * stride,
                         std::mem::size_of::<MaterialBlock>() as u64,
                     ),
-                    bind(m.base_color_texture),
-                    bind(m.emissive_texture),
-                    bind(m.metallic_roughness_texture),
+                    bind(m.base_color_texture, Encoding::Srgb, &white),
+                    bind(m.emissive_texture, Encoding::Srgb, &white),
+                    bind(m.metallic_roughness_texture, Encoding::Linear, &white),
+                    bind(m.normal_texture, Encoding::Linear, &flat),
                 ],
             )?);
         }
@@ -303,7 +320,7 @@ impl Materials {
             _blocks: blocks,
             _images: images,
             _samplers: samplers,
-            _white: white,
+            _fallbacks: (white, flat, nearest),
             warnings,
             upload: started.elapsed(),
         })
@@ -318,10 +335,19 @@ impl Materials {
     }
 }
 
-fn textures_of(m: &Material) -> [Option<TextureRef>; 3] {
+/// How an image's bytes are read: colour is sRGB-encoded, data (metallic-roughness, normals)
+/// linear (glTF 3.9).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Encoding {
+    Srgb = 0,
+    Linear = 1,
+}
+
+fn textures_of(m: &Material) -> [(Option<TextureRef>, Encoding); 4] {
     [
-        m.base_color_texture,
-        m.emissive_texture,
-        m.metallic_roughness_texture,
+        (m.base_color_texture, Encoding::Srgb),
+        (m.emissive_texture, Encoding::Srgb),
+        (m.metallic_roughness_texture, Encoding::Linear),
+        (m.normal_texture, Encoding::Linear),
     ]
 }

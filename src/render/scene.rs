@@ -49,8 +49,8 @@ impl Skinning {
     }
 }
 
-/// The vertex layout of `mesh.vert`, interleaved; 80 bytes, so that `skin_vertices.comp` reads
-/// it as five 16-byte texels.
+/// The vertex layout of `mesh.vert`, interleaved; 96 bytes, so that `skin_vertices.comp` reads
+/// it as six 16-byte texels.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Vertex {
@@ -61,13 +61,14 @@ struct Vertex {
     joints1: [u16; 4],
     uv: [f32; 2],
     weights1: [f32; 4],
+    tangent: [f32; 4],
 }
 
-const VERTEX_TEXELS: u64 = 5;
+const VERTEX_TEXELS: u64 = 6;
 
-/// What `skin_vertices.comp` writes per vertex (position, normal, texture coordinates: three
-/// RGBA32F texels) and `mesh_unskinned.vert` reads.
-const SKINNED_STRIDE: u32 = 48;
+/// What `skin_vertices.comp` writes per vertex (position, normal, texture coordinates,
+/// tangent: four RGBA32F texels) and `mesh_unskinned.vert` reads.
+const SKINNED_STRIDE: u32 = 64;
 
 /// `mesh_push.glsl`, byte for byte.
 #[repr(C)]
@@ -175,7 +176,7 @@ pub struct FrameView {
 }
 
 /// [`Vertex`] as the pipelines see it.
-fn vertex_attributes() -> [VertexAttribute; 7] {
+fn vertex_attributes() -> [VertexAttribute; 8] {
     let f = |location, format, offset| VertexAttribute {
         location,
         format,
@@ -189,6 +190,7 @@ fn vertex_attributes() -> [VertexAttribute; 7] {
         f(4, vk::Format::R16G16B16A16_UINT, 48),
         f(5, vk::Format::R32G32B32A32_SFLOAT, 64),
         f(6, vk::Format::R32G32_SFLOAT, 56),
+        f(7, vk::Format::R32G32B32A32_SFLOAT, 80),
     ]
 }
 
@@ -204,6 +206,10 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
             weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
             joints1: set(1).map_or([0; 4], |s| s.joints[v]),
             uv: prim.uvs.as_ref().map_or([0.0; 2], |uv| uv[v].to_array()),
+            tangent: prim
+                .tangents
+                .as_ref()
+                .map_or([1.0, 0.0, 0.0, 1.0], |t| t[v].to_array()),
             weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
         })
         .collect()
@@ -265,6 +271,11 @@ impl SceneRenderer {
                         offset: 32,
                         ..skinned_attributes[6]
                     },
+                    VertexAttribute {
+                        location: 3,
+                        offset: 48,
+                        ..skinned_attributes[7]
+                    },
                 ][..],
                 &[][..],
                 1,
@@ -278,6 +289,10 @@ impl SceneRenderer {
                     VertexAttribute {
                         location: 2,
                         ..skinned_attributes[6]
+                    },
+                    VertexAttribute {
+                        location: 3,
+                        ..skinned_attributes[7]
                     },
                 ][..],
                 &[][..],
@@ -754,7 +769,7 @@ impl SceneRenderer {
                     let per = range.vertex_count as usize;
                     for i in 0..crowd.count as usize {
                         for v in 0..per {
-                            let at = 12 * (draw.first_out as usize + i * per + v);
+                            let at = 16 * (draw.first_out as usize + i * per + v);
                             // The grid offset is added as the skinned copies are drawn.
                             out[i * total + range.first_vertex as usize + v] =
                                 Vec3::from_slice(&values[at..at + 3]) + crowd.offset(i as u32);

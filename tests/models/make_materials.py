@@ -11,7 +11,8 @@ Run: python3 tests/models/make_materials.py   (writes into tests/models/; no thi
   last, so drawing them in file order would be wrong;
 - an emissive quad: a green emissive factor with KHR_materials_emissive_strength 4 (so the
   glow saturates) on a black base colour;
-- a double-sided quad facing away from the camera.
+- a double-sided quad facing away from the camera;
+- a normal-mapped quad (a grid of domes) without TANGENT, so tangents are generated.
 """
 import base64
 import json
@@ -52,6 +53,25 @@ def ring():
             d = ((x + 0.5 - n / 2) ** 2 + (y + 0.5 - n / 2) ** 2) ** 0.5
             inside = n * 0.25 < d < n * 0.45
             pixels += [250, 200, 40, 255 if inside else 0]
+    return png(n, n, pixels)
+
+
+def domes():
+    """A tangent-space normal map of 4 x 4 domes."""
+    n = 64
+    pixels = []
+    for y in range(n):
+        for x in range(n):
+            cx, cy = (x % 16) - 7.5, (y % 16) - 7.5
+            r2 = (cx * cx + cy * cy) / 56.0
+            if r2 < 1:
+                # +y is the bitangent, cross(normal, tangent) * w: towards growing v, down the
+                # image, as the Khronos sample viewer reads glTF normal maps.
+                nx, ny = cx / 7.5 * 0.7, cy / 7.5 * 0.7
+            else:
+                nx, ny = 0.0, 0.0
+            nz = max(0.0, 1 - nx * nx - ny * ny) ** 0.5
+            pixels += [round((nx * 0.5 + 0.5) * 255), round((ny * 0.5 + 0.5) * 255), round((nz * 0.5 + 0.5) * 255), 255]
     return png(n, n, pixels)
 
 
@@ -100,8 +120,9 @@ def main():
     red = quad([0.0, 0.0, 0.0], [1.6, 0, 0], [0, 1.6, 0], 1, 2)
     glow = quad([-0.6, 2.4, -0.5], [1.2, 0, 0], [0, 0.6, 0], 1, 4)
     back = quad([2.8, 0.2, -1.0], [0, 0, -1.4], [0, 1.4, 0], 1, 5)
+    bumps = quad([-2.9, 0.01, 2.9], [2.2, 0, 0], [0, 0, -2.2], 1, 6)
     # The nearer BLEND quad (blue) comes first in the file, the farther (red) after it.
-    order = [floor, mask, blue, red, glow, back]
+    order = [floor, mask, blue, red, glow, back, bumps]
     gltf = {
         "asset": {"version": "2.0", "generator": "marrow tests/models/make_materials.py"},
         "extensionsUsed": ["KHR_materials_emissive_strength"],
@@ -118,12 +139,15 @@ def main():
             {"name": "green glow", "emissiveFactor": [0.1, 0.5, 0.1], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}},
              "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0.0}},
             {"name": "two-sided", "doubleSided": True, "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.6, 0.1, 1], "metallicFactor": 0.0}},
+            {"name": "domes", "normalTexture": {"index": 2, "scale": 1.0},
+             "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0.0, "roughnessFactor": 0.5}},
         ],
         "samplers": [{"magFilter": 9728, "minFilter": 9728, "wrapS": 10497, "wrapT": 10497}, {}],
-        "textures": [{"source": 0, "sampler": 0}, {"source": 1, "sampler": 1}],
+        "textures": [{"source": 0, "sampler": 0}, {"source": 1, "sampler": 1}, {"source": 2, "sampler": 1}],
         "images": [
             {"uri": "Materials_checker.png"},
             {"uri": "data:image/png;base64," + base64.b64encode(ring()).decode()},
+            {"uri": "data:image/png;base64," + base64.b64encode(domes()).decode()},
         ],
         "buffers": [{"byteLength": len(buffer), "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(buffer)).decode()}],
         "bufferViews": views,
