@@ -1,5 +1,6 @@
-//! Draws and evaluates scene data with [`crate::gpu`]: today the GPU skinning readback that
-//! tests check against the CPU reference; meshes, overlays and materials join it here.
+//! Draws and evaluates scene data with [`crate::gpu`]: the mesh pass with its materials and
+//! skinning paths, crowds, overlays, offscreen targets, and the GPU skinning readbacks that
+//! tests check against the CPU reference.
 //!
 //! Owns the mapping from model data to GPU buffers and shaders. Parses no files, opens no
 //! windows, and leaves animation to [`crate::anim`].
