@@ -86,11 +86,15 @@ void main() {
     // GGX distribution, Smith-Schlick visibility, Schlick Fresnel (glTF Appendix B).
     float a = max(roughness * roughness, 1e-3);
     float a2 = a * a;
-    float d = a2 / (PI * pow(n_h * n_h * (a2 - 1.0) + 1.0, 2.0));
+    float q = n_h * n_h * (a2 - 1.0) + 1.0;
+    float d = a2 / (PI * q * q);
     float k = a / 2.0;
     float vis = 0.25 / ((n_l * (1.0 - k) + k) * (n_v * (1.0 - k) + k));
     vec3 f0 = mix(vec3(0.04), base.rgb, metallic);
-    vec3 fresnel = f0 + (1.0 - f0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    // Powers by multiplication: pow() is a log and an exp on CPU devices.
+    float f1 = 1.0 - max(dot(v, h), 0.0);
+    float f2 = f1 * f1;
+    vec3 fresnel = f0 + (1.0 - f0) * (f2 * f2 * f1);
     vec3 diffuse = (1.0 - fresnel) * (1.0 - metallic) * base.rgb;
     vec3 specular = fresnel * d * vis;
     vec3 lit = (diffuse + PI * specular) * n_l * (1.0 - ambient);
