@@ -224,14 +224,6 @@ fn missing_folders_and_unsupported_files_are_refused() {
         let d = dir.to_str().unwrap();
         args[1] = d;
         assert_one_line_error(&marrow(&args), 1, "marrow-test", "is a directory");
-        let dae = shared("RiggedSimple/COLLADA/riggedSimple.dae");
-        args[1] = dae.to_str().unwrap();
-        assert_one_line_error(
-            &marrow(&args),
-            1,
-            "riggedSimple.dae",
-            "COLLADA (.dae) files are not supported yet",
-        );
     }
 }
 

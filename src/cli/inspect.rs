@@ -182,6 +182,12 @@ fn to_text(model: &Model) -> String {
             m.emissive_texture.map_or(String::new(), |t| format!(" × texture {}", t.texture)),
         );
     }
+    if !model.notes.is_empty() {
+        let _ = writeln!(out, "\nnotes:");
+        for note in &model.notes {
+            let _ = writeln!(out, "  {note}");
+        }
+    }
     out
 }
 
@@ -291,5 +297,6 @@ fn to_json(model: &Model) -> Value {
         "materials": materials,
         "textures": model.textures.iter().map(|t| json!({"image": t.image})).collect::<Vec<_>>(),
         "images": images,
+        "notes": model.notes,
     })
 }

@@ -360,7 +360,11 @@ fn expand(
 }
 
 /// Area-weighted vertex normals from the triangles; +Z where a vertex touches no face.
-fn face_normals(positions: &[Vec3], topology: Topology, indices: Option<&[u32]>) -> Vec<Vec3> {
+pub(super) fn face_normals(
+    positions: &[Vec3],
+    topology: Topology,
+    indices: Option<&[u32]>,
+) -> Vec<Vec3> {
     let mut sums = vec![Vec3::ZERO; positions.len()];
     if topology == Topology::Triangles {
         let count = indices.map_or(positions.len(), <[u32]>::len);

@@ -6,6 +6,7 @@
 
 mod accessor;
 mod animation;
+mod collada;
 mod glb;
 mod material;
 mod mesh;
@@ -74,14 +75,6 @@ pub fn load(path: &Path) -> std::result::Result<Model, ImportError> {
         place: fault.place,
         problem: fault.problem,
     };
-    let extension = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    if extension.as_deref() == Some("dae") {
-        return Err(attach(Fault::whole(
-            "COLLADA (.dae) files are not supported yet",
-        )));
-    }
     let metadata = std::fs::metadata(path).map_err(|e| attach(Fault::whole(io_problem(&e))))?;
     if metadata.is_dir() {
         return Err(attach(Fault::whole("is a directory, not a model file")));
@@ -116,6 +109,9 @@ pub(crate) fn io_problem(e: &std::io::Error) -> String {
 fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     if bytes.is_empty() {
         return Err(Fault::whole("empty file"));
+    }
+    if looks_like_xml(bytes) {
+        return collada::parse(file, bytes, base);
     }
     let (json, bin) = if bytes.starts_with(b"glTF") {
         let glb = glb::split(bytes)?;
@@ -163,7 +159,14 @@ fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
         materials,
         textures,
         images,
+        notes: Vec::new(),
     })
+}
+
+/// COLLADA is XML: a byte-order mark, whitespace, then `<`. glTF JSON starts with `{`.
+fn looks_like_xml(bytes: &[u8]) -> bool {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+    bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'<')
 }
 
 fn check_header(root: &gltf::json::Root) -> Result<()> {

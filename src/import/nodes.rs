@@ -19,7 +19,7 @@ pub(super) struct Hierarchy {
 /// Splits an affine T·R·S matrix (glTF §5.25: a node matrix must be decomposable), including
 /// ones that scale some axes to zero; `None` for shear, projection or a bad last row. The 3×3
 /// part and the translation are checked each against its own magnitude.
-fn decompose(m: &Mat4) -> Option<Transform> {
+pub(super) fn decompose(m: &Mat4) -> Option<Transform> {
     if !m.row(3).abs_diff_eq(Vec4::W, 1e-6) {
         return None;
     }

@@ -1,0 +1,280 @@
+//! COLLADA import: RiggedSimple's `.dae` and its `.glb` twin (made from it by COLLADA2GLTF) pose
+//! alike; LibraryAnimationClips shows its named clips; every command takes a `.dae`.
+
+mod common;
+use common::*;
+use glam::Vec3;
+use marrow::cli::{cpu_pose, PoseReport};
+
+fn load(relative: &str) -> marrow::model::Model {
+    marrow::import::load(&shared(relative)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn joint_world(report: &PoseReport, name: &str) -> Vec3 {
+    let node = report
+        .nodes
+        .iter()
+        .find(|n| n.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no node {name}"));
+    Vec3::new(node.world[12], node.world[13], node.world[14])
+}
+
+fn positions(report: &PoseReport) -> Vec<Vec3> {
+    report
+        .meshes
+        .iter()
+        .flat_map(|m| m.positions.iter().map(|p| Vec3::from(*p)))
+        .collect()
+}
+
+/// The largest distance from a point of either set to the nearest point of the other.
+fn hausdorff(a: &[Vec3], b: &[Vec3]) -> f32 {
+    let one_way = |a: &[Vec3], b: &[Vec3]| {
+        a.iter()
+            .map(|p| b.iter().map(|q| p.distance(*q)).fold(f32::MAX, f32::min))
+            .fold(0.0, f32::max)
+    };
+    one_way(a, b).max(one_way(b, a))
+}
+
+#[test]
+fn rigged_simple_dae_poses_like_its_glb() {
+    let dae = load("RiggedSimple/COLLADA/riggedSimple.dae");
+    let glb = load("RiggedSimple/glTF-Binary/RiggedSimple.glb");
+    let rest = positions(&cpu_pose(&glb, None, 0.0));
+    let (lo, hi) = rest
+        .iter()
+        .fold((Vec3::MAX, Vec3::MIN), |(a, b), &p| (a.min(p), b.max(p)));
+    let size = (hi - lo).length();
+    let mut worst = (0.0f32, 0.0f32);
+    // The two files differ in one place: the .glb's Armature node is turned -90° about the
+    // file's up axis (Z), this revision of the .dae's is not (its rotationZ is 0; LICENSES.md
+    // notes the glb's history). Everything below the Armature is the same model, so the .dae's
+    // results are compared after that turn (about Y once Z-up is converted).
+    let armature = |m: &marrow::model::Model| {
+        let i = m
+            .nodes
+            .iter()
+            .position(|n| n.name.as_deref() == Some("Armature"))
+            .unwrap();
+        m.skeleton.rest[i].rotation
+    };
+    let quarter = -std::f32::consts::FRAC_PI_2;
+    let same = |a: glam::Quat, b: glam::Quat| a.dot(b).abs() > 1.0 - 1e-6;
+    assert!(same(armature(&glb), glam::Quat::from_rotation_z(quarter)));
+    assert!(same(armature(&dae), glam::Quat::IDENTITY));
+    let turn = glam::Quat::from_rotation_y(quarter);
+    // The keys, and times between them.
+    for t in [0.0, 0.04166662, 0.5, 1.041667, 1.3, 1.6, 2.083333, 2.5] {
+        let (a, b) = (cpu_pose(&dae, Some(0), t), cpu_pose(&glb, Some(0), t));
+        for joint in ["Bone", "Bone.001"] {
+            let err = (turn * joint_world(&a, joint)).distance(joint_world(&b, joint)) / size;
+            worst.0 = worst.0.max(err);
+            assert!(err < 1e-3, "t {t}: {joint} is {err} of the size apart");
+        }
+        let turned: Vec<Vec3> = positions(&a).iter().map(|p| turn * *p).collect();
+        let err = hausdorff(&turned, &positions(&b)) / size;
+        worst.1 = worst.1.max(err);
+        assert!(
+            err < 1e-3,
+            "t {t}: skinned surfaces are {err} of the size apart"
+        );
+    }
+    eprintln!(
+        "RiggedSimple .dae against .glb: joints within {:.1e}, skinned vertices within {:.1e} of the size",
+        worst.0, worst.1
+    );
+}
+
+#[test]
+fn library_animation_clips_are_separate_clips() {
+    let model = load("LibraryAnimationClips/COLLADA/library_animation_clips.dae");
+    let names: Vec<Option<&str>> = model.clips.iter().map(|c| c.name()).collect();
+    assert_eq!(names, [Some("bend"), Some("turn")]);
+    // The two clips move the bones differently.
+    let bend = cpu_pose(&model, Some(0), 0.5);
+    let turn = cpu_pose(&model, Some(1), 0.5);
+    let moved = hausdorff(&positions(&bend), &positions(&turn));
+    assert!(moved > 0.01, "{moved}");
+    let o = marrow(&[
+        "inspect",
+        shared("LibraryAnimationClips/COLLADA/library_animation_clips.dae")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(text.contains("bend") && text.contains("turn"), "{text}");
+}
+
+#[test]
+fn every_command_takes_a_dae() {
+    let dae = shared("RiggedSimple/COLLADA/riggedSimple.dae");
+    let dae = dae.to_str().unwrap();
+    let dir = scratch("collada_commands");
+    let out = dir.join("frames");
+    for args in [
+        vec!["inspect", dae, "--json"],
+        vec!["pose", dae, "--time", "1.0"],
+        vec!["pose", dae, "--time", "1.0", "--gpu"],
+        vec![
+            "capture",
+            dae,
+            "--frames",
+            "3",
+            "--size",
+            "160x120",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "bench",
+            dae,
+            "--instances",
+            "2",
+            "--frames",
+            "2",
+            "--warmup",
+            "1",
+            "--size",
+            "160x120",
+        ],
+    ] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .args(&args)
+            .env("MARROW_VALIDATION", "1")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 3);
+}
+
+/// Broken `.dae` files: one line naming the file and the element, exit 1, no panic, for
+/// `inspect`, `pose` and `capture`.
+#[test]
+fn malformed_dae_files_are_refused_in_one_line() {
+    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    let dir = scratch("collada_malformed");
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "truncated",
+            good[..good.len() / 2].to_string(),
+            "not well-formed XML",
+        ),
+        (
+            "not collada",
+            "<?xml version=\"1.0\"?><scene/>".into(),
+            "not a COLLADA file",
+        ),
+        (
+            "missing source",
+            good.replace("source=\"#Cylinder-mesh-normals\"", "source=\"#nowhere\""),
+            "'#nowhere' names no element",
+        ),
+        (
+            "short float array",
+            good.replace("count=\"96\" stride=\"3\"", "count=\"960\" stride=\"3\""),
+            "need more than",
+        ),
+        (
+            "vcount mismatch",
+            good.replace(
+                "<vertex_weights count=\"96\">",
+                "<vertex_weights count=\"95\">",
+            ),
+            "vcount has 96 entries for 95 vertices",
+        ),
+        (
+            "missing joint",
+            good.replace(">Bone Bone_001</Name_array>", ">Bone Tail</Name_array>"),
+            "joint 'Tail' names no node",
+        ),
+        (
+            "channel to nowhere",
+            good.replace("target=\"Bone/transform\"", "target=\"Nobody/transform\""),
+            "names no node",
+        ),
+        (
+            "not a number",
+            good.replacen("4.575077", "4.5x", 1),
+            "'4.5x' is not a finite number",
+        ),
+        (
+            "unsupported element",
+            good.replace("<polylist ", "<tristrips ")
+                .replace("</polylist>", "</tristrips>"),
+            "<tristrips> is not supported",
+        ),
+        (
+            "interpolation",
+            good.replacen("LINEAR LINEAR LINEAR", "LINEAR HERMITE LINEAR", 1),
+            "interpolation HERMITE is not supported",
+        ),
+    ];
+    for (name, text, problem) in cases {
+        let path = dir.join(format!("{}.dae", name.replace(' ', "_")));
+        std::fs::write(&path, text).unwrap();
+        let file = path.file_name().unwrap().to_str().unwrap().to_string();
+        let p = path.to_str().unwrap();
+        let out = dir.join("frames");
+        for args in [
+            vec!["inspect", p],
+            vec!["pose", p, "--time", "0.5"],
+            vec![
+                "capture",
+                p,
+                "--frames",
+                "1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ] {
+            let started = std::time::Instant::now();
+            let o = marrow(&args);
+            assert_one_line_error(&o, 1, &file, problem);
+            assert!(
+                started.elapsed().as_secs() < 2,
+                "{name}: {args:?} took too long"
+            );
+        }
+    }
+}
+
+/// A vertex with more than eight influences keeps the eight largest, renormalised, and
+/// `inspect` says so.
+#[test]
+fn more_than_eight_influences_are_trimmed_and_reported() {
+    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    // Vertex 0: ten influences (joint 1 twice at weight 1, then joint 0 eight times at 0.5).
+    let weights_open = "<vcount>1 ";
+    assert!(good.contains(weights_open));
+    let v_open = "<v>1 0 ";
+    assert!(good.contains(v_open));
+    let extra: String = std::iter::once("1 0 ".to_string())
+        .chain((0..8).map(|_| "0 65 ".to_string()))
+        .collect();
+    let text = good.replacen(weights_open, "<vcount>10 ", 1).replacen(
+        v_open,
+        &format!("<v>1 0 {extra}"),
+        1,
+    );
+    let dir = scratch("collada_influences");
+    let path = dir.join("ten.dae");
+    std::fs::write(&path, text).unwrap();
+    let model = marrow::import::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(model.notes.len(), 1, "{:?}", model.notes);
+    assert!(model.notes[0].contains("1 vertices had more than 8 influences"));
+    let o = marrow(&["inspect", path.to_str().unwrap()]);
+    assert!(
+        stdout(&o).contains("more than 8 influences"),
+        "{}",
+        stdout(&o)
+    );
+    let prim = &model.meshes[0].primitives[0];
+    let sums: Vec<f32> = (0..prim.vertex_count())
+        .map(|v| prim.influences.iter().flat_map(|s| s.weights[v]).sum())
+        .collect();
+    assert!(sums.iter().all(|s| (s - 1.0).abs() < 1e-5));
+    assert_eq!(prim.influences.len(), 2);
+}
