@@ -83,6 +83,8 @@ fn mutated_models_never_panic() {
         "InterpolationTest/glTF-Binary/InterpolationTest.glb",
         "BoxAnimated/glTF-Embedded/BoxAnimated.gltf",
         "AnimatedTriangle/glTF-Embedded/AnimatedTriangle.gltf",
+        "RiggedSimple/COLLADA/riggedSimple.dae",
+        "LibraryAnimationClips/COLLADA/library_animation_clips.dae",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

@@ -853,11 +853,29 @@ fn vertex_weights(
     Ok(out)
 }
 
+/// The source an input names, refused when its elements have fewer than `least` values.
+fn with_stride<'a, 'i>(
+    c: &Collada<'a, 'i>,
+    found: Option<(usize, X<'a, 'i>)>,
+    least: usize,
+) -> Result<Option<(usize, Source<'a, 'i>)>> {
+    match found {
+        Some((o, i)) => {
+            let s = c.source(i, attribute(i, "source")?)?;
+            if s.stride < least {
+                return Err(fault(s.node, format!("needs {least} values per element")));
+            }
+            Ok(Some((o, s)))
+        }
+        None => Ok(None),
+    }
+}
+
 /// A geometry's triangles as one primitive per polygon list, with skin influences per position
 /// when given. Returns the mesh and, per output vertex, its position index.
-fn geometry_mesh(
-    c: &Collada,
-    geometry: X,
+fn geometry_mesh<'a, 'i>(
+    c: &Collada<'a, 'i>,
+    geometry: X<'a, 'i>,
     materials: &HashMap<String, u32>,
     influences: Option<&[Vec<(u16, f32)>]>,
 ) -> Result<(Mesh, Vec<u32>)> {
@@ -923,14 +941,8 @@ fn geometry_mesh(
             }
         };
         let (vertex_at, _) = find("VERTEX")?.ok_or_else(|| fault(list, "has no VERTEX input"))?;
-        let normal = match find("NORMAL")? {
-            Some((o, i)) => Some((o, c.source(i, attribute(i, "source")?)?)),
-            None => None,
-        };
-        let uv = match find("TEXCOORD")? {
-            Some((o, i)) => Some((o, c.source(i, attribute(i, "source")?)?)),
-            None => None,
-        };
+        let normal = with_stride(c, find("NORMAL")?, 3)?;
+        let uv = with_stride(c, find("TEXCOORD")?, 2)?;
         // Polygons as lists of corners (each `stride` indices).
         let mut polygons: Vec<Vec<u32>> = Vec::new();
         match kind {
@@ -988,12 +1000,12 @@ fn geometry_mesh(
                         all_positions.push(p as u32);
                         if let Some((o, s)) = &normal {
                             let n = s.float_item(corner[*o] as usize)?;
-                            normals.push(Vec3::new(n[0], n[1], n.get(2).copied().unwrap_or(0.0)));
+                            normals.push(Vec3::new(n[0], n[1], n[2]));
                         }
                         if let Some((o, s)) = &uv {
                             let t = s.float_item(corner[*o] as usize)?;
                             // COLLADA's v runs up the image, glTF's down.
-                            uvs.push(Vec2::new(t[0], 1.0 - t.get(1).copied().unwrap_or(0.0)));
+                            uvs.push(Vec2::new(t[0], 1.0 - t[1]));
                         }
                         if let Some(w) = influences {
                             weights.push(w[p].clone());

@@ -1,5 +1,5 @@
-//! Model import: parses glTF 2.0 (`.gltf` with external or data-URI buffers, `.glb`) into
-//! [`crate::model`] data and validates everything downstream code relies on, once.
+//! Model import: parses glTF 2.0 (`.gltf` with external or data-URI buffers, `.glb`) and COLLADA
+//! (`.dae`) into [`crate::model`] data and validates everything downstream code relies on, once.
 //!
 //! Owns every check a file can fail and the one-line errors that name the file, the place and
 //! the problem. No `gltf` type leaves this module; nothing here knows about rendering.

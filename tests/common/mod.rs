@@ -19,7 +19,7 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Every glTF model in `../shared/assets`.
+/// Every model in `../shared/assets` (glTF and COLLADA).
 pub fn shared_models() -> Vec<PathBuf> {
     let mut out = Vec::new();
     for model in std::fs::read_dir("../shared/assets").expect("../shared/assets") {
@@ -36,7 +36,7 @@ pub fn shared_models() -> Vec<PathBuf> {
                 let file = file.unwrap().path();
                 if matches!(
                     file.extension().and_then(|e| e.to_str()),
-                    Some("gltf" | "glb")
+                    Some("gltf" | "glb" | "dae")
                 ) {
                     out.push(file);
                 }
