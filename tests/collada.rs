@@ -278,3 +278,124 @@ fn more_than_eight_influences_are_trimmed_and_reported() {
     assert!(sums.iter().all(|s| (s - 1.0).abs() < 1e-5));
     assert_eq!(prim.influences.len(), 2);
 }
+
+/// A hand-written file: Z up in centimetres, a node whose `rotateZ.ANGLE` has BEZIER keys and
+/// whose `location.X` has STEP keys; its poses at chosen times, computed by hand.
+#[test]
+fn bezier_step_units_and_up_axis() {
+    let dae = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="centimeter" meter="0.01"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tri">
+      <mesh>
+        <source id="p">
+          <float_array id="pa" count="9">0 0 0 10 0 0 0 10 0</float_array>
+          <technique_common><accessor source="#pa" count="3" stride="3"/></technique_common>
+        </source>
+        <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+        <triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_animations>
+    <animation id="spin">
+      <source id="t"><float_array id="ta" count="2">0 1</float_array>
+        <technique_common><accessor source="#ta" count="2" stride="1"/></technique_common></source>
+      <source id="a"><float_array id="aa" count="2">0 90</float_array>
+        <technique_common><accessor source="#aa" count="2" stride="1"/></technique_common></source>
+      <source id="i"><Name_array id="ia" count="2">BEZIER BEZIER</Name_array>
+        <technique_common><accessor source="#ia" count="2" stride="1"/></technique_common></source>
+      <source id="in"><float_array id="ina" count="4">-0.333 -60 0.9 90</float_array>
+        <technique_common><accessor source="#ina" count="2" stride="2"/></technique_common></source>
+      <source id="out"><float_array id="outa" count="4">0.1 60 1.333 90</float_array>
+        <technique_common><accessor source="#outa" count="2" stride="2"/></technique_common></source>
+      <sampler id="s">
+        <input semantic="INPUT" source="#t"/><input semantic="OUTPUT" source="#a"/>
+        <input semantic="INTERPOLATION" source="#i"/>
+        <input semantic="IN_TANGENT" source="#in"/><input semantic="OUT_TANGENT" source="#out"/>
+      </sampler>
+      <channel source="#s" target="box/rotZ.ANGLE"/>
+    </animation>
+    <animation id="hop">
+      <source id="t2"><float_array id="t2a" count="2">0 0.5</float_array>
+        <technique_common><accessor source="#t2a" count="2" stride="1"/></technique_common></source>
+      <source id="x"><float_array id="xa" count="2">0 200</float_array>
+        <technique_common><accessor source="#xa" count="2" stride="1"/></technique_common></source>
+      <source id="i2"><Name_array id="i2a" count="2">STEP STEP</Name_array>
+        <technique_common><accessor source="#i2a" count="2" stride="1"/></technique_common></source>
+      <sampler id="s2">
+        <input semantic="INPUT" source="#t2"/><input semantic="OUTPUT" source="#x"/>
+        <input semantic="INTERPOLATION" source="#i2"/>
+      </sampler>
+      <channel source="#s2" target="box/location.X"/>
+    </animation>
+  </library_animations>
+  <library_visual_scenes>
+    <visual_scene id="scene">
+      <node id="box" name="box">
+        <translate sid="location">0 0 100</translate>
+        <rotate sid="rotZ">0 0 1 0</rotate>
+        <instance_geometry url="#tri"/>
+      </node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>"##;
+    let dir = scratch("collada_curves");
+    let path = dir.join("curves.dae");
+    std::fs::write(&path, dae).unwrap();
+    let model = marrow::import::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(model.clips.len(), 1);
+    // The Bézier from (0, 0) through (0.1, 60) and (0.9, 90) to (1, 90), solved for t = 0.25.
+    let bezier = |t: f32| {
+        let p = [(0.0f32, 0.0f32), (0.1, 60.0), (0.9, 90.0), (1.0, 90.0)];
+        let at = |s: f32| {
+            let r = 1.0 - s;
+            let w = [r * r * r, 3.0 * r * r * s, 3.0 * r * s * s, s * s * s];
+            (0..4).fold((0.0, 0.0), |(x, y), k| {
+                (x + w[k] * p[k].0, y + w[k] * p[k].1)
+            })
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if at(mid).0 < t {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        at(0.5 * (lo + hi)).1
+    };
+    for (t, x_cm) in [
+        (0.0, 0.0),
+        (0.25, 0.0),
+        (0.5, 200.0),
+        (0.75, 200.0),
+        (1.0, 200.0),
+    ] {
+        let report = cpu_pose(&model, Some(0), t);
+        let node = report
+            .nodes
+            .iter()
+            .find(|n| n.name.as_deref() == Some("box"))
+            .unwrap();
+        let world = glam::Mat4::from_cols_slice(&node.world);
+        // Centimetres to metres, Z up to Y up: (x, y, z) -> (x, z, -y) / 100.
+        let origin = world.transform_point3(Vec3::ZERO);
+        assert!(
+            origin.abs_diff_eq(Vec3::new(x_cm / 100.0, 1.0, 0.0), 1e-5),
+            "t {t}: {origin}"
+        );
+        // The file's X axis turns about its Z axis (world Y) by the curve's angle.
+        let x_axis = world.transform_vector3(Vec3::X).normalize();
+        let angle = x_axis.z.atan2(x_axis.x).to_degrees();
+        let expected = bezier(t);
+        assert!(
+            (-angle - expected).abs() < 0.5,
+            "t {t}: turned {} degrees, the curve says {expected}",
+            -angle
+        );
+    }
+}
