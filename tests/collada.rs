@@ -162,6 +162,12 @@ fn malformed_dae_files_are_refused_in_one_line() {
             good[..good.len() / 2].to_string(),
             "not well-formed XML",
         ),
+        // The XML error quotes the character it did not expect: a newline, kept on one line.
+        (
+            "newline in the error",
+            good.replacen("<up_axis>", "<up_axis/\n", 1),
+            "expected '>' not '\\n'",
+        ),
         (
             "not collada",
             "<?xml version=\"1.0\"?><scene/>".into(),

@@ -52,8 +52,8 @@ pub(crate) struct Fault {
 impl Fault {
     pub(crate) fn new(place: impl Into<String>, problem: impl fmt::Display) -> Self {
         Self {
-            place: place.into(),
-            problem: problem.to_string(),
+            place: one_line(&place.into()),
+            problem: one_line(&problem.to_string()),
         }
     }
 
@@ -64,12 +64,31 @@ impl Fault {
 
 pub(crate) type Result<T> = std::result::Result<T, Fault>;
 
+/// Control characters a file smuggles into a message (a newline in an XML error, in a name)
+/// written as escapes, so every error stays one line.
+fn one_line(text: &str) -> String {
+    if !text.chars().any(char::is_control) {
+        return text.to_string();
+    }
+    text.chars()
+        .map(|c| match c {
+            '\n' => "\\n".to_string(),
+            '\r' => "\\r".to_string(),
+            '\t' => "\\t".to_string(),
+            c if c.is_control() => format!("\\u{{{:x}}}", c as u32),
+            c => c.to_string(),
+        })
+        .collect()
+}
+
 /// Loads and validates the model at `path`.
 pub fn load(path: &Path) -> std::result::Result<Model, ImportError> {
-    let file = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string());
+    let file = one_line(
+        &path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.display().to_string()),
+    );
     let attach = |fault: Fault| ImportError {
         file: file.clone(),
         place: fault.place,
