@@ -19,6 +19,7 @@ layout(std140, set = 1, binding = 0) uniform Material {
     vec4 base_color;  // linear RGBA factor
     vec4 emissive;    // rgb: factor × strength; w: normal map scale (0: none)
     vec4 params;      // metallic, roughness, alpha cutoff (< 0: not MASK), 1 for BLEND
+    vec4 ambient;     // rgb: the file's ambient colour; w: 1 when it has one
 } material;
 layout(set = 1, binding = 1) uniform sampler2D base_color_texture;
 layout(set = 1, binding = 2) uniform sampler2D emissive_texture;
@@ -98,7 +99,10 @@ void main() {
     vec3 diffuse = (1.0 - fresnel) * (1.0 - metallic) * base.rgb;
     vec3 specular = fresnel * d * vis;
     vec3 lit = (diffuse + PI * specular) * n_l * (1.0 - ambient);
-    vec3 color = base.rgb * ambient + lit + emissive;
+    // Ambient light takes the base colour, unless the file gives the surface its own (COLLADA).
+    vec3 ambient_color = material.ambient.w > 0.5 && push.weight_joint < 0 ? material.ambient.rgb
+                                                                          : base.rgb;
+    vec3 color = ambient_color * ambient + lit + emissive;
     float alpha = material.params.w > 0.5 ? base.a : 1.0;
     out_color = vec4(color, alpha);
 }

@@ -152,6 +152,9 @@ pub struct Material {
     pub emissive: Vec3,
     pub emissive_strength: f32,
     pub emissive_texture: Option<TextureRef>,
+    /// The ambient light's colour on this surface, where the file gives one (COLLADA's common
+    /// profile); without it, ambient light takes the base colour.
+    pub ambient: Option<Vec3>,
     pub normal_texture: Option<TextureRef>,
     /// Scales the normal map's x and y.
     pub normal_scale: f32,
@@ -173,6 +176,7 @@ impl Default for Material {
             emissive: Vec3::ZERO,
             emissive_strength: 1.0,
             emissive_texture: None,
+            ambient: None,
             normal_texture: None,
             normal_scale: 1.0,
             alpha_mode: AlphaMode::Opaque,

@@ -41,6 +41,13 @@ fn hausdorff(a: &[Vec3], b: &[Vec3]) -> f32 {
 fn rigged_simple_dae_poses_like_its_glb() {
     let dae = load("RiggedSimple/COLLADA/riggedSimple.dae");
     let glb = load("RiggedSimple/glTF-Binary/RiggedSimple.glb");
+    // The seed's material model: diffuse, ambient and emission colours.
+    let m = &dae.materials[0];
+    assert!(m
+        .base_color
+        .abs_diff_eq(glam::Vec4::new(0.2796354, 0.64, 0.2109439, 1.0), 1e-6));
+    assert_eq!((m.ambient, m.emissive), (Some(Vec3::ZERO), Vec3::ZERO));
+    assert!(m.base_color.abs_diff_eq(glb.materials[0].base_color, 1e-6));
     let rest = positions(&cpu_pose(&glb, None, 0.0));
     let (lo, hi) = rest
         .iter()

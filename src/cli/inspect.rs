@@ -181,6 +181,9 @@ fn to_text(model: &Model) -> String {
             e.z,
             m.emissive_texture.map_or(String::new(), |t| format!(" × texture {}", t.texture)),
         );
+        if let Some(a) = m.ambient {
+            let _ = writeln!(out, "    ambient ({:.3}, {:.3}, {:.3})", a.x, a.y, a.z);
+        }
     }
     if !model.notes.is_empty() {
         let _ = writeln!(out, "\nnotes:");
@@ -269,6 +272,7 @@ fn to_json(model: &Model) -> Value {
                 "emissive": m.emissive.to_array(),
                 "emissive_strength": m.emissive_strength,
                 "emissive_texture": m.emissive_texture.map(|t| t.texture),
+                "ambient": m.ambient.map(|a| a.to_array()),
             })
         })
         .collect();

@@ -688,6 +688,9 @@ fn effect_material(
             m.emissive = col.truncate();
         }
     }
+    if let Some(ambient) = child(shading, "ambient") {
+        m.ambient = colour(ambient)?.map(Vec4::truncate);
+    }
     m.double_sided = effect
         .descendants()
         .any(|d| d.has_tag_name("double_sided") && d.text().map(str::trim) == Some("1"));

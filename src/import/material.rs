@@ -25,6 +25,7 @@ pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
                 emissive: Vec3::from(m.emissive_factor()),
                 emissive_strength: m.emissive_strength().unwrap_or(1.0),
                 emissive_texture: reference(m.emissive_texture()),
+                ambient: None,
                 normal_texture: m.normal_texture().map(|n| TextureRef {
                     texture: n.texture().index() as u32,
                     tex_coord: n.tex_coord(),

@@ -31,6 +31,8 @@ struct MaterialBlock {
     emissive: [f32; 4],
     /// metallic, roughness, alpha cutoff (MASK; negative otherwise), blend (1 for BLEND).
     params: [f32; 4],
+    /// rgb: the ambient colour; w: 1 when the material has one (else ambient takes the base).
+    ambient: [f32; 4],
 }
 
 /// Decoded RGBA8 pixels.
@@ -279,6 +281,7 @@ impl Materials {
                     },
                     (m.alpha_mode == AlphaMode::Blend) as u32 as f32,
                 ],
+                ambient: m.ambient.map_or([0.0; 4], |a| a.extend(1.0).to_array()),
             };
             bytes[k * stride as usize..][..std::mem::size_of::<MaterialBlock>()]
                 .copy_from_slice(bytemuck::bytes_of(&block));
