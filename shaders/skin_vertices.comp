@@ -19,7 +19,8 @@ layout(push_constant) uniform Push {
     uint palette_base;     // its first palette entry in instance 0's palette
     uint instance_joints;  // palette entries per instance
     uint first_out;        // where instance 0's first skinned vertex goes in `skinned`
-    int weight_joint;      // joint whose weight goes in the normal's w for the heat map; -1: none
+    int weight_joint;      // joint whose weight goes in the position's w for the heat map; -1: none
+    uint first_instance;   // instance of invocation y = 0 (dispatches come in slices)
 } push;
 
 vec4 palette_row(uint i) {
@@ -39,7 +40,7 @@ uvec4 unpack_joints(uvec2 w) {
 
 void main() {
     uint v = gl_GlobalInvocationID.x;
-    uint instance = gl_GlobalInvocationID.y;
+    uint instance = push.first_instance + gl_GlobalInvocationID.y;
     if (v >= push.vertex_count) {
         return;
     }

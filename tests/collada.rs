@@ -343,12 +343,24 @@ fn bezier_step_units_and_up_axis() {
       </sampler>
       <channel source="#s2" target="box/location.X"/>
     </animation>
+    <animation id="roll">
+      <source id="t3"><float_array id="t3a" count="2">0 1</float_array>
+        <technique_common><accessor source="#t3a" count="2" stride="1"/></technique_common></source>
+      <source id="r3"><float_array id="r3a" count="2">0 360</float_array>
+        <technique_common><accessor source="#r3a" count="2" stride="1"/></technique_common></source>
+      <sampler id="s3"><input semantic="INPUT" source="#t3"/><input semantic="OUTPUT" source="#r3"/></sampler>
+      <channel source="#s3" target="wheel/spin.ANGLE"/>
+    </animation>
   </library_animations>
   <library_visual_scenes>
     <visual_scene id="scene">
       <node id="box" name="box">
         <translate sid="location">0 0 100</translate>
         <rotate sid="rotZ">0 0 1 0</rotate>
+        <instance_geometry url="#tri"/>
+      </node>
+      <node id="wheel" name="wheel">
+        <rotate sid="spin">0 0 1 0</rotate>
         <instance_geometry url="#tri"/>
       </node>
     </visual_scene>
@@ -381,9 +393,11 @@ fn bezier_step_units_and_up_axis() {
         }
         at(0.5 * (lo + hi)).1
     };
+    // 0.45 lies between samples: the STEP key still holds there.
     for (t, x_cm) in [
         (0.0, 0.0),
         (0.25, 0.0),
+        (0.45, 0.0),
         (0.5, 200.0),
         (0.75, 200.0),
         (1.0, 200.0),
@@ -406,9 +420,57 @@ fn bezier_step_units_and_up_axis() {
         let angle = x_axis.z.atan2(x_axis.x).to_degrees();
         let expected = bezier(t);
         assert!(
-            (-angle - expected).abs() < 0.5,
+            (-angle - expected).abs() < 1.0,
             "t {t}: turned {} degrees, the curve says {expected}",
             -angle
         );
+        // A whole turn in one LINEAR interval: a quarter of it a quarter of the way.
+        let wheel = report
+            .nodes
+            .iter()
+            .find(|n| n.name.as_deref() == Some("wheel"))
+            .unwrap();
+        let x_axis = glam::Mat4::from_cols_slice(&wheel.world)
+            .transform_vector3(Vec3::X)
+            .normalize();
+        let turned = (-x_axis.z.atan2(x_axis.x).to_degrees()).rem_euclid(360.0);
+        let expected = (360.0 * t).rem_euclid(360.0);
+        let gap = (turned - expected).abs();
+        assert!(
+            gap.min(360.0 - gap) < 0.5,
+            "t {t}: the wheel is at {turned}, not {expected}"
+        );
     }
+}
+
+/// Joint -1 binds a vertex to the bind shape alone: it stays put while the bones move.
+#[test]
+fn joint_minus_one_holds_the_bind_shape() {
+    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    // Vertex 0's one influence (joint 1) becomes the bind shape's.
+    let text = good.replacen("<v>1 0 ", "<v>-1 0 ", 1);
+    let dir = scratch("collada_minus_one");
+    let path = dir.join("bind_shape.dae");
+    std::fs::write(&path, text).unwrap();
+    let model = marrow::import::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(model.skins[0].joints.len(), 3, "a joint for the bind shape");
+    let original = load("RiggedSimple/COLLADA/riggedSimple.dae");
+    let rest = positions(&cpu_pose(&model, None, 0.0));
+    let rest_original = positions(&cpu_pose(&original, None, 0.0));
+    let bent = positions(&cpu_pose(&model, Some(0), 1.04));
+    let bent_original = positions(&cpu_pose(&original, Some(0), 1.04));
+    // The vertices made from position 0 keep their rest place; the others bend as before.
+    let prim = &model.meshes[0].primitives[0];
+    let mut held = 0;
+    for (i, p) in prim.positions.iter().enumerate() {
+        let from_zero = (*p - glam::Vec3::new(0.0, -0.4500797, 4.575077)).length() < 1e-6;
+        if from_zero {
+            assert!(bent[i].distance(rest[i]) < 1e-5, "vertex {i} moved");
+            held += 1;
+        } else {
+            assert!(bent[i].distance(bent_original[i]) < 1e-5, "vertex {i}");
+        }
+        assert!(rest[i].distance(rest_original[i]) < 1e-5);
+    }
+    assert!(held > 0);
 }

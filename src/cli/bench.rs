@@ -28,10 +28,11 @@ pub struct BenchArgs {
     sweep: Vec<u32>,
     /// Frames measured per configuration
     #[arg(long, value_name = "F", default_value_t = 60,
-          value_parser = clap::value_parser!(u32).range(1..))]
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     frames: u32,
     /// Frames drawn before measuring (shader compilation, caches)
-    #[arg(long, value_name = "W", default_value_t = 10)]
+    #[arg(long, value_name = "W", default_value_t = 10,
+          value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
     warmup: u32,
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]

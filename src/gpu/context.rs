@@ -371,6 +371,7 @@ impl Context {
         // shaders that store (the readback of what the vertex path computes).
         let features = vk::PhysicalDeviceFeatures::default()
             .multi_draw_indirect(supported.multi_draw_indirect == vk::TRUE)
+            .draw_indirect_first_instance(supported.draw_indirect_first_instance == vk::TRUE)
             .vertex_pipeline_stores_and_atomics(
                 supported.vertex_pipeline_stores_and_atomics == vk::TRUE,
             );

@@ -17,9 +17,12 @@ use std::path::Path;
 
 /// Influences kept per vertex (two sets of four), as for glTF.
 const MAX_INFLUENCES: usize = 8;
-/// Samples per key interval where a curve is not linear (BEZIER), or where channels on
-/// separate transform elements combine.
+/// Samples per key interval where a curve is not linear (BEZIER).
 const SAMPLES_PER_INTERVAL: usize = 4;
+/// The most a rotation angle may turn between two samples, in degrees.
+const MAX_TURN: f32 = 45.0;
+/// A bound on samples per key interval, whatever angles a file claims.
+const MAX_PIECES: usize = 64;
 
 /// Where an element is, for messages: its path of tag names and ids.
 fn place(n: X) -> String {
@@ -52,6 +55,20 @@ fn input<'a, 'i>(parent: X<'a, 'i>, semantic: &str) -> Option<X<'a, 'i>> {
     parent
         .children()
         .find(|i| i.has_tag_name("input") && i.attribute("semantic") == Some(semantic))
+}
+
+/// Inputs read one index each at their offsets: how many indices a corner takes.
+fn input_stride(inputs: &[X]) -> Result<usize> {
+    let mut stride = 1;
+    for i in inputs {
+        if let Some(o) = i.attribute("offset") {
+            match o.parse::<usize>() {
+                Ok(o) if o < 64 => stride = stride.max(o + 1),
+                _ => return Err(fault(*i, format!("offset '{o}' is not below 64"))),
+            }
+        }
+    }
+    Ok(stride)
 }
 
 fn need<'a, 'i>(n: X<'a, 'i>, tag: &str) -> Result<X<'a, 'i>> {
@@ -104,7 +121,15 @@ impl Source<'_, '_> {
         let start = i * self.stride;
         self.floats
             .get(start..start + self.stride)
+            .filter(|_| i < self.count)
             .ok_or_else(|| fault(self.node, format!("no element {i} (it has {})", self.count)))
+    }
+
+    /// The first `count × stride` numbers, which must be there.
+    fn numbers(&self) -> Result<&[f32]> {
+        self.floats
+            .get(..self.count * self.stride)
+            .ok_or_else(|| fault(self.node, "needs a float_array"))
     }
 }
 
@@ -264,12 +289,6 @@ impl Curve {
                 }
             }
         }
-    }
-
-    fn linear_only(&self) -> bool {
-        self.interpolation
-            .iter()
-            .all(|i| i == "LINEAR" || i == "STEP")
     }
 }
 
@@ -504,6 +523,20 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
                 )?),
                 None => None,
             };
+            // Joint indices are 16-bit on the GPU, and a skin needs a joint to follow.
+            if joint_names.names.len() < joint_names.count {
+                return Err(fault(
+                    joint_names.node,
+                    "joints need a Name_array or IDREF_array",
+                ));
+            }
+            // One index more stays free for the bind shape (joint -1).
+            if joint_names.count == 0 || joint_names.count >= u16::MAX as usize {
+                return Err(fault(
+                    joint_names.node,
+                    format!("{} joints (need 1 to 65534)", joint_names.count),
+                ));
+            }
             let mut joints = Vec::new();
             let mut inverse_bind = Vec::new();
             for (j, name) in joint_names.names.iter().take(joint_names.count).enumerate() {
@@ -527,6 +560,17 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
             // Weights per position index of the geometry.
             let weights_xml = need(skin_xml, "vertex_weights")?;
             let per_position = vertex_weights(&c, weights_xml, joints.len(), &mut notes)?;
+            if per_position
+                .iter()
+                .flatten()
+                .any(|&(j, _)| j as usize == joints.len())
+            {
+                // Influences on the bind shape follow the synthetic root (the axis and unit
+                // conversion every joint's world starts with): they stay where the bind shape
+                // puts them.
+                joints.push(0);
+                inverse_bind.push(Affine3A::from_mat4(shape));
+            }
             let (mesh, _) = geometry_mesh(&c, geometry, &bindings(instance), Some(&per_position))?;
             node_mesh[i + 1] = Some(meshes.len() as u32);
             node_skin[i + 1] = Some(skins.len() as u32);
@@ -769,11 +813,7 @@ fn vertex_weights(
         .parse()
         .map_err(|_| fault(weights, "bad count"))?;
     let inputs: Vec<X> = children(weights, "input").collect();
-    let stride = inputs
-        .iter()
-        .filter_map(|i| i.attribute("offset")?.parse::<usize>().ok())
-        .max()
-        .map_or(1, |m| m + 1);
+    let stride = input_stride(&inputs)?;
     let offset = |semantic: &str| -> Result<(usize, X)> {
         let i = inputs
             .iter()
@@ -788,7 +828,19 @@ fn vertex_weights(
     let (weight_at, weight_input) = offset("WEIGHT")?;
     let weight_source = c.source(weight_input, attribute(weight_input, "source")?)?;
     let vcount = uints(need(weights, "vcount")?)?;
-    let v = uints(need(weights, "v")?)?;
+    // Joint -1 means the bind shape itself, so <v> holds signed indices.
+    let v_node = need(weights, "v")?;
+    let v: Vec<i64> = v_node
+        .text()
+        .unwrap_or("")
+        .split_ascii_whitespace()
+        .map(|w| {
+            w.parse::<i64>()
+                .ok()
+                .filter(|&x| x >= -1 && x <= u32::MAX as i64)
+                .ok_or_else(|| fault(v_node, format!("'{w}' is not an index")))
+        })
+        .collect::<Result<_>>()?;
     if vcount.len() != count {
         return Err(fault(
             weights,
@@ -812,23 +864,25 @@ fn vertex_weights(
     for &n in &vcount {
         let mut list = Vec::with_capacity(n as usize);
         for _ in 0..n {
-            let j = v[at + joint_at];
-            let w = v[at + weight_at] as usize;
+            // Joint -1 is the bind shape itself: index `joints`, which the caller makes a joint
+            // that does not move.
+            let j = match v[at + joint_at] {
+                -1 => joints,
+                j if (j as usize) < joints => j as usize,
+                j => {
+                    return Err(fault(
+                        weights,
+                        format!("joint index {j} is not below {joints}"),
+                    ))
+                }
+            };
+            let w = usize::try_from(v[at + weight_at])
+                .map_err(|_| fault(weights, "a weight index of -1"))?;
             at += stride;
             let weight = *weight_source
                 .floats
                 .get(w)
                 .ok_or_else(|| fault(weights, format!("weight index {w} is outside its source")))?;
-            // Joint -1 binds to the bind shape; it has no joint to follow.
-            if j == u32::MAX {
-                continue;
-            }
-            if j as usize >= joints {
-                return Err(fault(
-                    weights,
-                    format!("joint index {j} is not below {joints}"),
-                ));
-            }
             if weight < 0.0 {
                 return Err(fault(weights, format!("negative weight {weight}")));
             }
@@ -923,11 +977,7 @@ fn geometry_mesh<'a, 'i>(
             return Err(fault(list, format!("<{kind}> is not supported")));
         }
         let inputs: Vec<X> = children(list, "input").collect();
-        let stride = inputs
-            .iter()
-            .filter_map(|i| i.attribute("offset")?.parse::<usize>().ok())
-            .max()
-            .map_or(1, |m| m + 1);
+        let stride = input_stride(&inputs)?;
         let find = |semantic: &str| -> Result<Option<(usize, X)>> {
             match inputs.iter().find(|i| {
                 i.attribute("semantic") == Some(semantic)
@@ -1139,7 +1189,7 @@ fn build_channel(
                 .and_then(|ix| match ix[..] {
                     [i] => Some(i),
                     // matrix(row)(column)
-                    [r, col] => Some(r * 4 + col),
+                    [r, col] if r < 4 && col < 4 => Some(r * 4 + col),
                     _ => None,
                 })
                 .ok_or_else(|| fault(channel, format!("target '{target}': bad member")))?,
@@ -1181,7 +1231,10 @@ fn build_channel(
             ),
         ));
     }
-    let key_times: Vec<f32> = times.floats[..keys].to_vec();
+    if times.stride != 1 {
+        return Err(fault(times.node, "key times need one value each"));
+    }
+    let key_times: Vec<f32> = times.numbers()?.to_vec();
     if let Some(k) = key_times.windows(2).position(|w| w[1] <= w[0]) {
         return Err(fault(
             times.node,
@@ -1223,7 +1276,7 @@ fn build_channel(
         component,
         curve: Curve {
             times: key_times,
-            values: values.floats[..keys * width].to_vec(),
+            values: values.numbers()?.to_vec(),
             width,
             interpolation,
             in_tangents,
@@ -1231,6 +1284,58 @@ fn build_channel(
         },
         animation,
     })
+}
+
+/// The times an animated node is sampled at, beyond its channels' keys: several per BEZIER
+/// segment, enough that no rotation angle turns more than [`MAX_TURN`] degrees between samples
+/// (so slerp between them follows the angle), and a sample just before each STEP key's end so
+/// the hold survives linear interpolation between samples.
+fn resample_times(keys: &[f32], channels: &[&Channel], node: &SceneNode) -> Vec<f32> {
+    let angle_at = |ch: &Channel, t: f32| -> Option<f32> {
+        let mut v = vec![0.0; ch.curve.width];
+        ch.curve.value(t, &mut v);
+        match (node.elements[ch.element].1, ch.component) {
+            ("rotate", None) => Some(v[3]),
+            ("rotate", Some(3)) => Some(v[0]),
+            _ => None,
+        }
+    };
+    let mut out = vec![keys[0]];
+    for w in keys.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let mut pieces = 1usize;
+        let mut hold = false;
+        for ch in channels {
+            let k = ch
+                .curve
+                .times
+                .partition_point(|&x| x <= t0)
+                .saturating_sub(1);
+            match ch.curve.interpolation.get(k).map(String::as_str) {
+                Some("BEZIER") if t0 >= ch.curve.times[0] => {
+                    pieces = pieces.max(SAMPLES_PER_INTERVAL)
+                }
+                Some("STEP") if t0 >= ch.curve.times[0] => hold = true,
+                _ => {}
+            }
+            if let (Some(a), Some(b)) = (angle_at(ch, t0), angle_at(ch, t1)) {
+                let turns = ((b - a).abs() / MAX_TURN).ceil() as usize;
+                pieces = pieces.max(turns.min(MAX_PIECES));
+            }
+        }
+        for s in 1..pieces {
+            out.push(t0 + (t1 - t0) * s as f32 / pieces as f32);
+        }
+        if hold {
+            let last = *out.last().expect("not empty");
+            let before = t1 - (t1 - last) * 1e-3;
+            if before > last {
+                out.push(before);
+            }
+        }
+        out.push(t1);
+    }
+    out
 }
 
 /// A clip from `channels`: per animated node, its transform elements sampled at the union of
@@ -1259,21 +1364,13 @@ fn build_clip(
             .collect();
         times.sort_by(f32::total_cmp);
         times.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
-        let curved = list.iter().any(|c| !c.curve.linear_only());
-        if curved {
-            let mut dense = Vec::new();
-            for w in times.windows(2) {
-                for s in 0..SAMPLES_PER_INTERVAL {
-                    dense.push(w[0] + (w[1] - w[0]) * s as f32 / SAMPLES_PER_INTERVAL as f32);
-                }
-            }
-            dense.extend(times.last());
-            times = dense;
-        }
         let step = list
             .iter()
             .all(|c| c.curve.interpolation.iter().all(|i| i == "STEP"));
         let scene = &nodes[node as usize - 1];
+        if !step {
+            times = resample_times(&times, &list, scene);
+        }
         let mut trs = Vec::with_capacity(times.len());
         for &t in &times {
             let mut elements = scene.elements.clone();

@@ -183,7 +183,20 @@ impl Materials {
                 .name
                 .as_deref()
                 .map_or_else(|| format!("images[{i}]"), |n| format!("images[{i}] '{n}'"));
-            match read(&image.source).and_then(|bytes| decode(&bytes)) {
+            let largest = ctx.limits.max_image_dimension2_d;
+            let decoded = read(&image.source)
+                .and_then(|bytes| decode(&bytes))
+                .and_then(|p| {
+                    if p.width > largest || p.height > largest {
+                        Err(format!(
+                            "{}x{} pixels is more than this device's {largest} a side",
+                            p.width, p.height
+                        ))
+                    } else {
+                        Ok(p)
+                    }
+                });
+            match decoded {
                 Ok(p) => {
                     let extent = vk::Extent2D {
                         width: p.width,

@@ -95,6 +95,7 @@ struct SkinPush {
     instance_joints: u32,
     first_out: u32,
     weight_joint: i32,
+    first_instance: u32,
 }
 
 /// The `weight_joint` push constant of a draw of `skin`: the joint whose weights are shown,
@@ -142,7 +143,8 @@ struct Draw {
     double_sided: bool,
     blend: bool,
     flat_normals: bool,
-    /// The middle of the primitive's bounds, model space: what blended draws are sorted by.
+    /// The middle of the primitive's bounds, in its mesh's space: what blended draws are sorted
+    /// by, once placed.
     centre: Vec3,
     /// Where the compute path writes this draw's skinned vertices (instance 0's first).
     first_out: u32,
@@ -410,11 +412,12 @@ impl SceneRenderer {
         let compute = match skinning {
             Skinning::Compute => {
                 let limit = ctx.limits.max_texel_buffer_elements as u64;
-                if 2 * skinned_vertices > limit || VERTEX_TEXELS * vertex_count as u64 > limit {
+                let texels = skinned_vertices * (SKINNED_STRIDE / 16) as u64;
+                if texels > limit || VERTEX_TEXELS * vertex_count as u64 > limit {
                     return Err(GpuError::Unsupported(format!(
-                        "{}: {skinned_vertices} skinned vertices are more than this device's \
-                         texel buffers hold for the compute path ({limit} texels); use fewer \
-                         instances or --skinning vertex",
+                        "{}: {skinned_vertices} skinned vertices need {texels} texels, more than \
+                         this device's texel buffers hold ({limit}); use fewer instances or \
+                         --skinning vertex",
                         model.name
                     )));
                 }
@@ -457,7 +460,9 @@ impl SceneRenderer {
                     views.push(view);
                     skinned.push(buffer);
                 }
+                // Each command names its instance by firstInstance.
                 let many = ctx.features.multi_draw_indirect == vk::TRUE
+                    && ctx.features.draw_indirect_first_instance == vk::TRUE
                     && instances <= ctx.limits.max_draw_indirect_count;
                 let indirect = if many {
                     let commands: Vec<IndirectDraw> = draws
@@ -532,22 +537,31 @@ impl SceneRenderer {
         let Some(compute) = &self.compute else {
             return;
         };
+        // Instances go in the second dimension, in slices the device can dispatch.
+        let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
         for draw in &self.draws {
             let range = &self.primitives[draw.primitive];
-            let push = SkinPush {
-                vertex_count: range.vertex_count,
-                first_vertex: range.first_vertex,
-                palette_base: draw.palette_base,
-                instance_joints: self.palette.len as u32,
-                first_out: draw.first_out,
-                weight_joint: weight_joint(draw.skin, weights_of),
-            };
-            compute.pipeline.record(
-                cmd,
-                compute.sets[f],
-                bytemuck::bytes_of(&push),
-                [range.vertex_count.div_ceil(SKIN_WORKGROUP), crowd.count, 1],
-            );
+            for first_instance in (0..crowd.count).step_by(per_dispatch as usize) {
+                let push = SkinPush {
+                    vertex_count: range.vertex_count,
+                    first_vertex: range.first_vertex,
+                    palette_base: draw.palette_base,
+                    instance_joints: self.palette.len as u32,
+                    first_out: draw.first_out,
+                    weight_joint: weight_joint(draw.skin, weights_of),
+                    first_instance,
+                };
+                compute.pipeline.record(
+                    cmd,
+                    compute.sets[f],
+                    bytemuck::bytes_of(&push),
+                    [
+                        range.vertex_count.div_ceil(SKIN_WORKGROUP),
+                        (crowd.count - first_instance).min(per_dispatch),
+                        1,
+                    ],
+                );
+            }
         }
         use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         let to_vertices = [vk::MemoryBarrier2::default()
@@ -631,7 +645,19 @@ impl SceneRenderer {
             device.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
             let opaque = self.draws.iter().take_while(|d| !d.blend).count();
             let mut order: Vec<usize> = (0..self.draws.len()).collect();
-            let depth = |d: &usize| view.view_proj.project_point3(self.draws[*d].centre).z;
+            // Each draw's centre placed by its first palette entry (a rigid node's world, a skin's
+            // first joint) of instance 0, as last animated.
+            let rows = self.palettes.staging();
+            let depth = |d: &usize| {
+                let draw = &self.draws[*d];
+                let c = draw.centre.extend(1.0);
+                let placed = rows
+                    .get(draw.palette_base as usize)
+                    .map_or(draw.centre, |r| {
+                        Vec3::new(r[0].dot(c), r[1].dot(c), r[2].dot(c))
+                    });
+                view.view_proj.project_point3(placed).z
+            };
             order[opaque..].sort_by(|a, b| depth(b).total_cmp(&depth(a)));
             let mut bound = 0;
             for d in order {
