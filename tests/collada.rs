@@ -220,6 +220,43 @@ fn malformed_dae_files_are_refused_in_one_line() {
             "<tristrips> is not supported",
         ),
         (
+            "index beyond the accessor's count",
+            good.replace(
+                "source=\"#Cylinder-mesh-normals-array\" count=\"96\"",
+                "source=\"#Cylinder-mesh-normals-array\" count=\"10\"",
+            ),
+            "(it has 10)",
+        ),
+        (
+            "key times as names",
+            good.replacen(
+                "<float_array id=\"Armature_Bone_pose_matrix-input-array\" count=\"3\">0.04166662 1.041667 2.083333</float_array>",
+                "<Name_array id=\"Armature_Bone_pose_matrix-input-array\" count=\"3\">a b c</Name_array>",
+                1,
+            ),
+            "needs a float_array",
+        ),
+        (
+            "huge offset",
+            good.replace(
+                "source=\"#Cylinder-mesh-normals\" offset=\"1\"",
+                "source=\"#Cylinder-mesh-normals\" offset=\"18446744073709551615\"",
+            ),
+            "is not below 64",
+        ),
+        (
+            "no joints",
+            good.replace(
+                "count=\"2\">Bone Bone_001</Name_array>",
+                "count=\"0\"></Name_array>",
+            )
+            .replace(
+                "source=\"#Armature_Cylinder-skin-joints-array\" count=\"2\"",
+                "source=\"#Armature_Cylinder-skin-joints-array\" count=\"0\"",
+            ),
+            "0 joints",
+        ),
+        (
             "interpolation",
             good.replacen("LINEAR LINEAR LINEAR", "LINEAR HERMITE LINEAR", 1),
             "interpolation HERMITE is not supported",
