@@ -194,20 +194,6 @@ fn bad_inputs_are_refused_before_rendering() {
     );
 }
 
-/// Share of pixels whose largest channel difference exceeds `threshold`.
-fn differing(a: &[u8], b: &[u8], threshold: u8) -> f64 {
-    let n = a
-        .chunks(4)
-        .zip(b.chunks(4))
-        .filter(|(p, q)| {
-            p.iter()
-                .zip(q.iter())
-                .any(|(x, y)| x.abs_diff(*y) > threshold)
-        })
-        .count();
-    n as f64 / (a.len() / 4) as f64
-}
-
 #[test]
 fn golden_images() {
     let dir = scratch("golden");

@@ -165,15 +165,8 @@ fn screenshot_matches_capture_of_the_same_moment() {
     assert!(cap.status.success(), "{}", stderr(&cap));
     let (a, b) = (pixels(&shot), pixels(&frames.join("frame_0000.png")));
     assert_eq!((a.0, a.1), (b.0, b.1));
-    let differing =
-        a.2.chunks(4)
-            .zip(b.2.chunks(4))
-            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-            .count();
-    assert!(
-        (differing as f64) < 0.005 * (a.2.len() / 4) as f64,
-        "{differing} pixels differ"
-    );
+    let share = differing(&a.2, &b.2, 8);
+    assert!(share < 0.005, "{:.2}% of pixels differ", share * 100.0);
 }
 
 #[test]
@@ -347,13 +340,8 @@ fn skeleton_and_weight_views_show_in_the_screenshot() {
             &["--screenshot-at-exit", by_compute.to_str().unwrap()],
         ],
     );
-    let (a, b) = (pixels(&shown).2, pixels(&by_compute).2);
-    let differing = a
-        .chunks(4)
-        .zip(b.chunks(4))
-        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-        .count();
-    assert!(differing < a.len() / 4 / 200, "{differing} pixels differ");
+    let share = differing(&pixels(&shown).2, &pixels(&by_compute).2, 8);
+    assert!(share < 0.005, "{:.2}% of pixels differ", share * 100.0);
     let bad = view(
         &display,
         &[&common[..], &["--weights", "b_Tentacle"]].concat(),
@@ -403,15 +391,8 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
         .unwrap();
     assert!(cap.status.success(), "{}", stderr(&cap));
     let (a, b) = (pixels(&shot), pixels(&frames.join("frame_0000.png")));
-    let differing =
-        a.2.chunks(4)
-            .zip(b.2.chunks(4))
-            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-            .count();
-    assert!(
-        (differing as f64) < 0.005 * (a.2.len() / 4) as f64,
-        "{differing} pixels differ"
-    );
+    let share = differing(&a.2, &b.2, 8);
+    assert!(share < 0.005, "{:.2}% of pixels differ", share * 100.0);
     // Two models are more than one: the capture of the fox alone draws fewer pixels.
     let alone = dir.join("alone");
     let one = Command::new(env!("CARGO_BIN_EXE_marrow"))
@@ -451,15 +432,8 @@ fn a_crowd_in_the_window_matches_the_capture_golden() {
             ],
         );
         let (_, _, got) = pixels(&shot);
-        let differing = want
-            .chunks(4)
-            .zip(got.chunks(4))
-            .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
-            .count();
-        assert!(
-            (differing as f64) < 0.005 * (want.len() / 4) as f64,
-            "{skinning}: {differing} pixels differ"
-        );
+        let share = differing(&want, &got, 8);
+        assert!(share < 0.005, "{skinning}: {:.2}% differ", share * 100.0);
     }
 }
 

@@ -69,3 +69,17 @@ pub fn assert_one_line_error(o: &Output, code: i32, file: &str, problem: &str) {
     assert!(err.contains(file), "names {file}: {err}");
     assert!(err.contains(problem), "says '{problem}': {err}");
 }
+
+/// Share of pixels whose largest channel difference exceeds `threshold`.
+pub fn differing(a: &[u8], b: &[u8], threshold: u8) -> f64 {
+    let n = a
+        .chunks(4)
+        .zip(b.chunks(4))
+        .filter(|(p, q)| {
+            p.iter()
+                .zip(q.iter())
+                .any(|(x, y)| x.abs_diff(*y) > threshold)
+        })
+        .count();
+    n as f64 / (a.len() / 4) as f64
+}
