@@ -273,7 +273,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
 fn measure(
     ctx: &std::sync::Arc<Context>,
     args: &BenchArgs,

@@ -1,7 +1,7 @@
 //! Compute pipelines over storage buffers, and a one-shot dispatch that waits for the result.
 
 use super::commands::submit_once;
-use super::pipeline::shader_module;
+use super::pipeline::{set_layout, shader_module};
 use super::{Buffer, Check, Context, GpuError};
 use ash::vk;
 use std::sync::Arc;
@@ -27,16 +27,6 @@ impl ComputePipeline {
     ) -> Result<Self, GpuError> {
         let device = &ctx.device;
         let module = shader_module(ctx, name, spirv)?;
-        let layout_bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
-            .zip(bindings)
-            .map(|(b, &kind)| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(kind)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
-            .collect();
         let mut pipeline = Self {
             ctx: ctx.clone(),
             name: name.into(),
@@ -47,13 +37,7 @@ impl ComputePipeline {
         };
         // Whatever is created below is destroyed by `pipeline`'s Drop if a later step fails.
         let result = (|| {
-            pipeline.set_layout = unsafe {
-                device.create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings),
-                    None,
-                )
-            }
-            .check(format!("creating the descriptor set layout of {name}"))?;
+            pipeline.set_layout = set_layout(ctx, name, bindings, vk::ShaderStageFlags::COMPUTE)?;
             let ranges = [vk::PushConstantRange::default()
                 .stage_flags(vk::ShaderStageFlags::COMPUTE)
                 .size(push_bytes)];

@@ -21,6 +21,32 @@ pub(crate) fn shader_module(
     .check(format!("creating shader module {name}"))
 }
 
+/// A descriptor set layout of one descriptor of each of `kinds` at bindings 0, 1, … for `stage`.
+pub(crate) fn set_layout(
+    ctx: &Context,
+    name: &str,
+    kinds: &[vk::DescriptorType],
+    stage: vk::ShaderStageFlags,
+) -> Result<vk::DescriptorSetLayout, GpuError> {
+    let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
+        .zip(kinds)
+        .map(|(b, &kind)| {
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(b)
+                .descriptor_type(kind)
+                .descriptor_count(1)
+                .stage_flags(stage)
+        })
+        .collect();
+    unsafe {
+        ctx.device.create_descriptor_set_layout(
+            &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+            None,
+        )
+    }
+    .check(format!("creating a descriptor set layout of {name}"))
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct VertexAttribute {
     pub location: u32,
@@ -73,30 +99,15 @@ impl GraphicsPipeline {
             layout: vk::PipelineLayout::null(),
             raw: vk::Pipeline::null(),
         };
-        let set_layout = |kinds: &[vk::DescriptorType], stage| {
-            let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0u32..)
-                .zip(kinds)
-                .map(|(b, &kind)| {
-                    vk::DescriptorSetLayoutBinding::default()
-                        .binding(b)
-                        .descriptor_type(kind)
-                        .descriptor_count(1)
-                        .stage_flags(stage)
-                })
-                .collect();
-            unsafe {
-                device.create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                    None,
-                )
-            }
-            .check(format!("creating a descriptor set layout of {name}"))
-        };
-        me.set_layout = set_layout(desc.bindings, vk::ShaderStageFlags::VERTEX)?;
+        me.set_layout = set_layout(ctx, name, desc.bindings, vk::ShaderStageFlags::VERTEX)?;
         let mut set_layouts = vec![me.set_layout];
         if !desc.fragment_bindings.is_empty() {
-            me.fragment_set_layout =
-                set_layout(desc.fragment_bindings, vk::ShaderStageFlags::FRAGMENT)?;
+            me.fragment_set_layout = set_layout(
+                ctx,
+                name,
+                desc.fragment_bindings,
+                vk::ShaderStageFlags::FRAGMENT,
+            )?;
             set_layouts.push(me.fragment_set_layout);
         }
         let ranges = [vk::PushConstantRange::default()

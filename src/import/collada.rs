@@ -479,7 +479,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         };
         if let Some(instance) = child(n.xml, "instance_geometry") {
             let geometry = c.by_url(instance, attribute(instance, "url")?)?;
-            let (mesh, _) = geometry_mesh(&c, geometry, &bindings(instance), None)?;
+            let mesh = geometry_mesh(&c, geometry, &bindings(instance), None)?;
             node_mesh[i + 1] = Some(meshes.len() as u32);
             meshes.push(mesh);
         }
@@ -571,7 +571,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
                 joints.push(0);
                 inverse_bind.push(Affine3A::from_mat4(shape));
             }
-            let (mesh, _) = geometry_mesh(&c, geometry, &bindings(instance), Some(&per_position))?;
+            let mesh = geometry_mesh(&c, geometry, &bindings(instance), Some(&per_position))?;
             node_mesh[i + 1] = Some(meshes.len() as u32);
             node_skin[i + 1] = Some(skins.len() as u32);
             meshes.push(mesh);
@@ -621,13 +621,12 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
                     clip.attribute("name").or(clip.attribute("id")),
                     &picked,
                     &nodes,
-                    &rest,
                 )?);
             }
         }
         None if !channels.is_empty() => {
             let all: Vec<&Channel> = channels.iter().collect();
-            clips.push(build_clip(root, None, &all, &nodes, &rest)?);
+            clips.push(build_clip(root, None, &all, &nodes)?);
         }
         None => {}
     }
@@ -929,13 +928,13 @@ fn with_stride<'a, 'i>(
 }
 
 /// A geometry's triangles as one primitive per polygon list, with skin influences per position
-/// when given. Returns the mesh and, per output vertex, its position index.
+/// when given.
 fn geometry_mesh<'a, 'i>(
     c: &Collada<'a, 'i>,
     geometry: X<'a, 'i>,
     materials: &HashMap<String, u32>,
     influences: Option<&[Vec<(u16, f32)>]>,
-) -> Result<(Mesh, Vec<u32>)> {
+) -> Result<Mesh> {
     let mesh = child(geometry, "mesh")
         .ok_or_else(|| fault(geometry, "has no <mesh> (only meshes are supported)"))?;
     let vertices = need(mesh, "vertices")?;
@@ -959,7 +958,6 @@ fn geometry_mesh<'a, 'i>(
         }
     }
     let mut primitives = Vec::new();
-    let mut all_positions = Vec::new();
     for list in mesh.children().filter(|n| {
         matches!(
             n.tag_name().name(),
@@ -1050,7 +1048,6 @@ fn geometry_mesh<'a, 'i>(
                         let p = corner[vertex_at] as usize;
                         let xyz = positions.float_item(p)?;
                         prim_positions.push(Vec3::new(xyz[0], xyz[1], xyz[2]));
-                        all_positions.push(p as u32);
                         if let Some((o, s)) = &normal {
                             let n = s.float_item(corner[*o] as usize)?;
                             normals.push(Vec3::new(n[0], n[1], n[2]));
@@ -1131,16 +1128,13 @@ fn geometry_mesh<'a, 'i>(
             max: if n > 0 { max } else { Vec3::ZERO },
         });
     }
-    Ok((
-        Mesh {
-            name: geometry
-                .attribute("name")
-                .or(geometry.attribute("id"))
-                .map(str::to_string),
-            primitives,
-        },
-        all_positions,
-    ))
+    Ok(Mesh {
+        name: geometry
+            .attribute("name")
+            .or(geometry.attribute("id"))
+            .map(str::to_string),
+        primitives,
+    })
 }
 
 /// A channel: its sampler's curve and the node element it drives (`node/sid`, `node/sid.ANGLE`,
@@ -1346,7 +1340,6 @@ fn build_clip(
     name: Option<&str>,
     channels: &[&Channel],
     nodes: &[SceneNode],
-    rest: &[Transform],
 ) -> Result<Clip> {
     let mut by_node: Vec<(u32, Vec<&Channel>)> = Vec::new();
     for ch in channels {
@@ -1396,7 +1389,6 @@ fn build_clip(
         } else {
             Interpolation::Linear
         };
-        let _ = rest;
         let track = |e: crate::anim::TrackError| fault(at, e);
         translations.push(
             Track::new(

@@ -40,13 +40,6 @@ pub struct StageTimes {
 pub type ClipTime = (Option<usize>, f32);
 
 impl Crowd {
-    pub const ONE: Crowd = Crowd {
-        count: 1,
-        columns: 1,
-        spacing: 0.0,
-        mixed: false,
-    };
-
     /// `count` instances of a model whose animated bounds are `bounds`, with room between them.
     pub fn new(count: u32, bounds: (Vec3, Vec3), mixed: bool) -> Self {
         let size = bounds.1 - bounds.0;
@@ -188,6 +181,6 @@ mod tests {
                 "{i}: {p}"
             );
         }
-        assert_eq!(Crowd::ONE.bounds(one), one);
+        assert_eq!(Crowd::new(1, one, false).bounds(one), one);
     }
 }

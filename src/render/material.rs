@@ -1,7 +1,8 @@
-//! A model's materials on the GPU: its images decoded (PNG, JPEG) and uploaded as sRGB textures
-//! with mipmaps, one sampler per texture, and one descriptor set per material (set 1 of the
-//! mesh pass: factors; base colour, emissive, metallic-roughness and normal textures). An image that
-//! cannot be read or decoded becomes a warning, and its materials use their factors alone.
+//! A model's materials on the GPU: its images decoded (PNG, JPEG) and uploaded with mipmaps
+//! (colour as sRGB, data as linear), one sampler per texture, and one descriptor set per
+//! material (set 1 of the mesh pass: factors; base colour, emissive, metallic-roughness and
+//! normal textures). An image that cannot be read or decoded becomes a warning, and its
+//! materials use their factors alone.
 
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
 use crate::model::{AlphaMode, Filter, ImageSource, Material, Model, TextureRef, Wrap};
