@@ -1,6 +1,6 @@
 //! Animation core throughput: sample + local to world + palette per character, forward
 //! playback, each character at its own time. Fox (24 joints) and the 1024-joint millipede from
-//! `../shared/tools/make_millipede.py`, for 1, 100 and 1000 characters; throughput is counted in
+//! `tools/make_millipede.py`, for 1, 100 and 1000 characters; throughput is counted in
 //! joints, so criterion's time per element is the time per joint.
 //!
 //!   cargo bench --bench animation
@@ -16,7 +16,7 @@ fn millipede(joints: usize) -> PathBuf {
     if !out.exists() {
         let status = std::process::Command::new("python3")
             .args([
-                "../shared/tools/make_millipede.py",
+                "tools/make_millipede.py",
                 "--joints",
                 &joints.to_string(),
                 "-o",
@@ -24,7 +24,7 @@ fn millipede(joints: usize) -> PathBuf {
             .arg(&out)
             .stdout(std::process::Stdio::null())
             .status()
-            .expect("python3 runs ../shared/tools/make_millipede.py");
+            .expect("python3 runs tools/make_millipede.py");
         assert!(status.success(), "make_millipede.py failed");
     }
     out
@@ -67,7 +67,7 @@ impl Crowd {
 }
 
 fn models() -> Vec<(&'static str, Model, usize)> {
-    let fox = marrow::import::load(Path::new("../shared/assets/Fox/glTF-Binary/Fox.glb")).unwrap();
+    let fox = marrow::import::load(Path::new("assets/Fox.glb")).unwrap();
     let walk = fox
         .clips
         .iter()

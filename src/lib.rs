@@ -1,10 +1,14 @@
-//! marrow: skinned glTF animation, sampled on the CPU and skinned on the GPU.
+//! marrow: skinned glTF and COLLADA animation, sampled on the CPU and skinned on the GPU.
 //!
 //! The flow runs one way: [`import`] parses and validates files into [`model`] data, [`anim`]
-//! turns that data into joint matrices each frame. No module reaches back up the chain.
+//! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
+//! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
+//! skins scene data with it. [`cli`] only parses arguments, calls the library and prints. No
+//! module reaches back up the chain.
 
 pub mod anim;
 pub mod cli;
+pub mod evaluate;
 pub mod gpu;
 pub mod import;
 pub mod model;

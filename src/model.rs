@@ -227,7 +227,7 @@ pub struct Texture {
     pub sampler: Sampler,
 }
 
-/// Where an image's encoded bytes are; images are decoded by the renderer, not at import.
+/// Where an image's encoded bytes are.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ImageSource {
     Embedded(Arc<[u8]>),
@@ -236,11 +236,29 @@ pub enum ImageSource {
     Unreadable(String),
 }
 
+/// Decoded RGBA8 pixels, rows top to bottom.
+#[derive(Clone, PartialEq)]
+pub struct Pixels {
+    pub width: u32,
+    pub height: u32,
+    /// `width × height × 4` bytes.
+    pub rgba: Vec<u8>,
+}
+
+impl std::fmt::Debug for Pixels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Pixels({}x{})", self.width, self.height)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
     pub name: Option<String>,
     pub mime_type: Option<String>,
     pub source: ImageSource,
+    /// Decoded at import; where the image could not be read or decoded, why (a model with a
+    /// broken image still loads, and its materials use their factors).
+    pub pixels: Result<Arc<Pixels>, String>,
 }
 
 impl Model {

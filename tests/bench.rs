@@ -126,6 +126,6 @@ fn bad_requests_fail_before_measuring() {
     let o = bench(&["--json", "/nonexistent-folder/b.json", "--frames", "100000"]);
     assert_one_line_error(&o, 1, "/nonexistent-folder/b.json", "does not exist");
     assert!(started.elapsed().as_secs() < 20);
-    let o = bench(&["tests/models/missing.glb"]);
-    assert_one_line_error(&o, 1, "missing.glb", "");
+    let o = bench(&["tests/assets/missing.glb"]);
+    assert_one_line_error(&o, 1, "tests/assets/missing.glb", "no such file");
 }

@@ -125,7 +125,7 @@ fn a_frame_of_a_sequence_equals_the_same_time_alone() {
 #[test]
 fn every_shared_model_captures_cleanly() {
     let dir = scratch("shared");
-    for (i, model) in shared_models().iter().enumerate() {
+    for (i, model) in sample_models().iter().enumerate() {
         let out_dir = dir.join(i.to_string());
         let out = capture(&[
             model.to_str().unwrap(),
@@ -198,27 +198,24 @@ fn bad_inputs_are_refused_before_rendering() {
 fn golden_images() {
     let dir = scratch("golden");
     for (name, model, clip, time) in [
-        ("fox_walk_0.25", "Fox/glTF-Binary/Fox.glb", "Walk", "0.25"),
+        ("fox_walk_0.25", FOX, "Walk", "0.25"),
         (
             "cesium_man_1.0",
-            "CesiumMan/glTF-Binary/CesiumMan.glb",
+            "tests/assets/CesiumMan/glTF-Binary/CesiumMan.glb",
             "0",
             "1.0",
         ),
         (
             "animated_cube_1.0",
-            "AnimatedCube/glTF/AnimatedCube.gltf",
+            "tests/assets/AnimatedCube/glTF/AnimatedCube.gltf",
             "0",
             "1.0",
         ),
         // MASK, BLEND (sorted far to near), emissive strength, NEAREST + REPEAT, an image file.
-        ("materials", "tests/models/Materials.gltf", "", "0"),
+        ("materials", "tests/assets/Materials.gltf", "", "0"),
     ] {
         let out = dir.join(name);
-        let path = match model.strip_prefix("tests/") {
-            Some(_) => PathBuf::from(model),
-            None => shared(model),
-        };
+        let path = PathBuf::from(model);
         let clip = if clip.is_empty() {
             vec![]
         } else {
@@ -422,7 +419,7 @@ fn an_interrupted_capture_leaves_only_whole_frames() {
 #[test]
 fn a_crowd_looks_the_same_by_every_skinning_path() {
     let dir = scratch("crowd");
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let render = |skinning: &str| {
         let out = dir.join(skinning);
         succeeded(&capture(&[
@@ -466,7 +463,7 @@ fn a_crowd_looks_the_same_by_every_skinning_path() {
 #[test]
 fn broken_images_are_warnings_and_the_model_still_renders() {
     let dir = scratch("broken_images");
-    let gltf = std::fs::read_to_string("tests/models/Materials.gltf").unwrap();
+    let gltf = std::fs::read_to_string("tests/assets/Materials.gltf").unwrap();
     let ring = gltf
         .split("data:image/png;base64,")
         .nth(1)

@@ -1,12 +1,13 @@
-//! `marrow inspect` and `marrow pose` on every shared model, and their bad-input paths.
+//! `marrow inspect` and `marrow pose` on every sample model, and their bad-input paths.
 
 mod common;
 use common::*;
 use serde_json::Value;
+use std::path::PathBuf;
 
 #[test]
 fn inspect_every_shared_model_as_text_and_json() {
-    for model in shared_models() {
+    for model in sample_models() {
         let path = model.to_str().unwrap();
         let text = marrow(&["inspect", path]);
         assert!(text.status.success(), "{path}: {}", stderr(&text));
@@ -22,11 +23,7 @@ fn inspect_every_shared_model_as_text_and_json() {
 
 #[test]
 fn inspect_reports_what_the_files_hold() {
-    let out = marrow(&[
-        "inspect",
-        shared("Fox/glTF-Binary/Fox.glb").to_str().unwrap(),
-        "--json",
-    ]);
+    let out = marrow(&["inspect", PathBuf::from(FOX).to_str().unwrap(), "--json"]);
     let v: Value = serde_json::from_str(&stdout(&out)).unwrap();
     assert_eq!(v["nodes"].as_array().unwrap().len(), 26);
     assert_eq!(v["skins"][0]["joints"].as_array().unwrap().len(), 24);
@@ -51,7 +48,7 @@ fn inspect_reports_what_the_files_hold() {
 
     let out = marrow(&[
         "inspect",
-        shared("InterpolationTest/glTF-Binary/InterpolationTest.glb")
+        asset("InterpolationTest/glTF-Binary/InterpolationTest.glb")
             .to_str()
             .unwrap(),
     ]);
@@ -61,7 +58,7 @@ fn inspect_reports_what_the_files_hold() {
     }
     let out = marrow(&[
         "inspect",
-        shared("RiggedSimple/glTF-Binary/RiggedSimple.glb")
+        asset("RiggedSimple/glTF-Binary/RiggedSimple.glb")
             .to_str()
             .unwrap(),
     ]);
@@ -79,7 +76,7 @@ fn inspect_without_a_model_shows_the_bundled_fox() {
 
 #[test]
 fn pose_json_has_the_documented_shape_on_every_shared_model() {
-    for model in shared_models() {
+    for model in sample_models() {
         let path = model.to_str().unwrap();
         let out = marrow(&["pose", path, "--time", "0.5", "--json"]);
         assert!(out.status.success(), "{path}: {}", stderr(&out));
@@ -121,7 +118,7 @@ fn pose(args: &[&str]) -> Value {
 
 #[test]
 fn pose_clamps_instead_of_wrapping() {
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let fox = fox.to_str().unwrap();
     let inspect: Value =
         serde_json::from_str(&stdout(&marrow(&["inspect", fox, "--json"]))).unwrap();
@@ -151,7 +148,7 @@ fn pose_clamps_instead_of_wrapping() {
 
 #[test]
 fn pose_picks_clips_by_name_or_index() {
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let fox = fox.to_str().unwrap();
     let by_name = pose(&["pose", fox, "--clip", "Run", "--time", "0.3", "--json"]);
     let by_index = pose(&["pose", fox, "--clip", "2", "--time", "0.3", "--json"]);
@@ -171,7 +168,7 @@ fn pose_picks_clips_by_name_or_index() {
 #[test]
 fn pose_of_a_model_without_clips_is_the_rest_pose() {
     let dir = scratch("noclips");
-    let src = std::fs::read_to_string(shared("SimpleSkin/glTF-Embedded/SimpleSkin.gltf")).unwrap();
+    let src = std::fs::read_to_string(asset("SimpleSkin/glTF-Embedded/SimpleSkin.gltf")).unwrap();
     let mut v: Value = serde_json::from_str(&src).unwrap();
     v.as_object_mut().unwrap().remove("animations");
     let path = dir.join("Still.gltf");
@@ -220,7 +217,9 @@ fn missing_folders_and_unsupported_files_are_refused() {
         let mut args = cmd.to_vec();
         let m = missing.to_str().unwrap();
         args.insert(1, m);
-        assert_one_line_error(&marrow(&args), 1, "nope.glb", "no such file");
+        let out = marrow(&args);
+        assert_one_line_error(&out, 1, m, "no such file");
+        assert!(stderr(&out).starts_with(&format!("marrow: {m}: no such file")));
         let d = dir.to_str().unwrap();
         args[1] = d;
         assert_one_line_error(&marrow(&args), 1, "marrow-test", "is a directory");

@@ -4,10 +4,10 @@
 mod common;
 use common::*;
 use glam::Vec3;
-use marrow::cli::{cpu_pose, PoseReport};
+use marrow::evaluate::{cpu_pose, PoseReport};
 
 fn load(relative: &str) -> marrow::model::Model {
-    marrow::import::load(&shared(relative)).unwrap_or_else(|e| panic!("{e}"))
+    marrow::import::load(&asset(relative)).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn joint_world(report: &PoseReport, name: &str) -> Vec3 {
@@ -105,7 +105,7 @@ fn library_animation_clips_are_separate_clips() {
     assert!(moved > 0.01, "{moved}");
     let o = marrow(&[
         "inspect",
-        shared("LibraryAnimationClips/COLLADA/library_animation_clips.dae")
+        asset("LibraryAnimationClips/COLLADA/library_animation_clips.dae")
             .to_str()
             .unwrap(),
     ]);
@@ -116,7 +116,7 @@ fn library_animation_clips_are_separate_clips() {
 
 #[test]
 fn every_command_takes_a_dae() {
-    let dae = shared("RiggedSimple/COLLADA/riggedSimple.dae");
+    let dae = asset("RiggedSimple/COLLADA/riggedSimple.dae");
     let dae = dae.to_str().unwrap();
     let dir = scratch("collada_commands");
     let out = dir.join("frames");
@@ -161,7 +161,7 @@ fn every_command_takes_a_dae() {
 /// `inspect`, `pose` and `capture`.
 #[test]
 fn malformed_dae_files_are_refused_in_one_line() {
-    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    let good = std::fs::read_to_string(asset("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
     let dir = scratch("collada_malformed");
     let cases: Vec<(&str, String, &str)> = vec![
         (
@@ -295,7 +295,7 @@ fn malformed_dae_files_are_refused_in_one_line() {
 /// `inspect` says so.
 #[test]
 fn more_than_eight_influences_are_trimmed_and_reported() {
-    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    let good = std::fs::read_to_string(asset("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
     // Vertex 0: ten influences (joint 1 twice at weight 1, then joint 0 eight times at 0.5).
     let weights_open = "<vcount>1 ";
     assert!(good.contains(weights_open));
@@ -483,7 +483,7 @@ fn bezier_step_units_and_up_axis() {
 /// Joint -1 binds a vertex to the bind shape alone: it stays put while the bones move.
 #[test]
 fn joint_minus_one_holds_the_bind_shape() {
-    let good = std::fs::read_to_string(shared("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
+    let good = std::fs::read_to_string(asset("RiggedSimple/COLLADA/riggedSimple.dae")).unwrap();
     // Vertex 0's one influence (joint 1) becomes the bind shape's.
     let text = good.replacen("<v>1 0 ", "<v>-1 0 ", 1);
     let dir = scratch("collada_minus_one");

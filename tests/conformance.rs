@@ -1,21 +1,24 @@
 //! `pose` against an independent evaluation: three.js (GLTFLoader and its keyframe
-//! interpolants) sampled the shared assets and the models in `tests/models/` at times before,
+//! interpolants) sampled the models in `tests/assets/` and the bundled Fox at times before,
 //! at and between keys and past the end; `tools/reference/make_references.sh` wrote the data in
 //! `tests/reference/`. Every node world matrix and every sampled skinned position must agree
 //! within 1e-4 of the model's size at key times and 1e-3 between keys (where three.js, unlike
 //! marrow, leaves slightly non-unit interpolated rotations unnormalised).
 
-use marrow::cli::cpu_pose;
+use marrow::evaluate::cpu_pose;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn model_path(name: &str) -> PathBuf {
-    let local = Path::new("tests/models").join(name);
-    if local.exists() {
-        return local;
+    for direct in [
+        Path::new("tests/assets").join(name),
+        Path::new("assets").join(name),
+    ] {
+        if direct.exists() {
+            return direct;
+        }
     }
-    let shared = Path::new("../shared/assets");
-    for entry in std::fs::read_dir(shared).expect("../shared/assets") {
+    for entry in std::fs::read_dir("tests/assets").expect("tests/assets") {
         for variant in std::fs::read_dir(entry.unwrap().path())
             .into_iter()
             .flatten()

@@ -4,14 +4,15 @@
 
 mod common;
 use common::*;
-use marrow::cli::{cpu_pose, gpu_pose};
+use marrow::evaluate::cpu_pose;
 use marrow::gpu::{Context, ContextOptions};
+use marrow::render::gpu_pose;
 use std::path::PathBuf;
 
 fn models() -> Vec<PathBuf> {
-    let mut m = shared_models();
-    m.push("tests/models/Tentacle.gltf".into());
-    m.push("tests/models/millipede_64.glb".into());
+    let mut m = sample_models();
+    m.push("tests/assets/Tentacle.gltf".into());
+    m.push("tests/assets/millipede_64.glb".into());
     m
 }
 
@@ -62,7 +63,7 @@ fn gpu_skinning_equals_cpu_skinning() {
 
 #[test]
 fn pose_gpu_on_the_command_line() {
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let fox = fox.to_str().unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_marrow"))
         .args([

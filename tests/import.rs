@@ -1,8 +1,8 @@
-//! Import paths the shared assets do not reach: eight influences from two sets with UNSIGNED_BYTE
+//! Import paths the sample models do not reach: eight influences from two sets with UNSIGNED_BYTE
 //! joints and normalized UNSIGNED_SHORT weights, and a model whose nodes are listed children first.
 
 use base64::Engine;
-use marrow::cli::cpu_pose;
+use marrow::evaluate::cpu_pose;
 use serde_json::json;
 
 /// Eight joints under one root, joint i at x = i with identity inverse bind matrices, so joint
@@ -98,7 +98,7 @@ fn external_files_need_a_folder() {
 /// with the handedness its texture coordinates give; primitives without normal maps get none.
 #[test]
 fn normal_maps_get_generated_tangents() {
-    let model = marrow::import::load(std::path::Path::new("tests/models/Materials.gltf")).unwrap();
+    let model = marrow::import::load(std::path::Path::new("tests/assets/Materials.gltf")).unwrap();
     let mut mapped = 0;
     for mesh in &model.meshes {
         for p in &mesh.primitives {

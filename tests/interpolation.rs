@@ -13,7 +13,7 @@ use marrow::model::Model;
 
 fn model() -> Model {
     marrow::import::load(std::path::Path::new(
-        "../shared/assets/InterpolationTest/glTF-Binary/InterpolationTest.glb",
+        "tests/assets/InterpolationTest/glTF-Binary/InterpolationTest.glb",
     ))
     .unwrap()
 }

@@ -193,9 +193,9 @@ fn json_cases() -> Vec<(&'static str, Mutation, &'static str)> {
     ]
 }
 
-/// Checks one file with the importer and with both commands.
+/// Checks one file with the importer and with both commands: each names it as given.
 fn refused(path: &Path, problem: &str) {
-    let file = path.file_name().unwrap().to_str().unwrap();
+    let file = path.to_str().unwrap();
     let err = marrow::import::load(path).expect_err(file).to_string();
     assert!(err.starts_with(&format!("{file}: ")), "{err}");
     assert!(
@@ -286,7 +286,7 @@ fn every_malformed_json_model_is_refused() {
 #[test]
 fn broken_files_and_glb_containers_are_refused() {
     let dir = scratch("glb");
-    let fox = std::fs::read(shared("Fox/glTF-Binary/Fox.glb")).unwrap();
+    let fox = std::fs::read(FOX).unwrap();
     let mut cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("empty.glb", vec![], "empty file"),
         (

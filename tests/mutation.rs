@@ -1,9 +1,9 @@
-//! A deterministic mutation sweep: thousands of corrupted copies of the shared models, each
+//! A deterministic mutation sweep: thousands of corrupted copies of the sample models, each
 //! imported and, when it loads, posed and skinned. Every one must give a result or an error,
 //! never a panic. `MARROW_MUTATIONS` (per model, default 600) and `MARROW_MUTATION_SEED` widen
 //! the sweep: `MARROW_MUTATIONS=100000 cargo test --release --test mutation`.
 
-use marrow::cli::cpu_pose;
+use marrow::evaluate::cpu_pose;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// xorshift64*: reproducible without a dependency.
@@ -76,15 +76,15 @@ fn mutate(rng: &mut Rng, original: &[u8]) -> Vec<u8> {
 #[test]
 fn mutated_models_never_panic() {
     let models = [
-        "Fox/glTF-Binary/Fox.glb",
-        "CesiumMan/glTF-Binary/CesiumMan.glb",
-        "RiggedSimple/glTF-Binary/RiggedSimple.glb",
-        "SimpleSkin/glTF-Embedded/SimpleSkin.gltf",
-        "InterpolationTest/glTF-Binary/InterpolationTest.glb",
-        "BoxAnimated/glTF-Embedded/BoxAnimated.gltf",
-        "AnimatedTriangle/glTF-Embedded/AnimatedTriangle.gltf",
-        "RiggedSimple/COLLADA/riggedSimple.dae",
-        "LibraryAnimationClips/COLLADA/library_animation_clips.dae",
+        "assets/Fox.glb",
+        "tests/assets/CesiumMan/glTF-Binary/CesiumMan.glb",
+        "tests/assets/RiggedSimple/glTF-Binary/RiggedSimple.glb",
+        "tests/assets/SimpleSkin/glTF-Embedded/SimpleSkin.gltf",
+        "tests/assets/InterpolationTest/glTF-Binary/InterpolationTest.glb",
+        "tests/assets/BoxAnimated/glTF-Embedded/BoxAnimated.gltf",
+        "tests/assets/AnimatedTriangle/glTF-Embedded/AnimatedTriangle.gltf",
+        "tests/assets/RiggedSimple/COLLADA/riggedSimple.dae",
+        "tests/assets/LibraryAnimationClips/COLLADA/library_animation_clips.dae",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()
@@ -97,7 +97,7 @@ fn mutated_models_never_panic() {
     let mut rng = Rng(seed);
     let (mut loaded, mut refused) = (0, 0);
     for name in models {
-        let original = std::fs::read(format!("../shared/assets/{name}")).unwrap();
+        let original = std::fs::read(name).unwrap();
         for i in 0..per_model {
             let bytes = mutate(&mut rng, &original);
             let outcome = catch_unwind(AssertUnwindSafe(|| {

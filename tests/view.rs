@@ -234,8 +234,8 @@ fn survives_resizes_unmapping_and_closing() {
 fn a_model_that_fails_to_load_leaves_the_others() {
     let _one_at_a_time = serial();
     let display = Display::get();
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
-    let man = shared("CesiumMan/glTF-Binary/CesiumMan.glb");
+    let fox = PathBuf::from(FOX);
+    let man = asset("CesiumMan/glTF-Binary/CesiumMan.glb");
     let out = view(
         &display,
         &[
@@ -361,10 +361,10 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_many");
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let man = format!(
         "{}@0,0,60,180,30",
-        shared("CesiumMan/glTF-Binary/CesiumMan.glb").display()
+        asset("CesiumMan/glTF-Binary/CesiumMan.glb").display()
     );
     let shot = dir.join("shot.png");
     let models = [fox.to_str().unwrap(), man.as_str()];
@@ -417,7 +417,7 @@ fn a_crowd_in_the_window_matches_the_capture_golden() {
     let _one_at_a_time = serial();
     let display = Display::get();
     let dir = scratch("view_crowd");
-    let fox = shared("Fox/glTF-Binary/Fox.glb");
+    let fox = PathBuf::from(FOX);
     let (_, _, want) = pixels(std::path::Path::new("tests/golden/fox_crowd_9.png"));
     for skinning in ["vertex", "compute"] {
         let shot = dir.join(format!("{skinning}.png"));
@@ -485,7 +485,7 @@ fn the_key_list_is_drawn_on_screen() {
 fn every_shared_model_opens() {
     let _one_at_a_time = serial();
     let display = Display::get();
-    for model in shared_models() {
+    for model in sample_models() {
         let out = view(
             &display,
             &[

@@ -30,9 +30,9 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn frames_allocate_nothing() {
     for file in [
-        "../shared/assets/Fox/glTF-Binary/Fox.glb",
-        "../shared/assets/CesiumMan/glTF-Binary/CesiumMan.glb",
-        "tests/models/Tentacle.gltf",
+        "assets/Fox.glb",
+        "tests/assets/CesiumMan/glTF-Binary/CesiumMan.glb",
+        "tests/assets/Tentacle.gltf",
     ] {
         let model = marrow::import::load(std::path::Path::new(file)).unwrap();
         let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);

@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
         for clip in clips {
             let d = clip.map_or(0.0, |c| model.clips[c].duration());
             for t in [-1.0, 0.0, d * 0.37, d, d + 1.0] {
-                marrow::cli::cpu_pose(&model, clip, t);
+                marrow::evaluate::cpu_pose(&model, clip, t);
             }
         }
     }

@@ -115,7 +115,7 @@ pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
     pub skinned_vertices: u64,
-    /// Decoding and uploading the model's images, once, before the first frame.
+    /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload_ms: f64,
     /// Start of one frame to the start of the next, frames in flight overlapping.
     pub frame_ms: Stats,

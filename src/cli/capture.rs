@@ -278,7 +278,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning);
+    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning());
     for ((model, placement), clip) in models.into_iter().zip(&clips) {
         let warnings = stage.add(
             model,

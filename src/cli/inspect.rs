@@ -288,6 +288,9 @@ fn to_json(model: &Model) -> Value {
                     ImageSource::File(p) => p.display().to_string(),
                     ImageSource::Unreadable(why) => format!("unreadable: {why}"),
                 },
+                "width": i.pixels.as_ref().ok().map(|p| p.width),
+                "height": i.pixels.as_ref().ok().map(|p| p.height),
+                "problem": i.pixels.as_ref().err(),
             })
         })
         .collect();

@@ -8,10 +8,9 @@ mod plot;
 mod pose;
 mod view;
 
-pub use pose::{cpu_pose, gpu_pose, MeshPose, NodePose, PoseReport};
-
 use crate::import;
 use crate::model::Model;
+use crate::render::Skinning;
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -77,7 +76,29 @@ pub struct CrowdArgs {
     pub mixed_clips: bool,
     /// Where vertices are skinned (default: the fastest path on the device; see 'marrow bench')
     #[arg(long, value_enum, value_name = "PATH")]
-    pub skinning: Option<crate::render::Skinning>,
+    skinning: Option<SkinningArg>,
+}
+
+impl CrowdArgs {
+    /// The skinning path asked for; `None` leaves the choice to the device.
+    pub fn skinning(&self) -> Option<Skinning> {
+        self.skinning.map(|s| match s {
+            SkinningArg::Vertex => Skinning::Vertex,
+            SkinningArg::Compute => Skinning::Compute,
+            SkinningArg::None => Skinning::None,
+        })
+    }
+}
+
+/// `--skinning`: the command line's names for [`Skinning`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SkinningArg {
+    /// The vertex shader skins from the palette as it draws
+    Vertex,
+    /// A compute pass skins every instance into a vertex buffer first
+    Compute,
+    /// No skinning: every instance in bind pose
+    None,
 }
 
 /// A model on the command line, optionally placed: `PATH@X,Y,Z[,YAW[,SCALE]]` puts it at

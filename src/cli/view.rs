@@ -52,8 +52,8 @@ pub struct ViewArgs {
     #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
     size: (u32, u32),
     /// Presentation: fifo waits for vertical blank (default); mailbox and immediate do not
-    #[arg(long, value_enum, default_value_t = PresentMode::Fifo)]
-    present_mode: PresentMode,
+    #[arg(long, value_enum, default_value_t = PresentModeArg::Fifo)]
+    present_mode: PresentModeArg,
     /// Background colour, #RRGGBB (sRGB)
     #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
     background: [f32; 4],
@@ -80,6 +80,27 @@ pub struct ViewArgs {
     /// Start with the bone-weight view of this joint (name or index in the first skin; W toggles)
     #[arg(long, value_name = "JOINT")]
     weights: Option<String>,
+}
+
+/// `--present-mode`: the command line's names for [`PresentMode`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PresentModeArg {
+    /// Wait for vertical blank (never tears; always available)
+    Fifo,
+    /// Replace the queued frame at each blank (no tearing, no waiting)
+    Mailbox,
+    /// Present at once (may tear; for measuring)
+    Immediate,
+}
+
+impl From<PresentModeArg> for PresentMode {
+    fn from(mode: PresentModeArg) -> Self {
+        match mode {
+            PresentModeArg::Fifo => PresentMode::Fifo,
+            PresentModeArg::Mailbox => PresentMode::Mailbox,
+            PresentModeArg::Immediate => PresentMode::Immediate,
+        }
+    }
 }
 
 /// Playback of one actor on the stage (same index): its clip, clock and any fade in progress.
@@ -254,9 +275,9 @@ impl Viewer {
             .map_err(|e| anyhow!("the window has no handle: {e}"))?
             .as_raw();
         let ctx = Context::with_window(&ContextOptions::from_env(args.device), display, handle)?;
-        let screen = Screen::new(&ctx, &window, args.present_mode)?;
+        let screen = Screen::new(&ctx, &window, args.present_mode.into())?;
         let size = window.inner_size();
-        let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT, args.crowd.skinning);
+        let stage = Stage::new(&ctx, screen.color_format, IN_FLIGHT, args.crowd.skinning());
         let keys = TextOverlay::new(&ctx, screen.color_format, IN_FLIGHT)?;
         let mut viewer = Self {
             args: ViewArgsCopy {

@@ -6,7 +6,7 @@ use ash::vk;
 use std::sync::Arc;
 
 /// How frames reach the screen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PresentMode {
     /// Wait for vertical blank (never tears; always available).
     Fifo,

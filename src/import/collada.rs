@@ -791,14 +791,14 @@ fn texture_image(c: &Collada, profile: X, tex: X, base: Option<&Path>) -> Option
         }
         None => ImageSource::Unreadable("external files are not allowed here".into()),
     };
-    Some(Image {
-        name: image
+    Some(super::image::image(
+        image
             .attribute("name")
             .or(image.attribute("id"))
             .map(str::to_string),
-        mime_type: None,
+        None,
         source,
-    })
+    ))
 }
 
 /// Each position's (joint, weight) list, the largest [`MAX_INFLUENCES`] kept.

@@ -8,6 +8,7 @@ mod accessor;
 mod animation;
 mod collada;
 mod glb;
+mod image;
 mod material;
 mod mesh;
 mod nodes;
@@ -24,6 +25,8 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_materials_emissive_strength"];
 /// Why a model could not be imported: `file: place: problem`, on one line.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ImportError {
+    /// The file as the caller named it (the path given to [`load`], the name given to
+    /// [`from_bytes`]).
     pub file: String,
     /// Where in the file, e.g. `animations[1].samplers[3]`; empty for the file as a whole.
     pub place: String,
@@ -81,16 +84,12 @@ fn one_line(text: &str) -> String {
         .collect()
 }
 
-/// Loads and validates the model at `path`.
+/// Loads and validates the model at `path`. Errors name `path` as given, so the user finds the
+/// file they typed; the model itself is named by its file name.
 pub fn load(path: &Path) -> std::result::Result<Model, ImportError> {
-    let file = one_line(
-        &path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| path.display().to_string()),
-    );
+    let typed = one_line(&path.display().to_string());
     let attach = |fault: Fault| ImportError {
-        file: file.clone(),
+        file: typed.clone(),
         place: fault.place,
         problem: fault.problem,
     };
@@ -99,8 +98,11 @@ pub fn load(path: &Path) -> std::result::Result<Model, ImportError> {
         return Err(attach(Fault::whole("is a directory, not a model file")));
     }
     let bytes = std::fs::read(path).map_err(|e| attach(Fault::whole(io_problem(&e))))?;
+    let name = path
+        .file_name()
+        .map_or_else(|| typed.clone(), |n| one_line(&n.to_string_lossy()));
     let base = path.parent().unwrap_or(Path::new("."));
-    parse(&file, &bytes, Some(base)).map_err(attach)
+    parse(&name, &bytes, Some(base)).map_err(attach)
 }
 
 /// Imports a model from its bytes; `base` is the folder external URIs are relative to (`None`

@@ -152,11 +152,11 @@ pub(super) fn images(
                 },
                 (None, None) => ImageSource::Unreadable("has neither uri nor bufferView".into()),
             };
-            Image {
-                name: image.name.clone(),
-                mime_type: image.mime_type.as_ref().map(|m| m.0.clone()),
+            super::image::image(
+                image.name.clone(),
+                image.mime_type.as_ref().map(|m| m.0.clone()),
                 source,
-            }
+            )
         })
         .collect()
 }

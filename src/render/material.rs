@@ -1,8 +1,8 @@
-//! A model's materials on the GPU: its images decoded (PNG, JPEG) and uploaded with mipmaps
-//! (colour as sRGB, data as linear), one sampler per texture, and one descriptor set per
-//! material (set 1 of the mesh pass: factors; base colour, emissive, metallic-roughness and
-//! normal textures). An image that cannot be read or decoded becomes a warning, and its
-//! materials use their factors alone.
+//! A model's materials on the GPU: its decoded images uploaded with mipmaps (colour as sRGB,
+//! data as linear), one sampler per texture, and one descriptor set per material (set 1 of the
+//! mesh pass: factors; base colour, emissive, metallic-roughness and normal textures). An image
+//! the importer could not read or decode, or one larger than the device takes, becomes a
+//! warning, and its materials use their factors alone.
 
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
 use crate::model::{AlphaMode, Filter, ImageSource, Material, Model, TextureRef, Wrap};
@@ -19,10 +19,6 @@ pub const MATERIAL_BINDINGS: [vk::DescriptorType; 5] = [
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
 ];
 
-/// The largest image side accepted (Vulkan guarantees 4096; marrow refuses more than this to
-/// bound memory before decoding).
-const MAX_SIDE: u32 = 16384;
-
 /// `mesh.frag`'s `Material` block, std140.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -34,93 +30,6 @@ struct MaterialBlock {
     params: [f32; 4],
     /// rgb: the ambient colour; w: 1 when the material has one (else ambient takes the base).
     ambient: [f32; 4],
-}
-
-/// Decoded RGBA8 pixels.
-pub struct Pixels {
-    pub width: u32,
-    pub height: u32,
-    pub rgba: Vec<u8>,
-}
-
-/// Decodes a PNG or JPEG (by content, whatever the MIME type says) to RGBA8.
-pub fn decode(bytes: &[u8]) -> Result<Pixels, String> {
-    let too_big = |w: u32, h: u32| {
-        (w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE)
-            .then(|| format!("{w}x{h} pixels is outside 1 to {MAX_SIDE} a side"))
-    };
-    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
-        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-        decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-        let mut reader = decoder.read_info().map_err(|e| format!("bad PNG: {e}"))?;
-        let (w, h) = (reader.info().width, reader.info().height);
-        if let Some(e) = too_big(w, h) {
-            return Err(e);
-        }
-        let size = reader
-            .output_buffer_size()
-            .ok_or_else(|| "bad PNG: no size".to_string())?;
-        let mut buf = vec![0; size];
-        let frame = reader
-            .next_frame(&mut buf)
-            .map_err(|e| format!("bad PNG: {e}"))?;
-        buf.truncate(frame.buffer_size());
-        let rgba = match frame.color_type {
-            png::ColorType::Rgba => buf,
-            png::ColorType::Rgb => buf
-                .chunks_exact(3)
-                .flat_map(|p| [p[0], p[1], p[2], 255])
-                .collect(),
-            png::ColorType::GrayscaleAlpha => buf
-                .chunks_exact(2)
-                .flat_map(|p| [p[0], p[0], p[0], p[1]])
-                .collect(),
-            png::ColorType::Grayscale => buf.iter().flat_map(|&g| [g, g, g, 255]).collect(),
-            png::ColorType::Indexed => return Err("bad PNG: palette not expanded".into()),
-        };
-        return Ok(Pixels {
-            width: w,
-            height: h,
-            rgba,
-        });
-    }
-    if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
-        use zune_core::colorspace::ColorSpace;
-        use zune_core::options::DecoderOptions;
-        let options = DecoderOptions::default()
-            .jpeg_set_out_colorspace(ColorSpace::RGBA)
-            .set_max_width(MAX_SIDE as usize)
-            .set_max_height(MAX_SIDE as usize);
-        let mut decoder = zune_jpeg::JpegDecoder::new_with_options(bytes, options);
-        decoder
-            .decode_headers()
-            .map_err(|e| format!("bad JPEG: {e:?}"))?;
-        let (w, h) = decoder
-            .dimensions()
-            .ok_or_else(|| "bad JPEG: no size".to_string())?;
-        if let Some(e) = too_big(w as u32, h as u32) {
-            return Err(e);
-        }
-        let rgba = decoder.decode().map_err(|e| format!("bad JPEG: {e:?}"))?;
-        if rgba.len() != w * h * 4 {
-            return Err("bad JPEG: short image data".into());
-        }
-        return Ok(Pixels {
-            width: w as u32,
-            height: h as u32,
-            rgba,
-        });
-    }
-    Err("neither PNG nor JPEG".into())
-}
-
-/// The encoded bytes of `source`.
-fn read(source: &ImageSource) -> Result<Vec<u8>, String> {
-    match source {
-        ImageSource::Embedded(bytes) => Ok(bytes.to_vec()),
-        ImageSource::File(path) => std::fs::read(path).map_err(|e| e.to_string()),
-        ImageSource::Unreadable(why) => Err(why.clone()),
-    }
 }
 
 fn filter(f: Filter) -> vk::Filter {
@@ -148,7 +57,7 @@ pub struct Materials {
     _fallbacks: (Image, Image, Sampler),
     /// One line per image that could not be used.
     pub warnings: Vec<String>,
-    /// Time spent decoding and uploading images.
+    /// Time spent uploading images.
     pub upload: std::time::Duration,
 }
 
@@ -185,18 +94,16 @@ impl Materials {
                 .as_deref()
                 .map_or_else(|| format!("images[{i}]"), |n| format!("images[{i}] '{n}'"));
             let largest = ctx.limits.max_image_dimension2_d;
-            let decoded = read(&image.source)
-                .and_then(|bytes| decode(&bytes))
-                .and_then(|p| {
-                    if p.width > largest || p.height > largest {
-                        Err(format!(
-                            "{}x{} pixels is more than this device's {largest} a side",
-                            p.width, p.height
-                        ))
-                    } else {
-                        Ok(p)
-                    }
-                });
+            let decoded = image.pixels.as_ref().map_err(Clone::clone).and_then(|p| {
+                if p.width > largest || p.height > largest {
+                    Err(format!(
+                        "{}x{} pixels is more than this device's {largest} a side",
+                        p.width, p.height
+                    ))
+                } else {
+                    Ok(p)
+                }
+            });
             match decoded {
                 Ok(p) => {
                     let extent = vk::Extent2D {

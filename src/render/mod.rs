@@ -25,7 +25,7 @@ pub use scene::{
     begin_pass, end_pass, ColorTarget, FrameView, SceneRenderer, Skinning, DEPTH_FORMAT,
 };
 pub use skeleton::SkeletonOverlay;
-pub use skin_readback::{Placement, SkinReadback};
+pub use skin_readback::{gpu_pose, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};
 pub use text::TextOverlay;
 

@@ -16,7 +16,7 @@ use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
 /// Where vertices are skinned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Skinning {
     /// The vertex shader skins from the palette storage buffer as it draws.
     Vertex,

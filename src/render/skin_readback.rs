@@ -1,20 +1,14 @@
 //! Skinned positions computed by the GPU (`skin_pose.comp`, built on the same `skinning.glsl`
-//! as the renderer) and read back.
+//! as the renderer) and read back, and the whole pose evaluated that way ([`gpu_pose`]).
 
 use super::palette::{rows, JointRows};
+use crate::evaluate::{report, Placement, PoseReport};
 use crate::gpu::{Buffer, ComputePipeline, Context, GpuError};
-use crate::model::Primitive;
+use crate::model::{Model, Primitive};
 use ash::vk;
-use glam::{Mat4, UVec4, Vec3, Vec4};
+use glam::{UVec4, Vec3, Vec4};
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
-
-/// How a primitive is placed: by a skin's joint palette, or rigidly by its node's world matrix.
-#[derive(Clone, Copy, Debug)]
-pub enum Placement<'a> {
-    Skinned(&'a [Mat4]),
-    Rigid(Mat4),
-}
 
 const WORKGROUP: u32 = 64;
 
@@ -84,4 +78,21 @@ impl SkinReadback {
         let flat: Vec<f32> = out.read(n * 3)?;
         Ok(flat.chunks_exact(3).map(Vec3::from_slice).collect())
     }
+}
+
+/// The pose of [`crate::evaluate::cpu_pose`] with positions skinned by the GPU through
+/// `skinning.glsl` and read back; checks that every GPU object was released.
+pub fn gpu_pose(
+    ctx: &Arc<Context>,
+    model: &Model,
+    clip: Option<usize>,
+    time: f32,
+) -> Result<PoseReport, GpuError> {
+    let readback = SkinReadback::new(ctx)?;
+    let report = report(model, clip, time, |prim, placement| {
+        readback.positions(prim, placement)
+    })?;
+    drop(readback);
+    ctx.check_teardown()?;
+    Ok(report)
 }

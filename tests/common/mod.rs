@@ -19,10 +19,15 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Every model in `../shared/assets` (glTF and COLLADA).
-pub fn shared_models() -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for model in std::fs::read_dir("../shared/assets").expect("../shared/assets") {
+/// The bundled default model.
+pub const FOX: &str = "assets/Fox.glb";
+
+/// Every third-party sample model (glTF and COLLADA): the bundled Fox and each
+/// `tests/assets/<Name>/<variant>/<file>`. The models made by `tools/` scripts sit directly in
+/// `tests/assets/` and are not among them.
+pub fn sample_models() -> Vec<PathBuf> {
+    let mut out = vec![PathBuf::from(FOX)];
+    for model in std::fs::read_dir("tests/assets").expect("tests/assets") {
         let model = model.unwrap().path();
         if !model.is_dir() {
             continue;
@@ -44,12 +49,16 @@ pub fn shared_models() -> Vec<PathBuf> {
         }
     }
     out.sort();
-    assert!(out.len() >= 10, "expected the shared glTF assets");
+    assert!(
+        out.len() >= 10,
+        "expected the sample models in tests/assets"
+    );
     out
 }
 
-pub fn shared(relative: &str) -> PathBuf {
-    Path::new("../shared/assets").join(relative)
+/// A file under `tests/assets/`.
+pub fn asset(relative: &str) -> PathBuf {
+    Path::new("tests/assets").join(relative)
 }
 
 /// A fresh, empty folder for one test.

@@ -3,10 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 npm install --no-audit --no-fund --silent
-shared=../../../shared/assets
 out=../../tests/reference
 mkdir -p "$out"
-for model in "$shared"/*/glTF*/*.gl* ../../tests/models/Tentacle.gltf ../../tests/models/millipede_64.glb; do
+for model in ../../assets/Fox.glb ../../tests/assets/*/glTF*/*.gl* ../../tests/assets/Tentacle.gltf ../../tests/assets/millipede_64.glb; do
     name=$(basename "$model")
     vertices=48
     [ "$name" = InterpolationTest.glb ] && vertices=8

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes Materials.gltf and Materials_checker.png: quads that exercise the material path.
 
-Run: python3 tests/models/make_materials.py   (writes into tests/models/; no third-party packages)
+Run: python3 tools/make_materials.py   (writes into tests/assets/; no third-party packages)
 
 - a floor with a checker texture from an external PNG file, NEAREST filtering and REPEAT
   wrapping (its texture coordinates run 0..4);
@@ -20,7 +20,7 @@ import os
 import struct
 import zlib
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "assets")
 
 
 def png(width, height, pixels):
@@ -124,7 +124,7 @@ def main():
     # The nearer BLEND quad (blue) comes first in the file, the farther (red) after it.
     order = [floor, mask, blue, red, glow, back, bumps]
     gltf = {
-        "asset": {"version": "2.0", "generator": "marrow tests/models/make_materials.py"},
+        "asset": {"version": "2.0", "generator": "marrow tools/make_materials.py"},
         "extensionsUsed": ["KHR_materials_emissive_strength"],
         "scene": 0,
         "scenes": [{"nodes": list(range(len(order)))}],

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Writes Tentacle.gltf: a small skinned glTF that exercises what the shared assets do not.
+"""Writes Tentacle.gltf: a small skinned glTF that exercises what the sample models do not.
 
-Run: python3 tests/models/make_tentacle.py   (writes tests/models/Tentacle.gltf; no third-party packages)
+Run: python3 tools/make_tentacle.py   (writes tests/assets/Tentacle.gltf; no third-party packages)
 
 - node indices out of hierarchy order (children listed before their parents);
 - a `matrix` root node; the skinned mesh node has its own translation and scale, which glTF
@@ -85,7 +85,7 @@ FLOAT, UBYTE, SHORT, USHORT = 5126, 5121, 5122, 5123
 
 
 def main():
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "Tentacle.gltf")
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "assets", "Tentacle.gltf")
     buf = Buffer()
 
     # File indices: 0 mesh node, 1 j3, 2 j2, 3 j1, 4 j0, 5 root (children before parents).
@@ -201,7 +201,7 @@ def main():
     nodes.append({"name": "root", "matrix": column_major(root_matrix), "children": [4, 0]})
 
     gltf = {
-        "asset": {"version": "2.0", "generator": "marrow tests/models/make_tentacle.py"},
+        "asset": {"version": "2.0", "generator": "marrow tools/make_tentacle.py"},
         "scene": 0,
         "scenes": [{"nodes": [5]}],
         "nodes": nodes,

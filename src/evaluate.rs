@@ -1,0 +1,153 @@
+//! The oracle: a model's whole pose at one clip time — every node's world matrix and every
+//! mesh's world-space positions — as plain data, the same for every caller (`marrow pose`, the
+//! conformance, GPU and fuzz tests, other programs).
+//!
+//! Owns the report's shape and the CPU evaluation through [`crate::anim`]. Knows nothing of
+//! Vulkan: the GPU evaluation ([`crate::render::gpu_pose`]) fills the same report through
+//! [`report`] with positions skinned on the device.
+
+use crate::anim::{skin_vertices, Pose, NO_PARENT};
+use crate::model::{Model, Primitive};
+use glam::{Mat4, Vec3};
+use serde::Serialize;
+
+/// A model's pose at one time, in the file's node order.
+#[derive(Clone, Debug, Serialize)]
+pub struct PoseReport {
+    /// The model's name (its file name).
+    pub model: String,
+    /// The clip's name, when it has one.
+    pub clip: Option<String>,
+    /// Clip seconds, as asked (sampling clamps to the keys).
+    pub time: f32,
+    pub nodes: Vec<NodePose>,
+    /// One entry per primitive of every node with a mesh.
+    pub meshes: Vec<MeshPose>,
+}
+
+/// One node's place in the world.
+#[derive(Clone, Debug, Serialize)]
+pub struct NodePose {
+    /// The node's index in the file.
+    pub index: u32,
+    pub name: Option<String>,
+    /// The parent's index in the file.
+    pub parent: Option<u32>,
+    /// World matrix, column-major.
+    pub world: [f32; 16],
+}
+
+/// One primitive's vertices, placed in the world.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeshPose {
+    /// The file index of the node that carries the mesh.
+    pub node: u32,
+    /// The mesh's name.
+    pub name: Option<String>,
+    /// The primitive's index within its mesh.
+    pub primitive: usize,
+    /// Placed by a skin's joints (glTF §3.7.3.2: the node's own transform is ignored), or
+    /// rigidly by the node's world matrix.
+    pub skinned: bool,
+    /// World-space positions, one per vertex.
+    pub positions: Vec<[f32; 3]>,
+}
+
+/// How a primitive is placed: by a skin's joint palette, or rigidly by its node's world matrix.
+#[derive(Clone, Copy, Debug)]
+pub enum Placement<'a> {
+    Skinned(&'a [Mat4]),
+    Rigid(Mat4),
+}
+
+/// The pose of `model` at `time` seconds of `clip` (`None`: the rest pose), with each
+/// primitive's world-space positions from `place`; the first error `place` returns ends it.
+pub fn report<E>(
+    model: &Model,
+    clip: Option<usize>,
+    time: f32,
+    mut place: impl FnMut(&Primitive, Placement) -> Result<Vec<Vec3>, E>,
+) -> Result<PoseReport, E> {
+    let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+    pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, time);
+    let worlds = pose.worlds();
+    let by_source = model.by_source();
+    let nodes = by_source
+        .iter()
+        .map(|&i| {
+            let node = &model.nodes[i as usize];
+            let parent = model.skeleton.parents[i as usize];
+            NodePose {
+                index: node.source,
+                name: node.name.clone(),
+                parent: (parent != NO_PARENT).then(|| model.nodes[parent as usize].source),
+                world: Mat4::from(worlds[i as usize]).to_cols_array(),
+            }
+        })
+        .collect();
+    let mut meshes = Vec::new();
+    for &i in &by_source {
+        let node = &model.nodes[i as usize];
+        let Some(mesh) = node.mesh else { continue };
+        let mesh = &model.meshes[mesh as usize];
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let placement = match node.skin {
+                Some(skin) => Placement::Skinned(pose.palette(skin as usize)),
+                None => Placement::Rigid(Mat4::from(worlds[i as usize])),
+            };
+            meshes.push(MeshPose {
+                node: node.source,
+                name: mesh.name.clone(),
+                primitive: p,
+                skinned: node.skin.is_some(),
+                positions: place(prim, placement)?
+                    .iter()
+                    .map(|v| v.to_array())
+                    .collect(),
+            });
+        }
+    }
+    Ok(PoseReport {
+        model: model.name.clone(),
+        clip: clip.and_then(|c| model.clips[c].name().map(str::to_string)),
+        time,
+        nodes,
+        meshes,
+    })
+}
+
+/// The pose with positions from the CPU reference skinning ([`skin_vertices`]).
+pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
+    let placed = report(model, clip, time, |prim, placement| {
+        Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement))
+    });
+    match placed {
+        Ok(r) => r,
+        Err(never) => match never {},
+    }
+}
+
+/// World-space positions of `primitive` placed by `placement`, on the CPU.
+pub fn cpu_positions(primitive: &Primitive, placement: Placement) -> Vec<Vec3> {
+    match placement {
+        Placement::Skinned(palette) => {
+            let sets = primitive.influence_views();
+            let mut out = vec![Vec3::ZERO; primitive.vertex_count()];
+            let mut normals = vec![Vec3::ZERO; primitive.vertex_count()];
+            skin_vertices(
+                palette,
+                &sets,
+                &primitive.positions,
+                &primitive.normals,
+                &mut out,
+                &mut normals,
+            );
+            out
+        }
+        Placement::Rigid(world) => primitive
+            .positions
+            .iter()
+            .map(|&v| world.transform_point3(v))
+            .collect(),
+    }
+}
