@@ -5,13 +5,18 @@
 //! Owns the report's shape and the CPU evaluation through [`crate::anim`]. Knows nothing of
 //! Vulkan: the GPU evaluation ([`crate::render::gpu_pose`]) fills the same report through
 //! [`report`] with positions skinned on the device.
+#![warn(missing_docs)]
 
 use crate::anim::{skin_vertices, Pose, NO_PARENT};
 use crate::model::{Model, Primitive};
 use glam::{Mat4, Vec3};
 use serde::Serialize;
 
-/// A model's pose at one time, in the file's node order.
+/// A model's pose at one time, in the file's node order (by [`Node::source`], not marrow's
+/// parent-before-child order). Positions and matrices are in the model's world space: metres,
+/// Y up (see [`Model`]).
+///
+/// [`Node::source`]: crate::model::Node::source
 #[derive(Clone, Debug, Serialize)]
 pub struct PoseReport {
     /// The model's name (its file name).
@@ -20,8 +25,10 @@ pub struct PoseReport {
     pub clip: Option<String>,
     /// Clip seconds, as asked (sampling clamps to the keys).
     pub time: f32,
+    /// Every node, `nodes[i]` being the file's node `i`.
     pub nodes: Vec<NodePose>,
-    /// One entry per primitive of every node with a mesh.
+    /// One entry per primitive of every node with a mesh, nodes in the file's order, then
+    /// primitives in the mesh's.
     pub meshes: Vec<MeshPose>,
 }
 
@@ -30,10 +37,11 @@ pub struct PoseReport {
 pub struct NodePose {
     /// The node's index in the file.
     pub index: u32,
+    /// The node's name in the file, if any.
     pub name: Option<String>,
-    /// The parent's index in the file.
+    /// The parent's index in the file; `None` for a root.
     pub parent: Option<u32>,
-    /// World matrix, column-major.
+    /// World matrix, column-major (`world[12..15]` is the translation).
     pub world: [f32; 16],
 }
 
@@ -56,12 +64,19 @@ pub struct MeshPose {
 /// How a primitive is placed: by a skin's joint palette, or rigidly by its node's world matrix.
 #[derive(Clone, Copy, Debug)]
 pub enum Placement<'a> {
+    /// The node's skin's palette ([`Pose::palette`]): column-major, one matrix per joint, as the
+    /// primitive's influences index them.
     Skinned(&'a [Mat4]),
+    /// The node's column-major world matrix.
     Rigid(Mat4),
 }
 
 /// The pose of `model` at `time` seconds of `clip` (`None`: the rest pose), with each
 /// primitive's world-space positions from `place`; the first error `place` returns ends it.
+///
+/// `clip` indexes `model.clips` (one outside panics); times before the first key or after the
+/// last hold the end values, with no looping. Allocates a fresh [`Pose`] and the report each
+/// call: a one-off evaluation, not a per-frame path.
 pub fn report<E>(
     model: &Model,
     clip: Option<usize>,
@@ -116,7 +131,8 @@ pub fn report<E>(
     })
 }
 
-/// The pose with positions from the CPU reference skinning ([`skin_vertices`]).
+/// [`report`] with positions from the CPU reference skinning ([`skin_vertices`]) or, for rigid
+/// meshes, the node's world matrix.
 pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
     let placed = report(model, clip, time, |prim, placement| {
         Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement))
@@ -127,7 +143,8 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
     }
 }
 
-/// World-space positions of `primitive` placed by `placement`, on the CPU.
+/// World-space positions of `primitive` placed by `placement`, on the CPU, one per vertex.
+/// Allocates the result (and, when skinned, scratch normals that are discarded).
 pub fn cpu_positions(primitive: &Primitive, placement: Placement) -> Vec<Vec3> {
     match placement {
         Placement::Skinned(palette) => {

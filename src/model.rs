@@ -3,6 +3,7 @@
 //! Owns the plain data every later stage reads: nodes (parent before child), meshes, skins,
 //! clips, materials and texture references. Holds no file-format types and does no I/O; the
 //! invariants listed on each type are established by the importer and relied on downstream.
+#![warn(missing_docs)]
 
 use crate::anim::{Clip, Influences, Skeleton, Skin};
 use glam::{Vec2, Vec3, Vec4};
@@ -10,43 +11,72 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 /// An imported model. `nodes`, `skeleton.parents` and `skeleton.rest` share one index space in
-/// which every parent precedes its children.
+/// which every parent precedes its children: marrow's node order. Every node index in the
+/// model (skin joints, track targets, scene roots) is in that order; [`Node::source`] leads
+/// back to the file's order.
+///
+/// Every index the model holds (node, mesh, skin, material, texture, image) is in range, and
+/// the world space its nodes build is metres with Y up: glTF's own convention, and COLLADA's
+/// `unit` and `up_axis` are converted by a synthetic root node. The importers guarantee all
+/// of this; a hand-built model must keep it.
 #[derive(Clone, Debug, Default)]
 pub struct Model {
     /// The file name, for messages.
     pub name: String,
+    /// Every node, in marrow's order.
     pub nodes: Vec<Node>,
+    /// The node hierarchy and rest transforms, one entry per node of `nodes`.
     pub skeleton: Skeleton,
-    /// Nodes the default scene draws, as roots of their subtrees.
+    /// Nodes the default scene draws, as roots of their subtrees (glTF: the default scene, else
+    /// the first, else every root node; COLLADA: the synthetic root).
     pub scene_roots: Vec<u32>,
+    /// Meshes, as [`Node::mesh`] indexes them.
     pub meshes: Vec<Mesh>,
+    /// Skins, as [`Node::skin`] indexes them.
     pub skins: Vec<Skin>,
+    /// Animations, in the file's order (COLLADA: one per `animation_clip`, else one for all
+    /// its animations).
     pub clips: Vec<Clip>,
+    /// Materials, as [`Primitive::material`] indexes them.
     pub materials: Vec<Material>,
+    /// Textures, as [`TextureRef::texture`] indexes them.
     pub textures: Vec<Texture>,
+    /// Images, as [`Texture::image`] indexes them.
     pub images: Vec<Image>,
     /// What the importer changed on the way in (e.g. influences it dropped), for `inspect`.
     pub notes: Vec<String>,
 }
 
+/// One node of the hierarchy; its parent and rest transform are in [`Model::skeleton`] at the
+/// same index.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Node {
+    /// The node's name in the file, if any.
     pub name: Option<String>,
-    /// The node's index in the source file.
+    /// The node's index in the source file: glTF's `nodes[source]`; for COLLADA, 0 is the
+    /// synthetic root and the file's nodes follow depth first in document order. The sources
+    /// of a model's nodes are `0..nodes.len()`, each once.
     pub source: u32,
+    /// The mesh it draws, an index into [`Model::meshes`].
     pub mesh: Option<u32>,
-    /// Set only where the mesh has joint influences; such a node is placed by its joints alone.
+    /// The skin that deforms its mesh, an index into [`Model::skins`]. Set only where the mesh
+    /// has joint influences; such a node is placed by its joints alone.
     pub skin: Option<u32>,
 }
 
+/// A mesh: primitives drawn together by every node that names it.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
+    /// The mesh's name in the file, if any.
     pub name: Option<String>,
+    /// Its primitives, in the file's order; all have the same number of morph targets.
     pub primitives: Vec<Primitive>,
 }
 
+/// How a primitive's indices (or, without indices, its vertices in order) form elements.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Topology {
+    /// One point per index.
     Points,
     /// Index pairs (strips and loops are expanded at import).
     Lines,
@@ -55,6 +85,7 @@ pub enum Topology {
 }
 
 impl Topology {
+    /// A lowercase name for messages (`points`, `lines`, `triangles`).
     pub fn name(self) -> &'static str {
         match self {
             Topology::Points => "points",
@@ -69,36 +100,53 @@ impl Topology {
 /// valid index into the skin of each node that draws the mesh (others are 0).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct InfluenceSet {
+    /// Per vertex, four indices into [`Skin::joints`](crate::anim::Skin::joints).
     pub joints: Vec<[u16; 4]>,
+    /// Per vertex, the weights of those four joints.
     pub weights: Vec<[f32; 4]>,
 }
 
 /// Vertex streams of equal length, finite; `indices` (or the vertex order) follow `topology`.
+/// Positions, normals and tangents are in the mesh's own space: the node's local space for a
+/// rigid mesh, the bind-pose space of its skin for a skinned one.
 #[derive(Clone, Debug)]
 pub struct Primitive {
+    /// How `indices` (or the vertex order) form elements.
     pub topology: Topology,
+    /// Bind-pose vertex positions, in the file's units (glTF's are metres).
     pub positions: Vec<Vec3>,
+    /// One normal per vertex: the file's as stored, or, where it has none, unit-length
+    /// area-weighted face normals (+Z where the faces give no direction).
     pub normals: Vec<Vec3>,
     /// True where the file had no normals and they were computed from the faces.
     pub normals_generated: bool,
+    /// One texture-coordinate set (glTF `TEXCOORD_0`), decoded to floats, with glTF's
+    /// orientation (v grows downwards; COLLADA's are flipped to it). Other sets are not
+    /// imported.
     pub uvs: Option<Vec<Vec2>>,
     /// xyz: tangent, w: handedness of the bitangent; present when the file has them or when a
     /// normal map needs them (then generated by MikkTSpace).
     pub tangents: Option<Vec<Vec4>>,
+    /// True where the tangents were generated by MikkTSpace.
     pub tangents_generated: bool,
     /// Zero, one or two sets (up to eight influences per vertex).
     pub influences: Vec<InfluenceSet>,
-    /// Every index is below the vertex count.
+    /// Every index is below the vertex count, and lists hold whole elements (pairs, triples).
     pub indices: Option<Vec<u32>>,
+    /// Its material, an index into [`Model::materials`]; `None` draws the renderer's default.
     pub material: Option<u32>,
+    /// The number of morph targets in the file; their data is not imported.
     pub morph_targets: usize,
-    /// Bounds of the bind-pose positions.
+    /// Lower corner of the bind-pose positions' bounds (zero without vertices). Skinned
+    /// vertices may move outside these bounds.
     pub min: Vec3,
+    /// Upper corner of the bind-pose positions' bounds (zero without vertices).
     pub max: Vec3,
 }
 
 impl Primitive {
-    /// The influence sets as the CPU skinning reads them.
+    /// The influence sets as the CPU skinning ([`crate::anim::skin_vertices`]) reads them;
+    /// allocates one small view per set.
     pub fn influence_views(&self) -> Vec<Influences<'_>> {
         self.influences
             .iter()
@@ -109,11 +157,13 @@ impl Primitive {
             .collect()
     }
 
+    /// The number of vertices (of every stream).
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
     }
 
-    /// The most non-zero influences on any one vertex.
+    /// The most non-zero influences on any one vertex (0 for a rigid primitive); walks every
+    /// vertex.
     pub fn max_influences(&self) -> usize {
         (0..self.vertex_count())
             .map(|v| {
@@ -127,39 +177,61 @@ impl Primitive {
     }
 }
 
+/// How a material's alpha is used (glTF `alphaMode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AlphaMode {
+    /// Alpha is ignored: the surface is opaque.
     Opaque,
+    /// Fully opaque where alpha reaches [`Material::alpha_cutoff`], invisible elsewhere.
     Mask,
+    /// Alpha blends the surface over what is behind it.
     Blend,
 }
 
+/// A material's use of one texture.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TextureRef {
+    /// An index into [`Model::textures`].
     pub texture: u32,
+    /// The `TEXCOORD_n` set it reads. Only set 0 is imported ([`Primitive::uvs`]); the
+    /// renderer draws references to other sets with the factor alone.
     pub tex_coord: u32,
 }
 
+/// A metallic-roughness material (glTF 2.0 §3.9). Factors are linear; each texture multiplies
+/// its factor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
+    /// The material's name in the file, if any.
     pub name: Option<String>,
+    /// Linear RGBA factor (COLLADA: the diffuse colour).
     pub base_color: Vec4,
+    /// sRGB-encoded RGBA texture, multiplied by `base_color`.
     pub base_color_texture: Option<TextureRef>,
+    /// Metalness, 0 (dielectric) to 1 (metal).
     pub metallic: f32,
+    /// Perceptual roughness, 0 (smooth) to 1 (rough).
     pub roughness: f32,
     /// Roughness in green, metalness in blue (glTF 3.9.2).
     pub metallic_roughness_texture: Option<TextureRef>,
+    /// Linear RGB emitted light factor (COLLADA: the emission colour).
     pub emissive: Vec3,
+    /// Multiplies `emissive` (`KHR_materials_emissive_strength`; 1 without it).
     pub emissive_strength: f32,
+    /// sRGB-encoded RGB texture, multiplied by `emissive`.
     pub emissive_texture: Option<TextureRef>,
     /// The ambient light's colour on this surface, where the file gives one (COLLADA's common
     /// profile); without it, ambient light takes the base colour.
     pub ambient: Option<Vec3>,
+    /// Tangent-space normal map (linear data).
     pub normal_texture: Option<TextureRef>,
     /// Scales the normal map's x and y.
     pub normal_scale: f32,
+    /// How alpha is used.
     pub alpha_mode: AlphaMode,
+    /// The alpha threshold of [`AlphaMode::Mask`] (0.5 unless the file says otherwise).
     pub alpha_cutoff: f32,
+    /// True where back faces are drawn too (glTF `doubleSided`).
     pub double_sided: bool,
 }
 
@@ -186,30 +258,44 @@ impl Default for Material {
     }
 }
 
+/// Texel filtering.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Filter {
+    /// The nearest texel (or mip level).
     Nearest,
+    /// Linear between texels (or mip levels).
     Linear,
 }
 
+/// What texture coordinates outside `[0, 1]` read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wrap {
+    /// The texture tiles.
     Repeat,
+    /// The texture tiles, every other copy mirrored.
     MirroredRepeat,
+    /// The edge texels extend outwards.
     ClampToEdge,
 }
 
+/// How a texture is filtered and wrapped (glTF `sampler`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Sampler {
+    /// Filter when magnified.
     pub mag: Filter,
+    /// Filter within a mip level when minified.
     pub min: Filter,
     /// `None` samples the base level only.
     pub mipmap: Option<Filter>,
+    /// Wrapping along u.
     pub wrap_s: Wrap,
+    /// Wrapping along v.
     pub wrap_t: Wrap,
 }
 
 impl Default for Sampler {
+    /// What glTF uses where a texture names no sampler or leaves a field out: linear filtering
+    /// with linear mipmaps, repeating.
     fn default() -> Self {
         Self {
             mag: Filter::Linear,
@@ -221,25 +307,33 @@ impl Default for Sampler {
     }
 }
 
+/// An image and how to sample it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
+    /// An index into [`Model::images`].
     pub image: u32,
+    /// Filtering and wrapping.
     pub sampler: Sampler,
 }
 
 /// Where an image's encoded bytes are.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ImageSource {
+    /// Bytes the model file carries itself: a buffer view or a data URI.
     Embedded(Arc<[u8]>),
+    /// A relative URI (percent-decoded) joined to the model's folder; read at import.
     File(PathBuf),
     /// The reference itself is broken (bad data URI, view outside its buffer): why.
     Unreadable(String),
 }
 
-/// Decoded RGBA8 pixels, rows top to bottom.
+/// Decoded RGBA8 pixels, rows top to bottom, the bytes as the file encodes them (no colour-space
+/// conversion; whether they are sRGB depends on the texture's use).
 #[derive(Clone, PartialEq)]
 pub struct Pixels {
+    /// Width in pixels, 1 to 16,384.
     pub width: u32,
+    /// Height in pixels, 1 to 16,384.
     pub height: u32,
     /// `width × height × 4` bytes.
     pub rgba: Vec<u8>,
@@ -251,10 +345,14 @@ impl std::fmt::Debug for Pixels {
     }
 }
 
+/// An image as the file names it, decoded at import.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// The image's name in the file, if any.
     pub name: Option<String>,
+    /// The MIME type the file declares, if any (decoding goes by content, not by this).
     pub mime_type: Option<String>,
+    /// Where the encoded bytes are.
     pub source: ImageSource,
     /// Decoded at import; where the image could not be read or decoded, why (a model with a
     /// broken image still loads, and its materials use their factors).
@@ -263,6 +361,7 @@ pub struct Image {
 
 impl Model {
     /// Node indices in source-file order: `by_source()[i]` is the node the file calls `nodes[i]`.
+    /// Allocates the map; relies on the sources being `0..nodes.len()` (see [`Node::source`]).
     pub fn by_source(&self) -> Vec<u32> {
         let mut map = vec![0; self.nodes.len()];
         for (i, node) in self.nodes.iter().enumerate() {
@@ -271,7 +370,8 @@ impl Model {
         map
     }
 
-    /// True for nodes that some skin uses as a joint.
+    /// True for nodes that some skin uses as a joint, one flag per node in marrow's order;
+    /// allocates.
     pub fn joint_flags(&self) -> Vec<bool> {
         let mut flags = vec![false; self.nodes.len()];
         for skin in &self.skins {

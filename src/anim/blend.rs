@@ -3,8 +3,11 @@
 use super::slerp::slerp;
 use super::transform::Transform;
 
-/// `out[i]` = `from[i]` blended towards `to[i]` by `weight` (0: `from`, 1: `to`): translations
-/// and scales linearly, rotations by short-path slerp. `out` may be `to` itself.
+/// Blends in place: `to[i]` becomes `from[i]` blended towards `to[i]` by `weight` (0: `from`,
+/// 1: `to`): translations and scales linearly, rotations by short-path [`slerp`] (normalised).
+///
+/// `weight` is not clamped; keep it in `[0, 1]`. The slices have one entry per node and a
+/// length mismatch panics. Allocates nothing.
 pub fn blend(from: &[Transform], to: &mut [Transform], weight: f32) {
     assert_eq!(from.len(), to.len());
     for (a, b) in from.iter().zip(to.iter_mut()) {

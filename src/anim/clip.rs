@@ -8,11 +8,15 @@
 use glam::{Quat, Vec3};
 use std::fmt;
 
+/// How a track's values run between two keys (glTF 2.0 Appendix C).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Interpolation {
+    /// The earlier key's value holds until the next key.
     Step,
+    /// Componentwise for vectors, short-path slerp for rotations.
     Linear,
-    /// Hermite spline; values hold `[in-tangent, value, out-tangent]` per key.
+    /// Hermite spline; values hold `[in-tangent, value, out-tangent]` per key, and the tangents
+    /// are scaled by the key interval in seconds when sampled.
     CubicSpline,
 }
 
@@ -25,6 +29,7 @@ impl Interpolation {
         }
     }
 
+    /// glTF's name for it (`STEP`, `LINEAR`, `CUBICSPLINE`), also its [`Display`](fmt::Display).
     pub fn name(self) -> &'static str {
         match self {
             Interpolation::Step => "STEP",
@@ -34,16 +39,21 @@ impl Interpolation {
     }
 }
 
+/// The node property a track animates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Property {
+    /// [`Transform::translation`](super::Transform::translation).
     Translation,
+    /// [`Transform::rotation`](super::Transform::rotation).
     Rotation,
+    /// [`Transform::scale`](super::Transform::scale).
     Scale,
     /// Morph-target weights: kept for the morphing stage, not sampled into node transforms.
     Weights,
 }
 
 impl Property {
+    /// glTF's `target.path` name (`translation`, `rotation`, `scale`, `weights`).
     pub fn name(self) -> &'static str {
         match self {
             Property::Translation => "translation",
@@ -57,27 +67,45 @@ impl Property {
 /// Why a set of key times cannot be sampled.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TimelineError {
+    /// There are no key times at all.
     #[error("no key times")]
     Empty,
+    /// A key time is NaN or infinite.
     #[error("key time {index} is {time} (times must be finite)")]
-    NotFinite { index: usize, time: f32 },
+    NotFinite {
+        /// The first such key.
+        index: usize,
+        /// Its time.
+        time: f32,
+    },
+    /// The first key time is below 0.
     #[error("key time 0 is {time} (times start at 0 or later)")]
-    Negative { time: f32 },
+    Negative {
+        /// The first key's time, in seconds.
+        time: f32,
+    },
+    /// A key time is not greater than the one before it.
     #[error("key times are not strictly increasing: time {index} is {time}, after {previous}")]
     NotIncreasing {
+        /// The first such key.
         index: usize,
+        /// The time of the key before it, in seconds.
         previous: f32,
+        /// Its time, in seconds.
         time: f32,
     },
 }
 
-/// Strictly increasing, finite, non-negative key times in seconds.
+/// Strictly increasing, finite, non-negative key times in seconds; at least one. The first key
+/// need not be at 0: before it, sampling holds the first key's values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Timeline {
     times: Box<[f32]>,
 }
 
 impl Timeline {
+    /// Takes `times` (seconds) if they are non-empty, finite, start at 0 or later and strictly
+    /// increase; the error names the first rule broken, checked in that order.
     pub fn new(times: Vec<f32>) -> Result<Self, TimelineError> {
         let first = *times.first().ok_or(TimelineError::Empty)?;
         if let Some(index) = times.iter().position(|t| !t.is_finite()) {
@@ -101,10 +129,12 @@ impl Timeline {
         })
     }
 
+    /// The key times, in seconds.
     pub fn times(&self) -> &[f32] {
         &self.times
     }
 
+    /// The last key's time, in seconds.
     pub fn end(&self) -> f32 {
         self.times[self.times.len() - 1]
     }
@@ -114,10 +144,15 @@ impl Timeline {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{outputs} outputs for {keys} {} keys (need {need}{})", interpolation.name(), explain(*interpolation, *keys, *width))]
 pub struct TrackError {
+    /// The number of values given.
     pub outputs: usize,
+    /// The number of key times in the timeline.
     pub keys: usize,
+    /// Values per key asked for (0 is refused too).
     pub width: usize,
+    /// The number of values the track needs: `keys × width`, times 3 for CUBICSPLINE.
     pub need: usize,
+    /// The track's interpolation.
     pub interpolation: Interpolation,
 }
 
@@ -136,7 +171,12 @@ fn explain(interpolation: Interpolation, keys: usize, width: usize) -> String {
     format!(" = {}", factors.join(" × "))
 }
 
-/// The keyed values of one animated property of one node.
+/// The keyed values of one animated property of one node, immutable once built.
+///
+/// `values` run key after key, `width` values per key (one vector per key for node transforms,
+/// one weight per morph target for weights); CUBICSPLINE stores `width` in-tangents, `width`
+/// values and `width` out-tangents per key. Rotation key values from the importers are within
+/// 1e-3 of unit length (those further off are normalised on import); tangents are as stored.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track<T> {
     node: u32,
@@ -150,6 +190,12 @@ pub struct Track<T> {
 impl<T> Track<T> {
     /// A track on `timeline` (index `timeline_index` in its clip) driving `node`; `width` is the
     /// number of values per key (1 for translation, rotation and scale).
+    ///
+    /// Fails unless `values` holds exactly `keys × width` values (3× that for CUBICSPLINE) and
+    /// `width` is above 0. `node` is in marrow's node order and is not checked here
+    /// ([`Pose::new`](super::Pose::new) checks it against the skeleton). `timeline_index` must
+    /// name `timeline` itself in the clip: [`Clip::new`] checks only that the index exists, and
+    /// sampling a track against a timeline with more keys than its own panics.
     pub fn new(
         node: u32,
         timeline_index: u32,
@@ -178,46 +224,69 @@ impl<T> Track<T> {
         })
     }
 
+    /// The node it drives, in marrow's node order.
     pub fn node(&self) -> u32 {
         self.node
     }
 
+    /// Its timeline's index in [`Clip::timelines`].
     pub fn timeline(&self) -> usize {
         self.timeline as usize
     }
 
+    /// How its values run between keys.
     pub fn interpolation(&self) -> Interpolation {
         self.interpolation
     }
 
+    /// Values per key (1 for node transforms, the morph-target count for weights).
     pub fn width(&self) -> usize {
         self.width as usize
     }
 
+    /// The keyed values (and CUBICSPLINE tangents), laid out as the type's doc says.
     pub fn values(&self) -> &[T] {
         &self.values
     }
 }
 
-/// A description of one channel, in the clip's own order, for listing.
+/// A description of one channel, for listing (see [`Clip::channels`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Channel {
+    /// The node it drives, in marrow's node order.
     pub node: u32,
+    /// The property it drives.
     pub property: Property,
+    /// How its values run between keys.
     pub interpolation: Interpolation,
+    /// The number of keys on its timeline.
     pub keys: usize,
 }
 
 /// Why tracks cannot form a clip.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ClipError {
+    /// A track names a timeline index the clip does not have.
     #[error("a track uses timeline {timeline}, but the clip has {count}")]
-    MissingTimeline { timeline: usize, count: usize },
+    MissingTimeline {
+        /// The index the track names.
+        timeline: usize,
+        /// The number of timelines in the clip.
+        count: usize,
+    },
+    /// Two tracks drive the same property of the same node.
     #[error("node {node} has two {} tracks", property.name())]
-    DuplicateTarget { node: u32, property: Property },
+    DuplicateTarget {
+        /// The node, in marrow's node order.
+        node: u32,
+        /// The property both tracks drive.
+        property: Property,
+    },
 }
 
 /// One animation: timelines and the translation, rotation, scale and weight tracks on them.
+/// Immutable and shared by every instance that plays it; per-instance state lives in a
+/// [`ClipCursor`](super::ClipCursor).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
     name: Option<String>,
@@ -230,6 +299,10 @@ pub struct Clip {
 }
 
 impl Clip {
+    /// A clip of these tracks. Fails when a track names a timeline index outside `timelines`
+    /// or two tracks drive the same property of one node; see [`Track::new`] for what is left
+    /// to the caller. Rotation tracks are reordered, LINEAR ones first (each group keeping its
+    /// order), so the sampler can take them four at a time.
     pub fn new(
         name: Option<String>,
         timelines: Vec<Timeline>,
@@ -286,36 +359,45 @@ impl Clip {
         })
     }
 
+    /// The animation's name in the file, if any.
     pub fn name(&self) -> Option<&str> {
         self.name.as_deref()
     }
 
-    /// Seconds from 0 to the last key of any channel.
+    /// Seconds from 0 to the last key of any timeline (the importers make a timeline only for
+    /// a track, so: of any channel); 0 for a clip without timelines.
     pub fn duration(&self) -> f32 {
         self.duration
     }
 
+    /// The distinct key-time sets its tracks share.
     pub fn timelines(&self) -> &[Timeline] {
         &self.timelines
     }
 
+    /// Translation tracks.
     pub fn translations(&self) -> &[Track<Vec3>] {
         &self.translations
     }
 
+    /// Rotation tracks, LINEAR ones first.
     pub fn rotations(&self) -> &[Track<Quat>] {
         &self.rotations
     }
 
+    /// Scale tracks.
     pub fn scales(&self) -> &[Track<Vec3>] {
         &self.scales
     }
 
+    /// Morph-target weight tracks: kept for a morphing stage, never read by
+    /// [`sample`](super::sample).
     pub fn weights(&self) -> &[Track<f32>] {
         &self.weights
     }
 
-    /// Every channel, grouped by property.
+    /// Every channel, grouped by property (translations, rotations with LINEAR first, scales,
+    /// weights), not in the file's order. Allocates the list.
     pub fn channels(&self) -> Vec<Channel> {
         fn describe<T>(clip: &Clip, tracks: &[Track<T>], property: Property) -> Vec<Channel> {
             tracks
@@ -335,7 +417,7 @@ impl Clip {
         all
     }
 
-    /// The largest node index any track drives, if any.
+    /// The largest node index any track (weights included) drives; `None` without tracks.
     pub fn max_node(&self) -> Option<u32> {
         let t = self.translations.iter().map(|t| t.node);
         let r = self.rotations.iter().map(|t| t.node);

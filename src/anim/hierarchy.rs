@@ -9,10 +9,12 @@ use glam::Affine3A;
 /// The parent index of a root node.
 pub const NO_PARENT: u32 = u32::MAX;
 
-/// `worlds[i] = worlds[parents[i]] × locals[i]`, roots take their local matrix.
+/// `worlds[i] = worlds[parents[i]] × locals[i]`, roots take their local matrix: world here is
+/// the model's space, the space the scene's root nodes are placed in.
 ///
-/// Every parent index must be smaller than its child's (the importer orders nodes so); the three
-/// slices have one entry per node.
+/// Every parent index must be smaller than its child's (the importer orders nodes so; checked
+/// only in debug builds, a release build reads whatever the parent's slot holds); the three
+/// slices have one entry per node, and a length mismatch panics. Allocates nothing.
 pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
     assert!(locals.len() == parents.len() && worlds.len() == parents.len());
     for i in 0..parents.len() {

@@ -7,6 +7,7 @@
 //! Per frame, one character runs three stages over slices:
 //! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
 //! nodes) and [`palette`] (`world(joint) × inverse bind`).
+#![warn(missing_docs)]
 
 mod blend;
 mod clip;

@@ -3,7 +3,12 @@
 use glam::{Affine3A, Mat4};
 
 /// `out[i] = worlds[joints[i]] × inverse_bind[i]` (glTF §3.7.3.2: the skinned mesh node's own
-/// transform takes no part), as 4×4 matrices ready for the GPU.
+/// transform takes no part), as column-major 4×4 matrices ready for the GPU: each takes a
+/// bind-pose vertex to the model's space.
+///
+/// `joints` are indices into `worlds`, in marrow's node order (as
+/// [`Skin::joints`](super::Skin::joints) holds them); `inverse_bind` and `out` have one entry
+/// per joint. A length mismatch or a joint outside `worlds` panics. Allocates nothing.
 pub fn palette(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
     assert!(inverse_bind.len() == joints.len() && out.len() == joints.len());
     for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {

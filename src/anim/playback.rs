@@ -1,10 +1,11 @@
 //! A playback clock above sampling: maps elapsed time, speed and loop mode to a clip time.
 
+/// What a [`Playback`] clock does at the ends of its clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum LoopMode {
     /// Play to the end and hold the last pose.
     Once,
-    /// Jump back to the start at the end.
+    /// Jump back to the start at the end (the default).
     #[default]
     Loop,
     /// Play forwards, then backwards, and again.
@@ -12,6 +13,7 @@ pub enum LoopMode {
 }
 
 impl LoopMode {
+    /// The next mode in the cycle `Loop` → `Once` → `PingPong` → `Loop`.
     pub fn next(self) -> Self {
         match self {
             LoopMode::Loop => LoopMode::Once,
@@ -21,17 +23,27 @@ impl LoopMode {
     }
 }
 
-/// Playback state of one instance. `position` stays inside one period of the loop mode, so
-/// precision does not decay over long sessions.
+/// Playback state of one instance, in seconds. `position` stays inside one period of the loop
+/// mode, so precision does not decay over long sessions. Every method is O(1) and allocates
+/// nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Playback {
     duration: f32,
     position: f32,
+    /// Clip seconds per wall second: 1 plays in real time (the default), 0 pauses, a negative
+    /// speed plays backwards.
     pub speed: f32,
+    /// What happens at the ends. Set directly, it applies from the next [`Playback::seek`] or
+    /// [`Playback::advance`]; until then a `PingPong` position past the end makes
+    /// [`Playback::clip_time`] exceed the duration. To switch without a jump, read
+    /// `clip_time()` under the old mode, then set the mode and seek to that time.
     pub mode: LoopMode,
 }
 
 impl Playback {
+    /// A clock at time 0, speed 1, for a clip of `duration` seconds (normally
+    /// [`Clip::duration`](super::Clip::duration)); a negative or NaN duration counts as 0, and
+    /// then the clip time stays 0.
     pub fn new(duration: f32, mode: LoopMode) -> Self {
         Self {
             duration: duration.max(0.0),
@@ -41,6 +53,7 @@ impl Playback {
         }
     }
 
+    /// The clip's length in seconds, as given to [`Playback::new`] (0 at least).
     pub fn duration(&self) -> f32 {
         self.duration
     }
@@ -52,7 +65,9 @@ impl Playback {
         }
     }
 
-    /// Sets the elapsed playback time, wrapped or clamped by the loop mode.
+    /// Sets the elapsed playback time in seconds, clamped to `[0, duration]` (`Once`) or wrapped
+    /// into one period (`Loop`: the duration, `PingPong`: twice it, back and forth). A
+    /// non-finite time counts as 0.
     pub fn seek(&mut self, seconds: f32) {
         let seconds = if seconds.is_finite() { seconds } else { 0.0 };
         self.position = match self.mode {
@@ -62,12 +77,14 @@ impl Playback {
         };
     }
 
-    /// Moves the clock by `dt` wall seconds at the current speed (negative plays backwards).
+    /// Moves the clock by `dt` wall seconds at the current speed (negative plays backwards),
+    /// then wraps or clamps as [`Playback::seek`] does.
     pub fn advance(&mut self, dt: f32) {
         self.seek(self.position + dt * self.speed);
     }
 
-    /// The time to sample the clip at, in `[0, duration]`.
+    /// The time in seconds to sample the clip at, in `[0, duration]` (see [`Playback::mode`] for
+    /// the one exception): `PingPong` reflects the second half of its period.
     pub fn clip_time(&self) -> f32 {
         match self.mode {
             LoopMode::PingPong if self.position > self.duration => {
@@ -77,7 +94,8 @@ impl Playback {
         }
     }
 
-    /// True once a `Once` clock has reached the end.
+    /// True once a `Once` clock has reached the end (at once for an empty clip); never for the
+    /// other modes.
     pub fn finished(&self) -> bool {
         self.mode == LoopMode::Once && self.position >= self.duration
     }

@@ -12,6 +12,10 @@ use glam::{Affine3A, Mat4};
 /// Per-instance animation state: a key cursor per clip, local transforms, world matrices and a
 /// joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
 /// allocating.
+///
+/// Every method takes the same `skeleton`, `skins` and `clips` that [`Pose::new`] was given;
+/// node indices are marrow's (parent before child), clip indices index `clips`, and `None` for
+/// a clip means the rest pose. Times are clip seconds, clamped to the keys by sampling.
 #[derive(Clone, Debug)]
 pub struct Pose {
     cursors: Vec<ClipCursor>,
@@ -25,6 +29,9 @@ pub struct Pose {
 }
 
 impl Pose {
+    /// Allocates every buffer for one instance, holding the rest pose (worlds and palettes are
+    /// identity until the first evaluation). Panics unless the skeleton is ordered parent
+    /// first and every clip's nodes and every skin's joints are nodes of it.
     pub fn new(skeleton: &Skeleton, skins: &[Skin], clips: &[Clip]) -> Self {
         assert!(
             skeleton.is_ordered(),
@@ -51,7 +58,8 @@ impl Pose {
     }
 
     /// Poses every node at `time` seconds of `clips[clip]` (the rest pose for `None`) and updates
-    /// every skin's palette. `skeleton`, `skins` and `clips` must be the ones given to `new`.
+    /// every skin's palette. `skeleton`, `skins` and `clips` must be the ones given to `new`; a
+    /// clip index outside `clips` panics. Allocates nothing.
     pub fn evaluate(
         &mut self,
         skeleton: &Skeleton,
@@ -66,7 +74,8 @@ impl Pose {
     }
 
     /// Like [`Pose::evaluate`], cross-fading from `from` (clip, time) to `to` by `weight`
-    /// (0: `from` alone, 1: `to` alone).
+    /// (0: `from` alone, 1: `to` alone; not clamped). Either side may be `None` (the rest pose)
+    /// or the same clip at another time. Allocates nothing.
     pub fn evaluate_blend(
         &mut self,
         skeleton: &Skeleton,
@@ -99,7 +108,8 @@ impl Pose {
     }
 
     /// The first of [`Pose::evaluate`]'s three stages, for callers that time them apart:
-    /// local transforms at `time` of `clips[clip]`.
+    /// local transforms at `time` of `clips[clip]` (the rest pose for `None`). Properties the
+    /// clip does not drive hold their rest values.
     pub fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
         // A clip overwrites the same properties every frame, so the rest pose is restored only
         // when the clip changes.
@@ -112,26 +122,32 @@ impl Pose {
         self.sampled = clip;
     }
 
-    /// The second stage: world matrices from the sampled locals.
+    /// The second stage: world matrices from the sampled locals ([`local_to_world`]).
     pub fn update_worlds(&mut self, skeleton: &Skeleton) {
         local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
     }
 
-    /// The third stage: every skin's palette from the world matrices.
+    /// The third stage: every skin's palette from the world matrices ([`palette`]).
     pub fn update_palettes(&mut self, skins: &[Skin]) {
         for (skin, out) in skins.iter().zip(&mut self.palettes) {
             palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
         }
     }
 
+    /// Each node's local transform from the last sampling, one per node.
     pub fn locals(&self) -> &[Transform] {
         &self.locals
     }
 
+    /// Each node's world matrix (in the model's space) from the last [`Pose::update_worlds`],
+    /// one per node.
     pub fn worlds(&self) -> &[Affine3A] {
         &self.worlds
     }
 
+    /// The joint matrices of `skins[skin]` from the last [`Pose::update_palettes`], column-major,
+    /// one per joint in the skin's joint order (what a vertex's joint indices name). Panics for a
+    /// skin index outside `skins`.
     pub fn palette(&self, skin: usize) -> &[Mat4] {
         &self.palettes[skin]
     }

@@ -21,13 +21,16 @@ struct Span {
 }
 
 /// Per-instance sampling state of one clip: the current key of each timeline, so that forward
-/// playback finds its keys in O(1) while any jump, backwards or far ahead, stays correct.
+/// playback finds its keys in O(1) while any jump, backwards or far ahead, stays correct. It
+/// only speeds the search up: the result of [`sample`] does not depend on it.
 #[derive(Clone, Debug)]
 pub struct ClipCursor {
     spans: Vec<Span>,
 }
 
 impl ClipCursor {
+    /// A cursor for `clip`, at its first keys; allocates one entry per timeline. Use it only
+    /// with that clip.
     pub fn new(clip: &Clip) -> Self {
         Self {
             spans: vec![Span::default(); clip.timelines().len()],
@@ -189,10 +192,18 @@ fn linear4(four: &[Track<Quat>], spans: &[Span], locals: &mut [Transform]) -> bo
     true
 }
 
-/// Samples `clip` at `time` seconds into `locals` (indexed by node): every node a track drives
-/// gets that property overwritten; everything else in `locals` is left as it was.
+/// Samples `clip` at `time` seconds into `locals` (indexed by node, marrow's order): every node
+/// a translation, rotation or scale track drives gets that property overwritten; everything
+/// else in `locals` is left as it was, so it should hold the rest pose (as [`Pose`](super::Pose)
+/// arranges). Weight tracks are not sampled. A clip without tracks changes nothing.
 ///
-/// `locals` must cover every node the clip drives (`clip.max_node()`).
+/// Before the first key (and for a NaN time) each track holds its first value, after the last
+/// its last value: no looping, that is [`Playback`](super::Playback)'s choice. At an exact key
+/// time the stored value is returned as is; interpolated rotations are normalised.
+///
+/// `locals` must cover every node the clip drives (`clip.max_node()`), or this panics; `cursor`
+/// must come from [`ClipCursor::new`] for this clip (checked in debug builds only). Allocates
+/// nothing.
 pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Transform]) {
     debug_assert_eq!(cursor.spans.len(), clip.timelines().len());
     for (span, timeline) in cursor.spans.iter_mut().zip(clip.timelines()) {

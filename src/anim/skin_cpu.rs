@@ -6,10 +6,13 @@
 
 use glam::{Mat3, Mat4, Vec3};
 
-/// One set of four joint influences per vertex (glTF `JOINTS_n` / `WEIGHTS_n`).
+/// One set of four joint influences per vertex (glTF `JOINTS_n` / `WEIGHTS_n`), borrowed; a
+/// model's sets come from [`Primitive::influence_views`](crate::model::Primitive::influence_views).
 #[derive(Clone, Copy, Debug)]
 pub struct Influences<'a> {
+    /// Per vertex, four indices into the skin's joints (and so into its palette).
     pub joints: &'a [[u16; 4]],
+    /// Per vertex, the four weights of those joints.
     pub weights: &'a [[f32; 4]],
 }
 
@@ -29,8 +32,15 @@ fn normal_matrix(m: &Mat4) -> Mat3 {
     }
 }
 
-/// Skins `positions` and `normals` with `palette`; every joint index must be inside `palette`
-/// and every slice must have one entry per vertex.
+/// Skins `positions` and `normals` with `palette` into `out_positions` and `out_normals`;
+/// every slice has one entry per vertex (a mismatch panics).
+///
+/// Each vertex takes `Σ weight × palette[joint]` over all its sets. Joints with weight 0 are
+/// skipped, so only joints with a non-zero weight must be inside `palette` (one outside
+/// panics). The weights are used as given: the importers make them sum to 1. The input is in
+/// the mesh's bind-pose space, the output in the palette's (the model's) space; output normals
+/// are normalised, or zero where the blended matrix leaves them no direction. Allocates
+/// nothing.
 pub fn skin_vertices(
     palette: &[Mat4],
     sets: &[Influences],

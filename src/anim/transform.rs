@@ -2,21 +2,30 @@
 
 use glam::{Affine3A, Mat4, Quat, Vec3, Vec3A, Vec4, Vec4Swizzles};
 
+/// A node's transform relative to its parent (a root's relative to the model's space), applied
+/// to a point as scale, then rotation, then translation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transform {
+    /// Offset in the parent's space, in the file's units (glTF's are metres).
     pub translation: Vec3,
+    /// A unit quaternion: rest rotations are normalised at import, stored rotation keys are
+    /// within 1e-3 of unit length and interpolated ones are normalised. [`Transform::to_mat4`]
+    /// and [`Transform::to_affine`] use it as it is.
     pub rotation: Quat,
+    /// Per-axis scale; may be zero, or negative where the file mirrors (a mirror decomposed
+    /// from a matrix is a negative x scale).
     pub scale: Vec3,
 }
 
 impl Transform {
+    /// No translation, no rotation, unit scale: the default.
     pub const IDENTITY: Self = Self {
         translation: Vec3::ZERO,
         rotation: Quat::IDENTITY,
         scale: Vec3::ONE,
     };
 
-    /// The matrix T·R·S (glTF §3.5.3).
+    /// The column-major matrix T·R·S (glTF §3.5.3).
     #[inline]
     pub fn to_mat4(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
