@@ -1,8 +1,9 @@
 //! The skeleton module: pure math on glam that turns immutable animation data into joint matrices.
 //!
-//! Owns clips and their sampling, node hierarchies, joint palettes, playback clocks and the CPU
-//! reference skinning. Must not touch Vulkan, file formats or I/O, and must not allocate inside the
-//! per-frame calls: callers own every buffer (see [`Pose`]) and reuse it frame after frame.
+//! Owns clips and their sampling, node hierarchies, joint palettes, playback clocks (with the
+//! cross-fade between clips) and the CPU reference skinning. Must not touch Vulkan, file formats
+//! or I/O, and must not allocate inside the per-frame calls: callers own every buffer (see
+//! [`Pose`]) and reuse it frame after frame.
 //!
 //! Per frame, one character runs three stages over slices:
 //! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
@@ -11,6 +12,7 @@
 
 mod blend;
 mod clip;
+mod crossfade;
 mod hierarchy;
 mod palette;
 mod playback;
@@ -25,6 +27,7 @@ pub use blend::blend;
 pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
 };
+pub use crossfade::{CrossFadeClock, FadeSample};
 pub use hierarchy::{local_to_world, NO_PARENT};
 pub use palette::palette;
 pub use playback::{LoopMode, Playback};
