@@ -448,6 +448,14 @@ impl Context {
         unsafe { self.device.queue_submit2(self.queue, submits, fence) }
     }
 
+    /// Waits until the device has finished everything submitted to it; `what` names the step
+    /// in the error.
+    pub fn wait_idle(&self, what: &str) -> Result<(), GpuError> {
+        // SAFETY: vkDeviceWaitIdle needs host access to the device's queues externally
+        // synchronized; like `submit`, it is only called from the thread that drives the GPU.
+        unsafe { self.device.device_wait_idle() }.check(what)
+    }
+
     pub(crate) fn allocate(
         &self,
         desc: &gpu_allocator::vulkan::AllocationCreateDesc,

@@ -1,8 +1,9 @@
-//! The camera: an orbit around a target, framed on a model's animated bounds.
+//! The camera: an orbit around a target, framed on a model's animated bounds, and turned,
+//! panned and zoomed by pointer drags and the wheel.
 
 use crate::anim::{skin_vertices, Pose};
 use crate::model::Model;
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 
 /// Orbit camera: looks at `target` from `distance`, `yaw` degrees around +Y (0 = from +Z),
 /// `pitch` degrees above the horizon.
@@ -49,6 +50,30 @@ impl Camera {
         let near = (self.distance * 0.01).max(1e-4);
         let far = self.distance * 10.0 + near;
         perspective(self.fov_y.to_radians(), aspect, near, far) * view
+    }
+
+    /// Turns around the target for a pointer drag of `pixels`: 0.3° a pixel, the pitch held
+    /// short of straight up or down.
+    pub fn orbit(&mut self, pixels: Vec2) {
+        self.yaw -= pixels.x * 0.3;
+        self.pitch = (self.pitch + pixels.y * 0.3).clamp(-89.0, 89.0);
+    }
+
+    /// Moves the target in the view plane for a pointer drag of `pixels` over a view `height`
+    /// pixels tall, so that what is under the pointer stays under it.
+    pub fn pan(&mut self, pixels: Vec2, height: u32) {
+        let forward = self.forward();
+        let right = forward.cross(Vec3::Y).normalize_or(Vec3::X);
+        let up = right.cross(forward);
+        // One view height of drag moves the target by the visible height at its distance.
+        let scale =
+            2.0 * self.distance * (self.fov_y * 0.5).to_radians().tan() / height.max(1) as f32;
+        self.target += (-right * pixels.x + up * pixels.y) * scale;
+    }
+
+    /// Moves 10% closer for each wheel line (negative lines move away).
+    pub fn zoom(&mut self, lines: f32) {
+        self.distance = (self.distance * 0.9f32.powf(lines)).max(1e-4);
     }
 
     /// A camera looking from `yaw`, `pitch` (degrees) at the centre of the box `min`..`max`,
@@ -139,4 +164,64 @@ pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (V
         return (Vec3::splat(-1.0), Vec3::splat(1.0));
     }
     (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera() -> Camera {
+        Camera {
+            target: Vec3::ZERO,
+            distance: 10.0,
+            yaw: 0.0,
+            pitch: 0.0,
+            fov_y: 40.0,
+        }
+    }
+
+    #[test]
+    fn orbit_turns_and_stops_short_of_the_poles() {
+        let mut c = camera();
+        c.orbit(Vec2::new(100.0, 100.0));
+        assert!(
+            (c.yaw + 30.0).abs() < 1e-4 && (c.pitch - 30.0).abs() < 1e-4,
+            "{c:?}"
+        );
+        c.orbit(Vec2::new(0.0, 1000.0));
+        assert_eq!(c.pitch, 89.0);
+        c.orbit(Vec2::new(0.0, -2000.0));
+        assert_eq!(c.pitch, -89.0);
+    }
+
+    #[test]
+    fn a_drag_of_the_view_height_pans_by_the_visible_height() {
+        let mut c = camera();
+        let visible = 2.0 * c.distance * 20f32.to_radians().tan();
+        c.pan(Vec2::new(0.0, 500.0), 500);
+        assert!(
+            (c.target - Vec3::Y * visible).length() < 1e-4,
+            "{}",
+            c.target
+        );
+        // Seen from +Z, the right is +X: dragging right moves the target left.
+        let mut c = camera();
+        c.pan(Vec2::new(250.0, 0.0), 500);
+        assert!(
+            (c.target + Vec3::X * visible * 0.5).length() < 1e-4,
+            "{}",
+            c.target
+        );
+    }
+
+    #[test]
+    fn zoom_scales_the_distance_and_stays_positive() {
+        let mut c = camera();
+        c.zoom(1.0);
+        assert!((c.distance - 9.0).abs() < 1e-5);
+        c.zoom(-1.0);
+        assert!((c.distance - 10.0).abs() < 1e-5);
+        c.zoom(1e6);
+        assert_eq!(c.distance, 1e-4);
+    }
 }

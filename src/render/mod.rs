@@ -1,9 +1,9 @@
 //! Draws and evaluates scene data with [`crate::gpu`]: the mesh pass with its materials and
-//! skinning paths, crowds, overlays, offscreen targets, and the GPU skinning readbacks that
-//! tests check against the CPU reference.
+//! skinning paths, crowds, overlays, offscreen and window targets, and the GPU skinning
+//! readbacks that tests check against the CPU reference.
 //!
 //! Owns the mapping from model data to GPU buffers and shaders. Parses no files, opens no
-//! windows, and leaves animation to [`crate::anim`].
+//! windows (it draws into one it is handed), and leaves animation to [`crate::anim`].
 
 mod camera;
 mod crowd;
@@ -16,6 +16,7 @@ mod skeleton;
 mod skin_readback;
 mod stage;
 mod text;
+mod window;
 
 pub use camera::{animated_bounds, Camera};
 pub use crowd::{ClipTime, Crowd, StageTimes};
@@ -28,6 +29,7 @@ pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{gpu_pose, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};
 pub use text::TextOverlay;
+pub use window::{Acquire, Surface, WindowFrame, WindowTarget};
 
 use crate::model::Model;
 
