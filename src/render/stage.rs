@@ -99,14 +99,15 @@ pub struct Overlays {
     pub skeleton: bool,
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
-    /// (actor, joint index in its first skin) whose weights are shown as a heat map.
-    pub weights: Option<(usize, u32)>,
+    /// The bone-weight heat map, when shown: the (actor, joint index in its first skin) whose
+    /// weights it shows, or none (no joint selected: every mesh drawn neutral).
+    pub weights: Option<Option<(usize, u32)>>,
 }
 
 /// What actor `n` shows as a weight heat map: (skin, joint), or a skin that matches nothing.
 fn weights_of(n: usize, overlays: Overlays) -> Option<(u32, u32)> {
     match overlays.weights {
-        Some((actor, joint)) if actor == n => Some((0, joint)),
+        Some(Some((actor, joint))) if actor == n => Some((0, joint)),
         // Everything else is neutral while weights are shown.
         Some(_) => Some((u32::MAX, 0)),
         None => None,
@@ -249,7 +250,7 @@ impl Stage {
             if overlays.skeleton {
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
                 let selected = match overlays.weights {
-                    Some((actor, joint)) if actor == n => a
+                    Some(Some((actor, joint))) if actor == n => a
                         .model
                         .skins
                         .first()

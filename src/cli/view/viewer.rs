@@ -1,0 +1,480 @@
+//! The running viewer: the models on a stage drawn into the window's target, their cross-fading
+//! clocks, the camera, and the overlays, changed by [`Action`]s.
+
+use super::input::{Action, Input, KEYS};
+use super::ViewArgs;
+use crate::anim::{CrossFadeClock, LoopMode, Playback};
+use crate::cli::capture::write_png;
+use crate::cli::{choose_clip, warn, CrowdArgs};
+use crate::gpu::{Context, ContextOptions};
+use crate::model::Model;
+use crate::render::{
+    Acquire, Camera, Offscreen, Overlays, Stage, Surface, TextOverlay, WindowTarget,
+    OFFSCREEN_FORMAT,
+};
+use anyhow::{anyhow, Result};
+use ash::vk;
+use glam::{Mat4, Vec3};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+use winit::dpi::PhysicalSize;
+use winit::window::Window;
+
+/// The viewer's state between window events.
+pub struct Viewer {
+    /// The window drawn into; kept to ask for redraws and set the title.
+    pub window: Arc<Window>,
+    /// Turns window events into actions.
+    pub input: Input,
+    background: [f32; 4],
+    exit_after_frames: Option<u64>,
+    /// One per actor on the stage (same index).
+    clocks: Vec<CrossFadeClock>,
+    stage: Stage,
+    target: WindowTarget,
+    camera: Camera,
+    home: Camera,
+    playing: bool,
+    last: Instant,
+    /// Frames presented.
+    pub frames: u64,
+    fps: f32,
+    title_at: Instant,
+    screenshots: u32,
+    /// The window was destroyed from outside: stop as if it had been closed.
+    pub window_gone: bool,
+    /// When the viewer opened, for the frame rate printed at exit.
+    pub started: Instant,
+    /// K: joints and bones drawn over the meshes.
+    show_skeleton: bool,
+    /// W: the selected joint's weights as a heat map.
+    weights: bool,
+    /// Tab / Shift-Tab: a joint of the first model's first skin, by index in that skin.
+    selected: Option<usize>,
+    /// H: the key list over the frame.
+    show_keys: bool,
+    /// T: materials without their textures.
+    plain: bool,
+    keys: TextOverlay,
+}
+
+impl Viewer {
+    /// Opens the device on `window` and puts `models` on the stage as `args` says.
+    pub fn new(
+        args: &ViewArgs,
+        window: Arc<Window>,
+        models: Vec<(Model, Option<Mat4>)>,
+    ) -> Result<Self> {
+        let size = extent(window.inner_size());
+        let target = WindowTarget::new(
+            &ContextOptions::from_env(args.device),
+            window.as_ref(),
+            size,
+            args.present_mode.into(),
+        )?;
+        let ctx = target.context();
+        let stage = Stage::new(
+            ctx,
+            target.color_format(),
+            target.in_flight(),
+            args.crowd.skinning(),
+        );
+        let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
+        let mut viewer = Self {
+            window,
+            input: Input::default(),
+            background: args.background,
+            exit_after_frames: args.exit_after_frames,
+            clocks: Vec::new(),
+            stage,
+            target,
+            camera: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
+            home: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
+            playing: !args.paused,
+            last: Instant::now(),
+            frames: 0,
+            fps: 0.0,
+            title_at: Instant::now(),
+            screenshots: 0,
+            window_gone: false,
+            started: Instant::now(),
+            show_skeleton: false,
+            weights: false,
+            selected: None,
+            show_keys: args.keys,
+            plain: args.plain,
+            keys,
+        };
+        for (model, placement) in models {
+            if let Err(e) = viewer.add(
+                model,
+                placement,
+                args.clip.as_deref(),
+                args.time,
+                &args.crowd,
+            ) {
+                eprintln!("marrow: {e}");
+            }
+        }
+        if viewer.clocks.is_empty() {
+            return Err(anyhow!("no model could be shown"));
+        }
+        viewer.frame_all();
+        viewer.home = viewer.camera;
+        viewer.show_skeleton = args.skeleton;
+        if let Some(joint) = &args.weights {
+            let first = &viewer.stage.actors[0].model;
+            let skin = first
+                .skins
+                .first()
+                .ok_or_else(|| anyhow!("{}: --weights needs a skinned model", first.name))?;
+            let by_name = skin
+                .joints
+                .iter()
+                .position(|&n| first.nodes[n as usize].name.as_deref() == Some(joint.as_str()));
+            let by_index = joint
+                .parse::<usize>()
+                .ok()
+                .filter(|&i| i < skin.joints.len());
+            viewer.selected = Some(
+                by_name
+                    .or(by_index)
+                    .ok_or_else(|| anyhow!("{}: no joint '{joint}' in skins[0]", first.name))?,
+            );
+            viewer.weights = true;
+        }
+        Ok(viewer)
+    }
+
+    /// Adds `model` (as a crowd when `crowd.instances` > 1) playing `clip` from `time`.
+    pub fn add(
+        &mut self,
+        model: Model,
+        placement: Option<Mat4>,
+        clip: Option<&str>,
+        time: f32,
+        crowd: &CrowdArgs,
+    ) -> Result<()> {
+        let chosen = match clip {
+            Some(_) => choose_clip(&model, clip).or_else(|_| choose_clip(&model, None))?,
+            None => choose_clip(&model, None)?,
+        };
+        let mut clock = Playback::new(
+            chosen.map_or(0.0, |c| model.clips[c].duration()),
+            LoopMode::Loop,
+        );
+        clock.seek(time);
+        let warnings =
+            self.stage
+                .add(model, placement, chosen, crowd.instances, crowd.mixed_clips)?;
+        warn(&warnings);
+        self.clocks.push(CrossFadeClock::new(chosen, clock));
+        Ok(())
+    }
+
+    /// The device everything here draws with.
+    pub fn context(&self) -> &Arc<Context> {
+        self.target.context()
+    }
+
+    /// True once the window is gone or `--exit-after-frames` frames have been shown.
+    pub fn done(&self) -> bool {
+        self.window_gone || self.exit_after_frames.is_some_and(|n| self.frames >= n)
+    }
+
+    fn aspect(&self) -> f32 {
+        let size = self.target.size();
+        size.width.max(1) as f32 / size.height.max(1) as f32
+    }
+
+    /// Frames every model from the current angles.
+    fn frame_all(&mut self) {
+        let (lo, hi) = self
+            .stage
+            .world_bounds()
+            .unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
+        self.camera = Camera::framing(lo, hi, self.aspect(), self.camera.yaw, self.camera.pitch);
+    }
+
+    fn overlays(&self) -> Overlays {
+        Overlays {
+            skeleton: self.show_skeleton,
+            plain: self.plain,
+            weights: self.weights.then(|| self.selected.map(|j| (0, j as u32))),
+        }
+    }
+
+    fn advance(&mut self) {
+        let now = Instant::now();
+        let dt = (now - self.last).as_secs_f32().min(0.25);
+        self.last = now;
+        self.fps = if self.fps == 0.0 {
+            1.0 / dt.max(1e-4)
+        } else {
+            self.fps * 0.9 + 0.1 / dt.max(1e-4)
+        };
+        for (clock, actor) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
+            let sample = clock.advance(dt, self.playing);
+            actor.animate(sample.to, sample.from);
+        }
+    }
+
+    /// Draws and presents one frame; minimised windows draw nothing.
+    pub fn draw(&mut self) -> Result<()> {
+        self.advance();
+        let frame = match self.target.acquire()? {
+            Acquire::Frame(frame) => frame,
+            Acquire::Skip => return Ok(()),
+            Acquire::Lost => {
+                self.window_gone = true;
+                return Ok(());
+            }
+        };
+        let f = frame.slot;
+        let overlays = self.overlays();
+        self.stage.prepare(f, overlays)?;
+        if self.show_keys {
+            self.keys.update(
+                f,
+                &KEYS.lines().collect::<Vec<_>>(),
+                frame.extent,
+                key_scale(frame.extent),
+            )?;
+        }
+        let (stage, keys, camera, show_keys) =
+            (&self.stage, &self.keys, &self.camera, self.show_keys);
+        let surface = self.target.present(
+            frame,
+            self.background,
+            |cmd| stage.record_before_pass(cmd, f, overlays),
+            |cmd, extent| {
+                stage.draw(cmd, extent, f, camera, overlays);
+                if show_keys {
+                    keys.draw(cmd, f);
+                }
+            },
+        )?;
+        self.frames += 1;
+        if surface == Surface::Lost {
+            self.window_gone = true;
+        }
+        if self.title_at.elapsed().as_secs_f32() > 0.5 {
+            self.title_at = Instant::now();
+            self.window.set_title(&self.title());
+        }
+        Ok(())
+    }
+
+    /// Follows the window to `size`; a lost surface means the window is gone.
+    pub fn resize(&mut self, size: PhysicalSize<u32>) -> Result<()> {
+        if self.target.resize(extent(size))? == Surface::Lost {
+            self.window_gone = true;
+        }
+        Ok(())
+    }
+
+    /// The node of the selected joint, if any.
+    fn selected_node(&self) -> Option<u32> {
+        let skin = self.stage.actors.first()?.model.skins.first()?;
+        self.selected.and_then(|j| skin.joints.get(j).copied())
+    }
+
+    fn select(&mut self, forward: bool) {
+        let Some(count) = self
+            .stage
+            .actors
+            .first()
+            .and_then(|a| a.model.skins.first())
+            .map(|s| s.joints.len())
+        else {
+            return;
+        };
+        self.selected = Some(match self.selected {
+            None if forward => 0,
+            None => count - 1,
+            Some(j) if forward => (j + 1) % count,
+            Some(j) => (j + count - 1) % count,
+        });
+    }
+
+    fn title(&self) -> String {
+        let first = &self.clocks[0];
+        let mode = match first.clock.mode {
+            LoopMode::Loop => "loop",
+            LoopMode::Once => "once",
+            LoopMode::PingPong => "ping-pong",
+        };
+        let model = &self.stage.actors[0].model;
+        let names: Vec<&str> = self
+            .stage
+            .actors
+            .iter()
+            .map(|a| a.model.name.as_str())
+            .collect();
+        let joint = self.selected_node().map_or(String::new(), |n| {
+            let name = model.nodes[n as usize]
+                .name
+                .as_deref()
+                .unwrap_or("(unnamed)");
+            format!(" — joint {name}")
+        });
+        format!(
+            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{}{joint} — {:.0} fps",
+            names.join(", "),
+            clip_name(model, first.clip()),
+            first.clock.clip_time(),
+            first.clock.duration(),
+            first.clock.speed,
+            mode,
+            if self.playing { "" } else { " (paused)" },
+            self.fps
+        )
+    }
+
+    /// Renders the current view offscreen at the window's size and writes it to `path`.
+    pub fn screenshot(&mut self, path: &Path) -> Result<()> {
+        let size = self.target.size();
+        let extent = vk::Extent2D {
+            width: size.width.max(1),
+            height: size.height.max(1),
+        };
+        // The window's stage draws in the swapchain's format; screenshots need their own.
+        let mut stage = self.stage.twin(OFFSCREEN_FORMAT, 1)?;
+        let overlays = self.overlays();
+        let camera = self.camera;
+        stage.prepare(0, overlays)?;
+        let mut keys = TextOverlay::new(self.context(), OFFSCREEN_FORMAT, 1)?;
+        let show_keys = self.show_keys;
+        if show_keys {
+            keys.update(
+                0,
+                &KEYS.lines().collect::<Vec<_>>(),
+                extent,
+                key_scale(extent),
+            )?;
+        }
+        let mut target = Offscreen::new(self.context(), extent, 1)?;
+        target.draw(
+            0,
+            self.background,
+            true,
+            |cmd| stage.record_before_pass(cmd, 0, overlays),
+            |cmd, extent| {
+                stage.draw(cmd, extent, 0, &camera, overlays);
+                if show_keys {
+                    keys.draw(cmd, 0);
+                }
+            },
+        )?;
+        let pixels = target.take_pixels(0)?.expect("just drawn");
+        write_png(path, (extent.width, extent.height), &pixels)
+    }
+
+    /// Does what `action` asks.
+    pub fn apply(&mut self, action: Action) -> Result<()> {
+        let step = 1.0 / 30.0;
+        match action {
+            Action::Orbit(pixels) => self.camera.orbit(pixels),
+            Action::Pan(pixels) => self.camera.pan(pixels, self.target.size().height),
+            Action::Zoom(lines) => self.camera.zoom(lines),
+            Action::FrameAll => self.frame_all(),
+            Action::ResetView => self.camera = self.home,
+            Action::PlayPause => self.playing = !self.playing,
+            Action::StepForward | Action::StepBack if !self.playing => {
+                let step = if action == Action::StepForward {
+                    step
+                } else {
+                    -step
+                };
+                for c in &mut self.clocks {
+                    c.clock.advance(step / c.clock.speed.abs().max(1e-3));
+                }
+            }
+            Action::StepForward | Action::StepBack => {}
+            Action::Restart => self.clocks.iter_mut().for_each(|c| c.clock.seek(0.0)),
+            Action::NextClip | Action::PreviousClip => {
+                let forward = action == Action::NextClip;
+                for (c, a) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
+                    let n = a.model.clips.len();
+                    if n > 1 {
+                        let clip = c.clip().unwrap_or(0);
+                        let next = if forward {
+                            (clip + 1) % n
+                        } else {
+                            (clip + n - 1) % n
+                        };
+                        c.switch(Some(next), a.model.clips[next].duration());
+                        a.measure(Some(next));
+                    }
+                }
+            }
+            Action::SpeedUp => self
+                .clocks
+                .iter_mut()
+                .for_each(|c| c.clock.speed = (c.clock.speed * 1.25).min(4.0)),
+            Action::SlowDown => self
+                .clocks
+                .iter_mut()
+                .for_each(|c| c.clock.speed = (c.clock.speed / 1.25).max(0.1)),
+            Action::CycleLoop => self.clocks.iter_mut().for_each(|c| {
+                c.clock.mode = c.clock.mode.next();
+                c.clock.seek(c.clock.clip_time());
+            }),
+            Action::ToggleSkeleton => self.show_skeleton = !self.show_skeleton,
+            Action::ToggleWeights => {
+                self.weights = !self.weights;
+                if self.weights && self.selected.is_none() {
+                    self.select(true);
+                }
+            }
+            Action::NextJoint => self.select(true),
+            Action::PreviousJoint => self.select(false),
+            Action::ToggleTextures => self.plain = !self.plain,
+            Action::Screenshot => {
+                self.screenshots += 1;
+                let path = PathBuf::from(format!("marrow-screenshot-{:03}.png", self.screenshots));
+                self.screenshot(&path)?;
+                println!("{}", path.display());
+            }
+            Action::ToggleKeys => self.show_keys = !self.show_keys,
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Viewer {
+    /// The GPU must be done with every frame before the models' buffers go. The order of the
+    /// rest does not matter: each GPU object holds the context, which so goes last.
+    fn drop(&mut self) {
+        let _ = self
+            .context()
+            .wait_idle("waiting before closing the viewer");
+    }
+}
+
+/// `model`'s name for `clip`: its own, or its index; none is the rest pose.
+fn clip_name(model: &Model, clip: Option<usize>) -> String {
+    match clip {
+        Some(c) => model.clips[c]
+            .name()
+            .map_or(format!("clip {c}"), str::to_string),
+        None => "rest pose".into(),
+    }
+}
+
+fn extent(size: PhysicalSize<u32>) -> vk::Extent2D {
+    vk::Extent2D {
+        width: size.width,
+        height: size.height,
+    }
+}
+
+/// Glyph pixel size for the key list: 1 on small windows, 2 from 1000 pixels wide.
+fn key_scale(extent: vk::Extent2D) -> f32 {
+    if extent.width >= 1000 {
+        2.0
+    } else {
+        1.0
+    }
+}
