@@ -3,8 +3,8 @@
 //! The flow runs one way: [`import`] parses and validates files into [`model`] data, [`anim`]
 //! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
 //! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
-//! skins scene data with it. [`cli`] only parses arguments, calls the library and prints. No
-//! module reaches back up the chain.
+//! skins scene data with it. [`output`] writes result files whole. [`cli`] only parses
+//! arguments, calls the library and prints. No module reaches back up the chain.
 
 pub mod anim;
 pub mod cli;
@@ -12,5 +12,6 @@ pub mod evaluate;
 pub mod gpu;
 pub mod import;
 pub mod model;
+pub mod output;
 pub mod render;
 pub mod shaders;

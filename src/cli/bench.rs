@@ -5,13 +5,14 @@
 use super::capture::parse_size;
 use super::{choose_clip, ModelArg};
 use crate::gpu::{Context, ContextOptions, GpuTimer};
+use crate::output;
 use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
-use anyhow::{bail, Context as _, Result};
+use anyhow::Result;
 use ash::vk;
 use clap::Args;
 use serde::Serialize;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -192,7 +193,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
     // Output files are checked before minutes of measuring, not after.
     for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
-        check_writable(path)?;
+        output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
     let total_frames = (sizes.len() * paths.len()) as u64 * (args.warmup + args.frames) as u64;
@@ -262,13 +263,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     print_table(&report);
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)? + "\n";
-        write_whole(path, text.as_bytes())?;
+        output::write_whole(path, text.as_bytes())?;
     }
     if let Some(path) = &args.csv {
-        write_whole(path, csv(&report).as_bytes())?;
+        output::write_whole(path, csv(&report).as_bytes())?;
     }
     if let Some(path) = &args.plot {
-        write_whole(path, super::plot::svg(&report).as_bytes())?;
+        output::write_whole(path, super::plot::svg(&report).as_bytes())?;
     }
     Ok(())
 }
@@ -505,46 +506,6 @@ fn csv(r: &BenchReport) -> String {
         out.push('\n');
     }
     out
-}
-
-/// Fails now if `path` could not be written later.
-fn check_writable(path: &Path) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        bail!(
-            "{}: the folder {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    if path.is_dir() {
-        bail!("{}: is a folder, not a file", path.display());
-    }
-    let probe = dir.join(format!(
-        ".{}.marrow-write-test",
-        path.file_name()
-            .map_or_else(|| "out".into(), |n| n.to_string_lossy())
-    ));
-    std::fs::write(&probe, b"")
-        .with_context(|| format!("{}: cannot write in {}", path.display(), dir.display()))?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
-}
-
-/// Writes `bytes` to `path` whole or not at all (a temporary file beside it, renamed).
-fn write_whole(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let temporary = path.with_file_name(format!(".{name}.tmp"));
-    let result = std::fs::write(&temporary, bytes).and_then(|()| std::fs::rename(&temporary, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// A progress bar on stderr, when stderr is a terminal.

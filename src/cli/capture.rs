@@ -3,7 +3,7 @@
 use super::{choose_clip, load_models, parse_model_spec, CrowdArgs, ModelSpec};
 use crate::gpu::{Context, ContextOptions};
 use crate::render::{Camera, Offscreen, Overlays, Stage, OFFSCREEN_FORMAT};
-use anyhow::{bail, Context as _, Result};
+use anyhow::{bail, Result};
 use ash::vk;
 use clap::Args;
 use std::io::IsTerminal;
@@ -96,44 +96,9 @@ pub(super) fn parse_color(s: &str) -> Result<[f32; 4], String> {
     Ok([linear(byte(0)?), linear(byte(2)?), linear(byte(4)?), 1.0])
 }
 
-/// Makes sure `dir` exists and takes files, before anything is rendered.
-fn prepare_folder(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
-    let probe = dir.join(".marrow-write-test");
-    std::fs::write(&probe, b"")
-        .with_context(|| format!("{}: cannot write to the output folder", dir.display()))?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
-}
-
-/// Writes an RGBA8 sRGB image to `path` whole or not at all: a hidden temporary file beside
-/// it, renamed into place.
-pub(super) fn write_png(path: &Path, (width, height): (u32, u32), rgba: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map_or_else(|| "image.png".into(), |n| n.to_string_lossy().into_owned());
-    let temporary = dir.join(format!(".{name}.tmp"));
-    let result = (|| -> Result<()> {
-        let file = std::io::BufWriter::new(std::fs::File::create(&temporary)?);
-        let mut encoder = png::Encoder::new(file, width, height);
-        encoder.set_color(png::ColorType::Rgba);
-        encoder.set_depth(png::BitDepth::Eight);
-        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        let mut writer = encoder.write_header()?;
-        writer.write_image_data(rgba)?;
-        writer.finish()?;
-        std::fs::rename(&temporary, path)?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
-    }
-    result.with_context(|| format!("{}: cannot write the image", path.display()))
+/// [`crate::output::write_png`], for `view`'s screenshots.
+pub(super) fn write_png(path: &Path, size: (u32, u32), rgba: &[u8]) -> Result<()> {
+    Ok(crate::output::write_png(path, size, rgba)?)
 }
 
 /// PNG encoding on worker threads, so rendering never waits for compression.
@@ -275,7 +240,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         }
     };
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
-    prepare_folder(&args.out)?;
+    crate::output::prepare_folder(&args.out)?;
     let (width, height) = args.size;
     let aspect = width as f32 / height as f32;
     let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning());

@@ -1,0 +1,155 @@
+//! Result files on disk: output folders made and probed before any work starts, and files
+//! written whole or not at all (a hidden temporary file beside the target, renamed into place),
+//! so that an interrupted or failed run never leaves a half-written file.
+//!
+//! Owns the error messages for output paths. Knows nothing of what is written: callers bring
+//! the bytes or the pixels.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Why an output folder or file cannot be written, naming the path.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The output folder could not be created.
+    #[error("{}: cannot create the output folder", dir.display())]
+    CreateFolder {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    /// The output folder exists but takes no new files.
+    #[error("{}: cannot write to the output folder", dir.display())]
+    FolderNotWritable {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    /// The folder an output file would go in does not exist.
+    #[error("{}: the folder {} does not exist", path.display(), dir.display())]
+    NoFolder { path: PathBuf, dir: PathBuf },
+    /// An output file names a folder.
+    #[error("{}: is a folder, not a file", path.display())]
+    IsFolder { path: PathBuf },
+    /// The folder an output file would go in takes no new files.
+    #[error("{}: cannot write in {}", path.display(), dir.display())]
+    CannotWriteIn {
+        path: PathBuf,
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    /// Writing or renaming an output file failed.
+    #[error("{}: cannot write", path.display())]
+    File {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Encoding, writing or renaming a PNG image failed.
+    #[error("{}: cannot write the image", path.display())]
+    Image {
+        path: PathBuf,
+        source: png::EncodingError,
+    },
+}
+
+/// Makes sure the folder `dir` exists (creating it and its parents) and takes new files.
+pub fn prepare_folder(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::CreateFolder {
+        dir: dir.to_path_buf(),
+        source,
+    })?;
+    probe(dir, ".marrow-write-test").map_err(|source| OutputError::FolderNotWritable {
+        dir: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Fails now if the file `path` could not be written later: its folder must exist and take new
+/// files, and `path` must not be a folder.
+pub fn check_writable(path: &Path) -> Result<(), OutputError> {
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(OutputError::NoFolder {
+            path: path.to_path_buf(),
+            dir: dir.to_path_buf(),
+        });
+    }
+    if path.is_dir() {
+        return Err(OutputError::IsFolder {
+            path: path.to_path_buf(),
+        });
+    }
+    probe(dir, &format!(".{}.marrow-write-test", file_name(path))).map_err(|source| {
+        OutputError::CannotWriteIn {
+            path: path.to_path_buf(),
+            dir: dir.to_path_buf(),
+            source,
+        }
+    })
+}
+
+/// Writes `bytes` to `path` whole or not at all.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    replace_whole(path, |file| file.write_all(bytes)).map_err(|source| OutputError::File {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes an RGBA8 sRGB image of `(width, height)` pixels, rows top to bottom, to `path` as
+/// PNG, whole or not at all.
+pub fn write_png(path: &Path, (width, height): (u32, u32), rgba: &[u8]) -> Result<(), OutputError> {
+    replace_whole(path, |file| {
+        let mut encoder = png::Encoder::new(file, width, height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(rgba)?;
+        writer.finish()
+    })
+    .map_err(|source| OutputError::Image {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Lets `write` fill a hidden temporary file beside `path`, then renames it into place; on any
+/// failure the temporary file is removed and `path` is left as it was.
+fn replace_whole<E: From<std::io::Error>>(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<(), E>,
+) -> Result<(), E> {
+    let temporary = folder_of(path).join(format!(".{}.tmp", file_name(path)));
+    let result = (|| {
+        let mut file = BufWriter::new(File::create(&temporary)?);
+        write(&mut file)?;
+        file.flush()?;
+        drop(file);
+        std::fs::rename(&temporary, path)?;
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result
+}
+
+/// Creates and removes the empty file `name` in `dir`.
+fn probe(dir: &Path, name: &str) -> std::io::Result<()> {
+    let probe = dir.join(name);
+    std::fs::write(&probe, b"")?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// The folder `path` is in; `.` for a bare file name.
+fn folder_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned())
+}
