@@ -3,10 +3,12 @@
 //! The flow runs one way: [`import`] parses and validates files into [`model`] data, [`anim`]
 //! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
 //! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
-//! skins scene data with it. [`output`] writes result files whole. [`cli`] only parses
-//! arguments, calls the library and prints. No module reaches back up the chain.
+//! skins scene data with it. [`capture`] runs a headless frame loop on top of [`render`]
+//! (frames to a sink); [`output`] writes result files whole. [`cli`] only parses arguments,
+//! calls the library and prints. No module reaches back up the chain.
 
 pub mod anim;
+pub mod capture;
 pub mod cli;
 pub mod evaluate;
 pub mod gpu;

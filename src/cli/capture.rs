@@ -1,15 +1,16 @@
-//! `marrow capture`: headless frames of an animated model to PNG files.
+//! `marrow capture`: headless frames of an animated model to PNG files. Checks and maps the
+//! flags onto a [`CaptureJob`], shows progress, stops on Ctrl-C and prints the summary; the
+//! capture itself is [`crate::capture`].
 
 use super::{choose_clip, load_models, parse_model_spec, CrowdArgs, ModelSpec};
+use crate::capture::{Capture, CaptureJob, CaptureModel, Framing, PngSequence, Progress};
 use crate::gpu::{Context, ContextOptions};
-use crate::render::{Camera, Offscreen, Overlays, Stage, OFFSCREEN_FORMAT};
 use anyhow::{bail, Result};
-use ash::vk;
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -101,72 +102,6 @@ pub(super) fn write_png(path: &Path, size: (u32, u32), rgba: &[u8]) -> Result<()
     Ok(crate::output::write_png(path, size, rgba)?)
 }
 
-/// PNG encoding on worker threads, so rendering never waits for compression.
-struct Encoders {
-    sender: Option<mpsc::SyncSender<(usize, Vec<u8>)>>,
-    workers: Vec<std::thread::JoinHandle<()>>,
-    error: Arc<Mutex<Option<anyhow::Error>>>,
-}
-
-impl Encoders {
-    fn new(dir: &Path, size: (u32, u32)) -> Self {
-        let threads = std::thread::available_parallelism()
-            .map_or(2, |n| n.get())
-            .clamp(1, 4);
-        let (sender, receiver) = mpsc::sync_channel::<(usize, Vec<u8>)>(threads * 2);
-        let receiver = Arc::new(Mutex::new(receiver));
-        let error = Arc::new(Mutex::new(None));
-        let workers = (0..threads)
-            .map(|_| {
-                let receiver = receiver.clone();
-                let error = error.clone();
-                let dir = dir.to_path_buf();
-                std::thread::spawn(move || loop {
-                    let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                    let Ok((index, rgba)) = job else { break };
-                    if let Err(e) =
-                        write_png(&dir.join(format!("frame_{index:04}.png")), size, &rgba)
-                    {
-                        error
-                            .lock()
-                            .unwrap_or_else(|p| p.into_inner())
-                            .get_or_insert(e);
-                    }
-                })
-            })
-            .collect();
-        Self {
-            sender: Some(sender),
-            workers,
-            error,
-        }
-    }
-
-    fn failed(&self) -> bool {
-        self.error
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .is_some()
-    }
-
-    fn send(&self, index: usize, rgba: Vec<u8>) {
-        if let Some(s) = &self.sender {
-            let _ = s.send((index, rgba));
-        }
-    }
-
-    fn finish(mut self) -> Result<()> {
-        self.sender = None;
-        for w in self.workers.drain(..) {
-            let _ = w.join();
-        }
-        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
-    }
-}
-
 /// Each model's clip for `--clip`: the named one where a model has it, else its first; an error
 /// when no model has it.
 fn clips_for(
@@ -212,13 +147,19 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     }
     let models = load_models(&args.models, false)?;
     let clips = clips_for(&models, args.clip.as_deref())?;
-    let durations: Vec<f32> = models
-        .iter()
-        .zip(&clips)
-        .map(|((m, _), c)| c.map_or(0.0, |c| m.clips[c].duration()))
+    let models: Vec<CaptureModel> = models
+        .into_iter()
+        .zip(clips)
+        .map(|((model, placement), clip)| CaptureModel {
+            model,
+            placement,
+            clip,
+        })
         .collect();
-    let longest = durations.iter().copied().fold(0.0, f32::max);
-    // Clip time of each frame; in sequences each model loops its own clip.
+    let longest = models
+        .iter()
+        .map(CaptureModel::clip_duration)
+        .fold(0.0, f32::max);
     let times: Vec<f32> = match args.time {
         Some(t) => vec![t],
         None => {
@@ -230,111 +171,55 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
                 .collect()
         }
     };
-    let looped = |t: f32, d: f32| {
-        if args.time.is_some() {
-            t
-        } else if d > 0.0 {
-            t.rem_euclid(d)
-        } else {
-            0.0
-        }
-    };
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
-    crate::output::prepare_folder(&args.out)?;
-    let (width, height) = args.size;
-    let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 2, args.crowd.skinning());
-    for ((model, placement), clip) in models.into_iter().zip(&clips) {
-        let warnings = stage.add(
-            model,
-            placement,
-            *clip,
-            args.crowd.instances,
-            args.crowd.mixed_clips,
-        )?;
-        super::warn(&warnings);
-    }
-    let (lo, hi) = stage.world_bounds().expect("at least one model");
-    let yaw = args.yaw.unwrap_or(30.0);
-    let pitch = args.pitch.unwrap_or(15.0).clamp(-90.0, 90.0);
-    let mut camera = Camera::framing(lo, hi, aspect, yaw, pitch);
-    camera.distance = args.distance.unwrap_or(camera.distance);
-    let mut target = Offscreen::new(&ctx, vk::Extent2D { width, height }, 2)?;
-    let overlays = Overlays {
+    let mut sink = PngSequence::new(&args.out)?;
+    let framing = Framing::default();
+    let job = CaptureJob {
+        models,
+        instances: args.crowd.instances,
+        mixed_clips: args.crowd.mixed_clips,
+        skinning: args.crowd.skinning(),
+        framing: Framing {
+            yaw: args.yaw.unwrap_or(framing.yaw),
+            pitch: args.pitch.unwrap_or(framing.pitch),
+            distance: args.distance,
+        },
+        times,
+        looped: args.time.is_none(),
+        size: args.size,
+        background: args.background,
         plain: args.plain,
-        ..Overlays::default()
     };
-    let encoders = Encoders::new(&args.out, args.size);
-    let progress = times.len() > 1 && std::io::stderr().is_terminal();
+    let capture = Capture::new(&ctx, job, super::warn)?;
+    let frames = capture.frames();
+    let show_progress = frames > 1 && std::io::stderr().is_terminal();
     // Ctrl-C stops the capture between frames; the frames already drawn are still written
     // whole, and nothing half-written is left.
-    let interrupted = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let interrupted = Arc::new(AtomicBool::new(false));
     {
         let interrupted = interrupted.clone();
-        let _ = ctrlc::set_handler(move || {
-            interrupted.store(true, std::sync::atomic::Ordering::Relaxed)
-        });
+        let _ = ctrlc::set_handler(move || interrupted.store(true, Ordering::Relaxed));
     }
-    let mut drawn = times.len();
     let started = Instant::now();
-    let slots = target.in_flight();
-    // Frame i renders in slot i % slots; its pixels are collected when the slot comes round
-    // again, so the GPU draws one frame while the CPU poses the next and workers encode.
-    let mut render = || -> Result<()> {
-        for (i, &t) in times.iter().enumerate() {
-            let slot = i % slots;
-            if let Some(rgba) = target.take_pixels(slot)? {
-                encoders.send(i - slots, rgba);
-            }
-            if encoders.failed() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
-                drawn = i;
-                break;
-            }
-            for ((actor, clip), &d) in stage.actors.iter_mut().zip(&clips).zip(&durations) {
-                actor.animate((*clip, looped(t, d)), None);
-            }
-            stage.prepare(slot, overlays)?;
-            target.draw(
-                slot,
-                args.background,
-                true,
-                |cmd| stage.record_before_pass(cmd, slot, overlays),
-                |cmd, extent| stage.draw(cmd, extent, slot, &camera, overlays),
-            )?;
-            if progress {
-                eprint!("\rframe {}/{}", i + 1, times.len());
+    let written = capture.run(&mut sink, &interrupted, |progress| {
+        if show_progress {
+            match progress {
+                Progress::Drawn(n) => eprint!("\rframe {n}/{frames}"),
+                Progress::Delivered => eprint!("\r\x1b[K"),
             }
         }
-        for i in drawn.saturating_sub(slots)..drawn {
-            if let Some(rgba) = target.take_pixels(i % slots)? {
-                encoders.send(i, rgba);
-            }
-        }
-        Ok(())
-    };
-    // Frames already handed to the encoders are written whole even when rendering fails.
-    let rendered = render();
-    let encoded = encoders.finish();
-    rendered?;
-    encoded?;
-    if progress {
-        eprint!("\r\x1b[K");
-    }
-    // Teardown is validated too: check once everything but the context is gone.
-    drop((stage, target));
-    ctx.check_teardown()?;
-    if drawn < times.len() {
+    })?;
+    if written < frames {
         bail!(
-            "interrupted: {drawn} of {} frames written whole to {}",
-            times.len(),
+            "interrupted: {written} of {frames} frames written whole to {}",
             args.out.display()
         );
     }
     let seconds = started.elapsed().as_secs_f64();
+    let (width, height) = args.size;
     println!(
-        "{} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
-        times.len(),
-        times.len() as f64 / seconds.max(1e-9),
+        "{frames} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
+        frames as f64 / seconds.max(1e-9),
         args.out.display()
     );
     Ok(())

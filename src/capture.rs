@@ -1,0 +1,364 @@
+//! Headless capture: a job's models posed at each of its clip times, drawn on an offscreen
+//! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files).
+//!
+//! Owns the capture loop: the camera framed on the models, frames in flight over the target's
+//! slots, stopping between frames when asked, frames already drawn delivered whole even when
+//! drawing fails, and the teardown check. Parses no arguments, prints nothing and installs no
+//! signal handler: the caller decides when to stop and how to show progress.
+
+use crate::gpu::{Context, GpuError};
+use crate::model::Model;
+use crate::output::{prepare_folder, write_png, OutputError};
+use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+use ash::vk;
+use glam::{Mat4, Vec3};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex};
+
+/// Frames drawn at once: the GPU draws one while the CPU poses the next.
+const IN_FLIGHT: usize = 2;
+
+/// One model of a capture: the model, where it stands and what it plays.
+pub struct CaptureModel {
+    pub model: Model,
+    /// Model space to world; `None` puts it to the right of the models before it.
+    pub placement: Option<Mat4>,
+    /// Index of the clip it plays in `model.clips`; `None` for a model without clips.
+    pub clip: Option<usize>,
+}
+
+impl CaptureModel {
+    /// Length of its clip in seconds; 0 without one.
+    pub fn clip_duration(&self) -> f32 {
+        self.clip.map_or(0.0, |c| self.model.clips[c].duration())
+    }
+}
+
+/// Where the camera looks from: an orbit around the centre of the models' bounds over their
+/// clips.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Framing {
+    /// Degrees around the vertical axis (0 looks from +Z).
+    pub yaw: f32,
+    /// Degrees above the horizon, clamped to ±90.
+    pub pitch: f32,
+    /// Distance from the centre; `None` is just far enough back to keep the bounds in view.
+    pub distance: Option<f32>,
+}
+
+impl Default for Framing {
+    /// 30° round, 15° up, the whole clip in view.
+    fn default() -> Self {
+        Self {
+            yaw: 30.0,
+            pitch: 15.0,
+            distance: None,
+        }
+    }
+}
+
+impl Framing {
+    /// The camera for this framing of the box `lo`..`hi` seen at `aspect` (width over height).
+    pub fn camera(&self, (lo, hi): (Vec3, Vec3), aspect: f32) -> Camera {
+        let pitch = self.pitch.clamp(-90.0, 90.0);
+        let mut camera = Camera::framing(lo, hi, aspect, self.yaw, pitch);
+        camera.distance = self.distance.unwrap_or(camera.distance);
+        camera
+    }
+}
+
+/// Everything a capture draws, and how.
+pub struct CaptureJob {
+    /// Side by side unless placed; at least one.
+    pub models: Vec<CaptureModel>,
+    /// Instances of each model, on a grid, each at its own clip time (see [`crate::render::Crowd`]).
+    pub instances: u32,
+    /// In a crowd, instance i plays the clip i places after its model's own.
+    pub mixed_clips: bool,
+    /// The skinning path; `None` lets each model take the fastest on the device for its size.
+    pub skinning: Option<Skinning>,
+    pub framing: Framing,
+    /// Clip time of each frame, in seconds: one frame per entry.
+    pub times: Vec<f32>,
+    /// Each model loops its own clip (time t shows t modulo the clip's length); otherwise
+    /// times outside a clip's keys are clamped to its end values.
+    pub looped: bool,
+    /// Image width and height in pixels.
+    pub size: (u32, u32),
+    /// Clear colour, linear RGBA.
+    pub background: [f32; 4],
+    /// Textures off: materials drawn with their factors alone.
+    pub plain: bool,
+}
+
+/// Where a capture's frames go, in order of their index.
+pub trait FrameSink {
+    /// Takes frame `index` of the job: `size` pixels, RGBA8 sRGB, rows top to bottom. Must not
+    /// keep the capture waiting on slow work (encoding, disk).
+    fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>);
+    /// Whether the sink has failed, so that more frames would be wasted; asked before each
+    /// frame is drawn.
+    fn failed(&self) -> bool;
+    /// Waits until every frame taken is stored, and returns the first error.
+    fn finish(&mut self) -> Result<(), OutputError>;
+}
+
+/// Frame i as `frame_{i:04}.png` in a folder (`frame_0000.png`, `frame_0001.png`, …), each
+/// file whole or not at all, encoded on worker threads so that drawing never waits for
+/// compression.
+pub struct PngSequence {
+    sender: Option<mpsc::SyncSender<Encode>>,
+    workers: Vec<std::thread::JoinHandle<()>>,
+    error: Arc<Mutex<Option<OutputError>>>,
+}
+
+/// One frame waiting for an encoder.
+struct Encode {
+    index: usize,
+    size: (u32, u32),
+    rgba: Vec<u8>,
+}
+
+impl PngSequence {
+    /// Makes sure `dir` exists and takes files, then starts the encoders.
+    pub fn new(dir: &Path) -> Result<Self, OutputError> {
+        prepare_folder(dir)?;
+        let threads = std::thread::available_parallelism()
+            .map_or(2, |n| n.get())
+            .clamp(1, 4);
+        let (sender, receiver) = mpsc::sync_channel::<Encode>(threads * 2);
+        let receiver = Arc::new(Mutex::new(receiver));
+        let error = Arc::new(Mutex::new(None));
+        let workers = (0..threads)
+            .map(|_| {
+                let receiver = receiver.clone();
+                let error = error.clone();
+                let dir = dir.to_path_buf();
+                std::thread::spawn(move || loop {
+                    let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
+                    let Ok(Encode { index, size, rgba }) = job else {
+                        break;
+                    };
+                    if let Err(e) =
+                        write_png(&dir.join(format!("frame_{index:04}.png")), size, &rgba)
+                    {
+                        error
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
+                    }
+                })
+            })
+            .collect();
+        Ok(Self {
+            sender: Some(sender),
+            workers,
+            error,
+        })
+    }
+
+    /// Closes the queue and waits for the workers to write what is in it.
+    fn join(&mut self) {
+        self.sender = None;
+        for w in self.workers.drain(..) {
+            let _ = w.join();
+        }
+    }
+}
+
+impl FrameSink for PngSequence {
+    fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>) {
+        if let Some(s) = &self.sender {
+            let _ = s.send(Encode { index, size, rgba });
+        }
+    }
+
+    fn failed(&self) -> bool {
+        self.error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .is_some()
+    }
+
+    fn finish(&mut self) -> Result<(), OutputError> {
+        self.join();
+        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for PngSequence {
+    fn drop(&mut self) {
+        self.join();
+    }
+}
+
+/// How far a capture has come, for a progress display.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// This many frames have been drawn.
+    Drawn(usize),
+    /// Every frame drawn has reached the sink, which has finished; the teardown check is next.
+    Delivered,
+}
+
+/// Why a capture failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CaptureError {
+    /// Drawing, reading back or tearing down on the GPU.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// Storing frames.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// A capture set up on the GPU: the job's models uploaded, the camera framed on them, ready to
+/// draw its frames.
+pub struct Capture {
+    // Dropped before the stage: waits for the frames in flight that read the stage's buffers.
+    target: Offscreen,
+    stage: Stage,
+    ctx: Arc<Context>,
+    camera: Camera,
+    /// Each model's clip and that clip's length.
+    clips: Vec<(Option<usize>, f32)>,
+    times: Vec<f32>,
+    looped: bool,
+    size: (u32, u32),
+    background: [f32; 4],
+    overlays: Overlays,
+}
+
+impl Capture {
+    /// Uploads the job's models one after another, calling `warn` with each model's warnings
+    /// (images it could not use, whose materials fall back to their factors) as it is added,
+    /// then frames the camera on them all.
+    ///
+    /// # Panics
+    /// When the job has no models.
+    pub fn new(
+        ctx: &Arc<Context>,
+        job: CaptureJob,
+        mut warn: impl FnMut(&[String]),
+    ) -> Result<Self, GpuError> {
+        let (width, height) = job.size;
+        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, job.skinning);
+        let mut clips = Vec::with_capacity(job.models.len());
+        for model in job.models {
+            clips.push((model.clip, model.clip_duration()));
+            let warnings = stage.add(
+                model.model,
+                model.placement,
+                model.clip,
+                job.instances,
+                job.mixed_clips,
+            )?;
+            warn(&warnings);
+        }
+        let bounds = stage.world_bounds().expect("at least one model");
+        let camera = job.framing.camera(bounds, width as f32 / height as f32);
+        let target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
+        Ok(Self {
+            target,
+            stage,
+            ctx: ctx.clone(),
+            camera,
+            clips,
+            times: job.times,
+            looped: job.looped,
+            size: job.size,
+            background: job.background,
+            overlays: Overlays {
+                plain: job.plain,
+                ..Overlays::default()
+            },
+        })
+    }
+
+    /// Frames the job asks for.
+    pub fn frames(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Draws the frames in order into `sink`, telling `progress` as it goes. Stops between
+    /// frames once `stop` is raised or the sink has failed; the frames drawn until then still
+    /// reach the sink whole, even when drawing fails. Then, with everything but the context
+    /// gone, checks that teardown was clean.
+    ///
+    /// Returns how many frames reached the sink: all of them unless stopped.
+    pub fn run(
+        mut self,
+        sink: &mut dyn FrameSink,
+        stop: &AtomicBool,
+        mut progress: impl FnMut(Progress),
+    ) -> Result<usize, CaptureError> {
+        let drawn = self.draw_frames(sink, stop, &mut progress);
+        let finished = sink.finish();
+        let drawn = drawn?;
+        finished?;
+        progress(Progress::Delivered);
+        let ctx = self.ctx.clone();
+        drop(self);
+        ctx.check_teardown()?;
+        Ok(drawn)
+    }
+
+    /// Frame i renders in slot i % slots; its pixels are collected when the slot comes round
+    /// again, so the GPU draws one frame while the CPU poses the next and the sink stores the
+    /// one before. Returns how many frames were drawn and handed over.
+    fn draw_frames(
+        &mut self,
+        sink: &mut dyn FrameSink,
+        stop: &AtomicBool,
+        progress: &mut impl FnMut(Progress),
+    ) -> Result<usize, GpuError> {
+        let slots = self.target.in_flight();
+        let overlays = self.overlays;
+        let looped = self.looped;
+        let mut drawn = self.times.len();
+        for (i, &t) in self.times.iter().enumerate() {
+            let slot = i % slots;
+            if let Some(rgba) = self.target.take_pixels(slot)? {
+                sink.frame(i - slots, self.size, rgba);
+            }
+            if sink.failed() || stop.load(Ordering::Relaxed) {
+                drawn = i;
+                break;
+            }
+            for (actor, &(clip, duration)) in self.stage.actors.iter_mut().zip(&self.clips) {
+                actor.animate((clip, clip_time(t, duration, looped)), None);
+            }
+            self.stage.prepare(slot, overlays)?;
+            let (stage, camera) = (&self.stage, &self.camera);
+            self.target.draw(
+                slot,
+                self.background,
+                true,
+                |cmd| stage.record_before_pass(cmd, slot, overlays),
+                |cmd, extent| stage.draw(cmd, extent, slot, camera, overlays),
+            )?;
+            progress(Progress::Drawn(i + 1));
+        }
+        for i in drawn.saturating_sub(slots)..drawn {
+            if let Some(rgba) = self.target.take_pixels(i % slots)? {
+                sink.frame(i, self.size, rgba);
+            }
+        }
+        Ok(drawn)
+    }
+}
+
+/// Time `t` in a clip of `duration` seconds: looped over it, or as is (clamped when sampled).
+fn clip_time(t: f32, duration: f32, looped: bool) -> f32 {
+    if !looped {
+        t
+    } else if duration > 0.0 {
+        t.rem_euclid(duration)
+    } else {
+        0.0
+    }
+}
