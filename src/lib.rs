@@ -3,9 +3,10 @@
 //! The flow runs one way: [`import`] parses and validates files into [`model`] data, [`anim`]
 //! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
 //! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
-//! skins scene data with it. [`capture`] runs a headless frame loop on top of [`render`]
-//! (frames to a sink); [`output`] writes result files whole. [`cli`] only parses arguments,
-//! calls the library and prints. No module reaches back up the chain.
+//! skins scene data with it. [`capture`] and [`profile`] run headless frame loops on top of
+//! [`render`] (frames to a sink, timings per frame); [`output`] writes result files whole.
+//! [`cli`] only parses arguments, calls the library and prints. No module reaches back up the
+//! chain.
 
 pub mod anim;
 pub mod capture;
@@ -15,5 +16,6 @@ pub mod gpu;
 pub mod import;
 pub mod model;
 pub mod output;
+pub mod profile;
 pub mod render;
 pub mod shaders;

@@ -1,14 +1,14 @@
-//! `marrow bench`: the GPU-skinning profiler. Draws crowds of a model offscreen by each skinning
-//! path, times every frame's animation stages on the CPU and its passes on the GPU, and reports
-//! statistics as a table, JSON, CSV and an SVG plot.
+//! `marrow bench`: the GPU-skinning profiler. Measures crowds of a model by each skinning path
+//! with [`crate::profile`] and reports the statistics of every frame's samples as a table, JSON,
+//! CSV and an SVG plot.
 
 use super::capture::parse_size;
 use super::{choose_clip, ModelArg};
-use crate::gpu::{Context, ContextOptions, GpuTimer};
+use crate::gpu::{Context, ContextOptions};
 use crate::output;
-use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+use crate::profile::{self, Profile, ProfileJob};
+use crate::render::Skinning;
 use anyhow::Result;
-use ash::vk;
 use clap::Args;
 use serde::Serialize;
 use std::io::IsTerminal;
@@ -178,10 +178,6 @@ pub struct BenchReport {
     pub fastest: Option<&'static str>,
 }
 
-const MARKS: u32 = 3;
-const IN_FLIGHT: usize = 2;
-const BACKGROUND: [f32; 4] = [0.03, 0.03, 0.04, 1.0];
-
 pub fn run(args: &BenchArgs) -> Result<()> {
     let sizes: Vec<u32> = match (args.instances, args.sweep.is_empty()) {
         (Some(n), _) => vec![n],
@@ -283,120 +279,53 @@ fn measure(
     skinning: Skinning,
     progress: &mut Progress,
 ) -> Result<ConfigReport> {
-    let (width, height) = args.size;
-    let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, Some(skinning));
-    let warnings = stage.add(model.clone(), None, clip, instances, args.mixed_clips)?;
-    // Said once, for the first configuration.
-    if progress.done == 0 {
-        super::warn(&warnings);
-    }
-    let texture_upload = stage.actors[0].texture_upload();
-    let (lo, hi) = stage.world_bounds().expect("one actor");
-    let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
-    // Declared before the target, so that on failure the target (waiting for frames in flight)
-    // is dropped first.
-    let timer = GpuTimer::new(ctx, IN_FLIGHT, MARKS)?;
-    let overlays = Overlays {
+    let job = ProfileJob {
+        model,
+        clip,
+        instances,
+        mixed_clips: args.mixed_clips,
+        skinning,
+        size: args.size,
+        warmup: args.warmup,
+        frames: args.frames,
         plain: args.plain,
-        ..Overlays::default()
     };
-    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
-    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
-    let total = args.warmup + args.frames;
-    let measured = args.frames as usize;
-    let mut series: [Vec<f64>; 10] = std::array::from_fn(|_| Vec::with_capacity(measured));
-    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
-    let mut frame_start = Instant::now();
-    // Frames i and i + 1 are in flight together; frame i's GPU times are read when its slot
-    // comes round again.
-    for i in 0..total + IN_FLIGHT as u32 {
-        let slot = i as usize % IN_FLIGHT;
-        target.wait(slot)?;
-        // The frame that last used this slot was frame i - IN_FLIGHT.
-        if i >= IN_FLIGHT as u32 {
-            let previous = i - IN_FLIGHT as u32;
-            let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
-            if let (Some(marks), true) = (marks, previous >= args.warmup) {
-                // Other paths record nothing between the first two marks.
-                let compute = if skinning == Skinning::Compute {
-                    marks[1]
-                } else {
-                    0.0
-                };
-                series[7].push(compute * 1e-6);
-                series[8].push((marks[2] - marks[1]) * 1e-6);
-                series[9].push(marks[2] * 1e-6);
+    // Said once, for the first configuration.
+    let first = progress.done == 0;
+    let Profile {
+        texture_upload,
+        samples: mut s,
+    } = profile::measure(
+        ctx,
+        &job,
+        |warnings| {
+            if first {
+                super::warn(warnings);
             }
-        }
-        let now = Instant::now();
-        if i > args.warmup && i <= total {
-            series[0].push(ms(now - frame_start));
-        }
-        frame_start = now;
-        if i >= total {
-            continue;
-        }
-        let t = i as f32 / 60.0;
-        let t = if duration > 0.0 { t % duration } else { 0.0 };
-        let times = stage.actors[0].animate((clip, t), None);
-        let upload = stage.prepare(slot, overlays)?;
-        let recording = Instant::now();
-        target.draw(
-            slot,
-            BACKGROUND,
-            false,
-            |cmd| {
-                if let Some(timer) = &timer {
-                    timer.reset(cmd, slot);
-                    timer.mark(cmd, slot, 0);
-                }
-                stage.record_before_pass(cmd, slot, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 1);
-                }
-            },
-            |cmd, extent| {
-                stage.draw(cmd, extent, slot, &camera, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 2);
-                }
-            },
-        )?;
-        if i >= args.warmup {
-            series[1].push(ms(times.sample));
-            series[2].push(ms(times.hierarchy));
-            series[3].push(ms(times.palette));
-            series[4].push(ms(times.wall));
-            series[5].push(ms(upload));
-            series[6].push(ms(recording.elapsed()));
-        }
-        progress.step(&format!("{} ×{instances}", skinning.name()));
-    }
-    drop((target, timer, stage));
-    ctx.check_validation()?;
-    let [frame, sample, hierarchy, palette, wall, upload, record, compute, pass, gpu] =
-        series.map(|mut s| Stats::of(&mut s));
+        },
+        || progress.step(&format!("{} ×{instances}", skinning.name())),
+    )?;
+    let frame = Stats::of(&mut s.frame);
     Ok(ConfigReport {
         instances,
         skinning: skinning.name(),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
-        texture_upload_ms: ms(texture_upload),
+        texture_upload_ms: texture_upload.as_secs_f64() * 1e3,
         frames_per_second: if frame.median > 0.0 {
             1e3 / frame.median
         } else {
             0.0
         },
         frame_ms: frame,
-        sample_ms: sample,
-        hierarchy_ms: hierarchy,
-        palette_ms: palette,
-        animate_wall_ms: wall,
-        upload_ms: upload,
-        record_ms: record,
-        gpu_compute_ms: compute,
-        gpu_pass_ms: pass,
-        gpu_total_ms: gpu,
+        sample_ms: Stats::of(&mut s.sample),
+        hierarchy_ms: Stats::of(&mut s.hierarchy),
+        palette_ms: Stats::of(&mut s.palette),
+        animate_wall_ms: Stats::of(&mut s.animate_wall),
+        upload_ms: Stats::of(&mut s.upload),
+        record_ms: Stats::of(&mut s.record),
+        gpu_compute_ms: Stats::of(&mut s.gpu_compute),
+        gpu_pass_ms: Stats::of(&mut s.gpu_pass),
+        gpu_total_ms: Stats::of(&mut s.gpu_total),
     })
 }
 
