@@ -4,7 +4,7 @@
 //! `up_axis` and `unit`, and the common profile's diffuse and emissive colours and diffuse
 //! texture. XML is read with roxmltree; every check names the element that fails it.
 
-use super::{nodes::decompose, Fault, Result};
+use super::{gltf::decompose, Fault, Result};
 use crate::anim::{Clip, Interpolation, Skeleton, Skin, Timeline, Track, Transform, NO_PARENT};
 use crate::model::{
     Image, ImageSource, InfluenceSet, Material, Mesh, Model, Node, Primitive, Sampler, Texture,
@@ -1102,7 +1102,7 @@ fn geometry_mesh<'a, 'i>(
             (normals, false)
         } else {
             (
-                super::mesh::face_normals(&prim_positions, Topology::Triangles, Some(&indices)),
+                super::gltf::face_normals(&prim_positions, Topology::Triangles, Some(&indices)),
                 true,
             )
         };

@@ -1,26 +1,22 @@
-//! Model import: parses glTF 2.0 (`.gltf` with external or data-URI buffers, `.glb`) and COLLADA
-//! (`.dae`) into [`crate::model`] data and validates everything downstream code relies on, once.
+//! Model import: glTF 2.0 (`.gltf`, `.glb`) and COLLADA (`.dae`) files into [`crate::model`]
+//! data, validated once for everything downstream code relies on.
 //!
-//! Owns every check a file can fail and the one-line errors that name the file, the place and
-//! the problem. No `gltf` type leaves this module; nothing here knows about rendering.
+//! This module only dispatches by content (XML to `collada`, anything else to `gltf`) and owns
+//! the one error type: one-line errors that name the file, the place and the problem. Each
+//! format's folder owns its parsing and its checks; `image` decodes the images both formats
+//! find. No `gltf` or XML type leaves `import`; nothing here knows about rendering.
+#![warn(missing_docs)]
 
-mod accessor;
-mod animation;
 mod collada;
-mod glb;
+mod gltf;
 mod image;
-mod material;
-mod mesh;
-mod nodes;
-mod source;
+
+/// Required glTF extensions marrow implements.
+pub use self::gltf::SUPPORTED_EXTENSIONS;
 
 use crate::model::Model;
-use gltf::json::validation::Validate;
 use std::fmt;
 use std::path::Path;
-
-/// Required extensions marrow implements.
-pub const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_materials_emissive_strength"];
 
 /// Why a model could not be imported: `file: place: problem`, on one line.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -30,6 +26,7 @@ pub struct ImportError {
     pub file: String,
     /// Where in the file, e.g. `animations[1].samplers[3]`; empty for the file as a whole.
     pub place: String,
+    /// What is wrong there, e.g. `accessors[7] does not exist (4 accessors)`.
     pub problem: String,
 }
 
@@ -53,6 +50,7 @@ pub(crate) struct Fault {
 }
 
 impl Fault {
+    /// `problem` at `place` (a JSON path or an element path), both made one line.
     pub(crate) fn new(place: impl Into<String>, problem: impl fmt::Display) -> Self {
         Self {
             place: one_line(&place.into()),
@@ -60,11 +58,13 @@ impl Fault {
         }
     }
 
+    /// `problem` of the file as a whole.
     pub(crate) fn whole(problem: impl fmt::Display) -> Self {
         Self::new("", problem)
     }
 }
 
+/// What every check in `import` returns.
 pub(crate) type Result<T> = std::result::Result<T, Fault>;
 
 /// Control characters a file smuggles into a message (a newline in an XML error, in a name)
@@ -119,6 +119,8 @@ pub fn from_bytes(
     })
 }
 
+/// A read error as the problem of a message: `no such file`, `permission denied`, else the
+/// error itself.
 pub(crate) fn io_problem(e: &std::io::Error) -> String {
     match e.kind() {
         std::io::ErrorKind::NotFound => "no such file".to_string(),
@@ -127,116 +129,20 @@ pub(crate) fn io_problem(e: &std::io::Error) -> String {
     }
 }
 
+/// Dispatches by content: XML is COLLADA, anything else glTF or GLB.
 fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     if bytes.is_empty() {
         return Err(Fault::whole("empty file"));
     }
     if looks_like_xml(bytes) {
-        return collada::parse(file, bytes, base);
-    }
-    let (json, bin) = if bytes.starts_with(b"glTF") {
-        let glb = glb::split(bytes)?;
-        (glb.json, glb.bin)
+        collada::parse(file, bytes, base)
     } else {
-        (bytes, None)
-    };
-    let root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
-        .map_err(|e| Fault::whole(format!("not a glTF 2.0 file: {e}")))?;
-    check_header(&root)?;
-    let mut faults = Vec::new();
-    root.validate(&root, gltf::json::Path::new, &mut |path, error| {
-        faults.push((path(), error))
-    });
-    if let Some((path, error)) = faults.into_iter().next() {
-        return Err(Fault::new(path.to_string(), describe_validation(error)));
+        gltf::parse(file, bytes, base)
     }
-    let document = gltf::Document::from_json_without_validation(root);
-    let buffers = source::load_buffers(&document, bin, base)?;
-    let data = accessor::Data::new(&buffers);
-
-    let hierarchy = nodes::build(&document)?;
-    let materials = material::materials(&document);
-    let textures = material::textures(&document);
-    let images = source::images(&document, &buffers, base);
-    let meshes = document
-        .meshes()
-        .map(|m| mesh::build(&data, &m))
-        .collect::<Result<Vec<_>>>()?;
-    let skins = nodes::skins(&document, &data, &hierarchy)?;
-    let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
-    let clips = document
-        .animations()
-        .map(|a| animation::build(&data, &document, &a, &hierarchy))
-        .collect::<Result<Vec<_>>>()?;
-
-    Ok(Model {
-        name: file.to_string(),
-        nodes: node_list,
-        skeleton: hierarchy.skeleton,
-        scene_roots: hierarchy.scene_roots,
-        meshes,
-        skins,
-        clips,
-        materials,
-        textures,
-        images,
-        notes: Vec::new(),
-    })
 }
 
 /// COLLADA is XML: a byte-order mark, whitespace, then `<`. glTF JSON starts with `{`.
 fn looks_like_xml(bytes: &[u8]) -> bool {
     let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'<')
-}
-
-fn check_header(root: &gltf::json::Root) -> Result<()> {
-    let version = &root.asset.version;
-    if version.split('.').next() != Some("2") {
-        return Err(Fault::new(
-            "asset.version",
-            format!("version {version} is not glTF 2"),
-        ));
-    }
-    for (i, ext) in root.extensions_required.iter().enumerate() {
-        if !SUPPORTED_EXTENSIONS.contains(&ext.as_str()) {
-            return Err(Fault::new(
-                format!("extensionsRequired[{i}]"),
-                format!(
-                    "required extension {ext} is not supported (marrow supports {})",
-                    SUPPORTED_EXTENSIONS.join(", ")
-                ),
-            ));
-        }
-    }
-    // gltf-json's own validation indexes the accessors with an unchecked POSITION index.
-    for (m, mesh) in root.meshes.iter().enumerate() {
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let position = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
-            if let Some(index) = primitive.attributes.get(&position) {
-                if index.value() >= root.accessors.len() {
-                    return Err(Fault::new(
-                        format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
-                        format!(
-                            "accessors[{}] does not exist ({} accessors)",
-                            index.value(),
-                            root.accessors.len()
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-fn describe_validation(error: gltf::json::validation::Error) -> &'static str {
-    use gltf::json::validation::Error;
-    match error {
-        Error::IndexOutOfBounds => "refers to an index that does not exist",
-        Error::Invalid => "invalid value",
-        Error::Missing => "required value is missing",
-        Error::Oversize => "size or offset is too large",
-        Error::Unsupported => "not supported",
-    }
 }

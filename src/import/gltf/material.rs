@@ -10,6 +10,7 @@ fn reference(info: Option<gltf::texture::Info>) -> Option<TextureRef> {
     })
 }
 
+/// Every material of `document`: factors, texture references, alpha mode and sidedness.
 pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
     document
         .materials()
@@ -51,6 +52,7 @@ fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
     }
 }
 
+/// Every texture of `document`: its image and its sampler's filters and wrapping.
 pub(super) fn textures(document: &gltf::Document) -> Vec<Texture> {
     use gltf::texture::{MagFilter, MinFilter};
     document

@@ -1,6 +1,6 @@
 //! Where bytes come from: the GLB binary chunk, data URIs and files beside the model.
 
-use super::{io_problem, Fault, Result};
+use crate::import::{io_problem, Fault, Result};
 use crate::model::{Image, ImageSource};
 use base64::Engine;
 use std::io::Read;
@@ -152,7 +152,7 @@ pub(super) fn images(
                 },
                 (None, None) => ImageSource::Unreadable("has neither uri nor bufferView".into()),
             };
-            super::image::image(
+            crate::import::image::image(
                 image.name.clone(),
                 image.mime_type.as_ref().map(|m| m.0.clone()),
                 source,

@@ -1,10 +1,13 @@
 //! The GLB container: a 12-byte header, a JSON chunk and an optional BIN chunk.
 
-use super::{Fault, Result};
+use crate::import::{Fault, Result};
 
 #[derive(Debug)]
+/// The chunks of a GLB file.
 pub(super) struct Glb<'a> {
+    /// The JSON chunk.
     pub json: &'a [u8],
+    /// The BIN chunk, where there is one.
     pub bin: Option<&'a [u8]>,
 }
 

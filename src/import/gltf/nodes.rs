@@ -1,25 +1,27 @@
 //! The node hierarchy (reordered parent before child), rest transforms, scenes and skins.
 
 use super::accessor::{accessor_place, Accept, Data};
-use super::{Fault, Result};
 use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
+use crate::import::{Fault, Result};
 use crate::model::{Mesh, Node};
 use glam::{Affine3A, Mat3, Mat4, Quat, Vec3, Vec4};
 
 /// The node order marrow uses, and how it maps to the file's.
 pub(super) struct Hierarchy {
+    /// Parents and rest transforms, in marrow's order.
     pub skeleton: Skeleton,
     /// `order[i]`: the file's index of marrow node `i`.
     pub order: Vec<u32>,
     /// `index_of[file index]`: marrow's index.
     pub index_of: Vec<u32>,
+    /// The roots of the default scene (or of the first, or every root node), marrow's indices.
     pub scene_roots: Vec<u32>,
 }
 
 /// Splits an affine T·R·S matrix (glTF §5.25: a node matrix must be decomposable), including
 /// ones that scale some axes to zero; `None` for shear, projection or a bad last row. The 3×3
 /// part and the translation are checked each against its own magnitude.
-pub(super) fn decompose(m: &Mat4) -> Option<Transform> {
+pub(in crate::import) fn decompose(m: &Mat4) -> Option<Transform> {
     if !m.row(3).abs_diff_eq(Vec4::W, 1e-6) {
         return None;
     }
@@ -114,6 +116,7 @@ fn rest_transform(node: &gltf::Node) -> Result<Transform> {
     }
 }
 
+/// The node hierarchy of `document`, refusing a node with two parents or a cycle.
 pub(super) fn build(document: &gltf::Document) -> Result<Hierarchy> {
     let count = document.nodes().len();
     let mut parent = vec![NO_PARENT; count];
@@ -212,6 +215,7 @@ pub(super) fn build(document: &gltf::Document) -> Result<Hierarchy> {
     })
 }
 
+/// Every skin, its joints in marrow's indices and its inverse bind matrices checked affine.
 pub(super) fn skins(
     document: &gltf::Document,
     data: &Data,

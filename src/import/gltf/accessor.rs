@@ -2,7 +2,7 @@
 //! anything is allocated from it, normalised integers are decoded, sparse substitutions applied,
 //! and floats are required to be finite.
 
-use super::{Fault, Result};
+use crate::import::{Fault, Result};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
 use std::cell::Cell;
@@ -112,6 +112,7 @@ pub(super) struct Data<'a> {
 }
 
 impl<'a> Data<'a> {
+    /// Reads from `buffers`, decoding at most 64 times their size (plus 256 MiB) in all.
     pub(super) fn new(buffers: &'a [Vec<u8>]) -> Self {
         let total: u64 = buffers.iter().map(|b| b.len() as u64).sum();
         Self {
@@ -303,6 +304,7 @@ impl<'a> Data<'a> {
         Ok(values)
     }
 
+    /// Reads integers (indices, joints) as `u32`.
     pub(super) fn uints<const N: usize>(
         &self,
         accessor: &Accessor,

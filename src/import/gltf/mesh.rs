@@ -1,7 +1,7 @@
 //! Meshes: vertex streams, influences, indices and topology, validated and normalised.
 
 use super::accessor::{accessor_place, Accept, Data};
-use super::{Fault, Result};
+use crate::import::{Fault, Result};
 use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::Dimensions;
@@ -10,6 +10,7 @@ use gltf::mesh::{Mode, Semantic};
 /// Influence sets marrow reads: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
 const MAX_INFLUENCE_SETS: u32 = 2;
 
+/// The primitives of `mesh`, each validated and normalised.
 pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
     let primitives = mesh
         .primitives()
@@ -360,7 +361,7 @@ fn expand(
 }
 
 /// Area-weighted vertex normals from the triangles; +Z where a vertex touches no face.
-pub(super) fn face_normals(
+pub(in crate::import) fn face_normals(
     positions: &[Vec3],
     topology: Topology,
     indices: Option<&[u32]>,

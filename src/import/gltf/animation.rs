@@ -2,8 +2,8 @@
 
 use super::accessor::{accessor_place, Accept, Data};
 use super::nodes::Hierarchy;
-use super::{Fault, Result};
 use crate::anim::{Clip, ClipError, Interpolation, Property, Timeline, Track};
+use crate::import::{Fault, Result};
 use glam::{Quat, Vec3};
 use gltf::accessor::Dimensions;
 use gltf::animation::Property as GltfProperty;
@@ -72,6 +72,7 @@ fn check_targets(root: &gltf::json::Root, a: usize) -> Result<()> {
     Ok(())
 }
 
+/// The clip of `animation`, its channels aimed at marrow's node indices.
 pub(super) fn build(
     data: &Data,
     document: &gltf::Document,
