@@ -451,3 +451,208 @@ fn build_clip(
     .map_err(|e| fault(at, e))
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::{sample, ClipCursor, Transform};
+    use glam::Vec3;
+
+    fn curve(times: &[f32], values: &[f32], width: usize, interpolation: &str) -> Curve {
+        Curve {
+            times: times.to_vec(),
+            values: values.to_vec(),
+            width,
+            interpolation: vec![interpolation.to_string(); times.len()],
+            in_tangents: Vec::new(),
+            out_tangents: Vec::new(),
+        }
+    }
+
+    fn value(curve: &Curve, t: f32) -> Vec<f32> {
+        let mut out = vec![0.0; curve.width];
+        curve.value(t, &mut out);
+        out
+    }
+
+    /// Node 1 with one transform element; the document only gives messages a place.
+    fn node<'a, 'i>(xml: X<'a, 'i>, kind: &'a str, values: &[f32]) -> SceneNode<'a, 'i> {
+        SceneNode {
+            xml,
+            parent: 0,
+            elements: vec![(Some("e"), kind, values.to_vec())],
+        }
+    }
+
+    fn channel(element: usize, component: Option<usize>, curve: Curve) -> Channel {
+        Channel {
+            node: 1,
+            element,
+            component,
+            curve,
+            animation: 0,
+        }
+    }
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() < 1e-5
+    }
+
+    #[test]
+    fn a_linear_curve_keeps_its_keys_and_interpolates_between_them() {
+        let doc = roxmltree::Document::parse("<node id='n'/>").unwrap();
+        let scene = [node(doc.root_element(), "translate", &[0.0; 3])];
+        let keys = [0.0, 1.0, 3.0];
+        let values = [0.0, 0.0, 0.0, 2.0, 4.0, -6.0, 2.0, 0.0, 0.0];
+        let ch = channel(0, None, curve(&keys, &values, 3, "LINEAR"));
+
+        assert_eq!(value(&ch.curve, 0.5), [1.0, 2.0, -3.0]);
+        assert_eq!(value(&ch.curve, 2.0), [2.0, 2.0, -3.0]);
+        assert_eq!(value(&ch.curve, -1.0), [0.0, 0.0, 0.0]);
+        assert_eq!(value(&ch.curve, 4.0), [2.0, 0.0, 0.0]);
+        // A straight line needs no samples beyond its keys.
+        assert_eq!(resample_times(&keys, &[&ch], &scene[0]), keys);
+
+        let clip = build_clip(doc.root_element(), Some("walk"), &[&ch], &scene).unwrap();
+        assert_eq!(clip.name(), Some("walk"));
+        assert_eq!(clip.timelines()[0].times(), keys);
+        let track = &clip.translations()[0];
+        assert_eq!(track.node(), 1);
+        assert_eq!(track.interpolation(), Interpolation::Linear);
+        assert_eq!(
+            track.values(),
+            [
+                Vec3::ZERO,
+                Vec3::new(2.0, 4.0, -6.0),
+                Vec3::new(2.0, 0.0, 0.0)
+            ]
+        );
+        assert!(clip.rotations()[0]
+            .values()
+            .iter()
+            .all(|q| *q == Quat::IDENTITY));
+        assert!(clip.scales()[0].values().iter().all(|s| *s == Vec3::ONE));
+
+        let mut locals = [Transform::IDENTITY; 2];
+        let mut cursor = ClipCursor::new(&clip);
+        sample(&clip, 2.0, &mut cursor, &mut locals);
+        assert!(locals[1]
+            .translation
+            .abs_diff_eq(Vec3::new(2.0, 2.0, -3.0), 1e-6));
+    }
+
+    #[test]
+    fn a_bezier_curve_follows_its_control_points() {
+        // Control points (0, 0), (0.5, 0), (0.5, 1), (1, 1): at parameter s the time is
+        // 1.5 s (1 - s) + s³ and the value 3 s² - 2 s³.
+        let mut c = curve(&[0.0, 1.0], &[0.0, 1.0], 1, "BEZIER");
+        c.out_tangents = vec![0.5, 0.0, 1.5, 1.0];
+        c.in_tangents = vec![-0.5, 0.0, 0.5, 1.0];
+        for (t, expected) in [
+            (0.296875, 0.15625),
+            (0.5, 0.5),
+            (0.703125, 0.84375),
+            (0.0, 0.0),
+            (1.0, 1.0),
+        ] {
+            let got = value(&c, t)[0];
+            assert!(close(got, expected), "at {t}: {got}, not {expected}");
+        }
+
+        let doc = roxmltree::Document::parse("<node id='n'/>").unwrap();
+        let scene = node(doc.root_element(), "translate", &[0.0; 3]);
+        let ch = channel(0, Some(1), c);
+        assert_eq!(
+            resample_times(&[0.0, 1.0], &[&ch], &scene),
+            [0.0, 0.25, 0.5, 0.75, 1.0]
+        );
+    }
+
+    #[test]
+    fn a_step_curve_holds_the_earlier_value() {
+        let doc = roxmltree::Document::parse("<node id='n'/>").unwrap();
+        let keys = [0.0, 1.0, 2.0];
+        let step = curve(&keys, &[1.0, 5.0, 9.0], 1, "STEP");
+        assert_eq!(value(&step, 0.5), [1.0]);
+        assert_eq!(value(&step, 0.999), [1.0]);
+        assert_eq!(value(&step, 1.0), [5.0]);
+        assert_eq!(value(&step, 1.5), [5.0]);
+        assert_eq!(value(&step, 2.0), [9.0]);
+
+        // Only STEP channels: the keys as they are, held.
+        let scene = [node(doc.root_element(), "translate", &[0.0; 3])];
+        let ch = channel(0, Some(0), step);
+        let clip = build_clip(doc.root_element(), None, &[&ch], &scene).unwrap();
+        let track = &clip.translations()[0];
+        assert_eq!(clip.timelines()[0].times(), keys);
+        assert_eq!(track.interpolation(), Interpolation::Step);
+        let xs: Vec<f32> = track.values().iter().map(|v| v.x).collect();
+        assert_eq!(xs, [1.0, 5.0, 9.0]);
+
+        // Beside a LINEAR channel the node is sampled linearly, so a sample just before each
+        // key's end keeps the hold.
+        let scene = [SceneNode {
+            xml: doc.root_element(),
+            parent: 0,
+            elements: vec![
+                (Some("t"), "translate", vec![0.0; 3]),
+                (Some("s"), "scale", vec![1.0; 3]),
+            ],
+        }];
+        let linear = channel(1, Some(0), curve(&keys, &[1.0, 2.0, 3.0], 1, "LINEAR"));
+        let times = resample_times(&keys, &[&ch, &linear], &scene[0]);
+        assert_eq!(times.len(), 5);
+        for (got, expected) in times.iter().zip([0.0, 0.999, 1.0, 1.999, 2.0]) {
+            assert!(close(*got, expected), "{times:?}");
+        }
+        let clip = build_clip(doc.root_element(), None, &[&ch, &linear], &scene).unwrap();
+        assert_eq!(
+            clip.translations()[0].interpolation(),
+            Interpolation::Linear
+        );
+        let xs: Vec<f32> = clip.translations()[0]
+            .values()
+            .iter()
+            .map(|v| v.x)
+            .collect();
+        assert_eq!(xs, [1.0, 1.0, 5.0, 5.0, 9.0]);
+        let scale_x = clip.scales()[0].values()[1].x;
+        assert!(close(scale_x, 1.999), "{scale_x}");
+    }
+
+    #[test]
+    fn rotations_are_split_below_the_turn_limit_and_the_pieces_are_bounded() {
+        let doc = roxmltree::Document::parse("<node id='n'/>").unwrap();
+        let scene = [node(doc.root_element(), "rotate", &[0.0, 0.0, 1.0, 0.0])];
+
+        // 100 degrees in one interval: three pieces of 33⅓ degrees each.
+        let angle = channel(0, Some(3), curve(&[0.0, 1.0], &[0.0, 100.0], 1, "LINEAR"));
+        let times = resample_times(&[0.0, 1.0], &[&angle], &scene[0]);
+        assert_eq!(times.len(), 4);
+        for (got, expected) in times.iter().zip([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]) {
+            assert!(close(*got, expected), "{times:?}");
+        }
+        let clip = build_clip(doc.root_element(), None, &[&angle], &scene).unwrap();
+        let rotations = clip.rotations()[0].values();
+        for (k, q) in rotations.iter().enumerate() {
+            let expected = Quat::from_rotation_z((100.0 * k as f32 / 3.0).to_radians());
+            assert!(q.abs_diff_eq(expected, 1e-5), "key {k}: {q}");
+        }
+
+        // The whole element animated through 100 000 degrees: no more than MAX_PIECES pieces.
+        let whole = channel(
+            0,
+            None,
+            curve(
+                &[0.0, 2.0],
+                &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 100_000.0],
+                4,
+                "LINEAR",
+            ),
+        );
+        let times = resample_times(&[0.0, 2.0], &[&whole], &scene[0]);
+        assert_eq!(times.len(), MAX_PIECES + 1);
+        for (k, t) in times.iter().enumerate() {
+            assert!(close(*t, 2.0 * k as f32 / MAX_PIECES as f32), "{times:?}");
+        }
+    }
+}
