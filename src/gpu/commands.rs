@@ -19,6 +19,7 @@ pub struct FrameCommands {
 impl FrameCommands {
     pub fn new(ctx: &Arc<Context>, count: u32) -> Result<Self, GpuError> {
         let device = &ctx.device;
+        // SAFETY: `ctx.queue_family` is the family the device was created with a queue of.
         let pool = unsafe {
             device.create_command_pool(
                 &vk::CommandPoolCreateInfo::default()
@@ -35,6 +36,7 @@ impl FrameCommands {
             fences: Vec::new(),
             pending: vec![std::cell::Cell::new(false); count as usize],
         };
+        // SAFETY: `pool` is a command pool of this device, used by this thread only.
         me.buffers = unsafe {
             device.allocate_command_buffers(
                 &vk::CommandBufferAllocateInfo::default()
@@ -45,6 +47,7 @@ impl FrameCommands {
         }
         .check("allocating command buffers")?;
         for _ in 0..count {
+            // SAFETY: a plain fence, created signalled so the first wait returns at once.
             let fence = unsafe {
                 device.create_fence(
                     &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
@@ -62,6 +65,8 @@ impl FrameCommands {
         if !self.pending[i].get() {
             return Ok(());
         }
+        // SAFETY: the fence belongs to this device, and a successful submission will signal it
+        // (`pending`), so the wait ends.
         unsafe {
             self.ctx
                 .device
@@ -74,23 +79,19 @@ impl FrameCommands {
     pub fn begin(&self, i: usize) -> Result<vk::CommandBuffer, GpuError> {
         let device = &self.ctx.device;
         let cmd = self.buffers[i];
-        unsafe {
-            device
-                .reset_fences(&[self.fences[i]])
-                .check("resetting a frame fence")?;
-            // Unsignalled until a submission succeeds: never waited on before then.
-            self.pending[i].set(false);
-            device
-                .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
-                .check("resetting a command buffer")?;
-            device
-                .begin_command_buffer(
-                    cmd,
-                    &vk::CommandBufferBeginInfo::default()
-                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                )
-                .check("beginning a command buffer")?;
-        }
+        // SAFETY: callers wait for frame `i` first (`wait`), so neither its fence nor its
+        // command buffer belongs to pending work, as resetting requires.
+        unsafe { device.reset_fences(&[self.fences[i]]) }.check("resetting a frame fence")?;
+        // Unsignalled until a submission succeeds: never waited on before then.
+        self.pending[i].set(false);
+        // SAFETY: as above; the pool was made with RESET_COMMAND_BUFFER, which resetting one
+        // buffer requires.
+        unsafe { device.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()) }
+            .check("resetting a command buffer")?;
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        // SAFETY: the buffer was just reset, so it is in the initial state beginning requires.
+        unsafe { device.begin_command_buffer(cmd, &begin) }.check("beginning a command buffer")?;
         Ok(cmd)
     }
 
@@ -125,38 +126,48 @@ impl FrameCommands {
                     .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
             })
             .collect();
-        unsafe {
-            device
-                .end_command_buffer(cmd)
-                .check("ending a command buffer")?;
-            let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-            let submit = [vk::SubmitInfo2::default()
-                .command_buffer_infos(&cmds)
-                .wait_semaphore_infos(&waits)
-                .signal_semaphore_infos(&signals)];
-            self.ctx
-                .submit(&submit, self.fences[i])
-                .check("submitting a frame")?;
-        }
+        // SAFETY: `cmd` was begun by `begin(i)` and is recording, outside any pass (recording
+        // functions end what they begin).
+        unsafe { device.end_command_buffer(cmd) }.check("ending a command buffer")?;
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+        let submit = [vk::SubmitInfo2::default()
+            .command_buffer_infos(&cmds)
+            .wait_semaphore_infos(&waits)
+            .signal_semaphore_infos(&signals)];
+        self.ctx
+            .submit(&submit, self.fences[i])
+            .check("submitting a frame")?;
         self.pending[i].set(true);
         Ok(())
+    }
+
+    /// Waits until every frame's previous submission has finished.
+    pub fn wait_all(&self) -> Result<(), GpuError> {
+        let pending: Vec<vk::Fence> = self
+            .fences
+            .iter()
+            .zip(&self.pending)
+            .filter(|(_, p)| p.get())
+            .map(|(&f, _)| f)
+            .collect();
+        if pending.is_empty() {
+            return Ok(());
+        }
+        // SAFETY: the fences belong to this device, and successful submissions will signal
+        // them, so the wait ends.
+        unsafe { self.ctx.device.wait_for_fences(&pending, true, u64::MAX) }
+            .check("waiting for the frames in flight")
     }
 }
 
 impl Drop for FrameCommands {
     fn drop(&mut self) {
+        // A lost device runs nothing more: destroying is then safe too.
+        let _ = self.wait_all();
         let device = &self.ctx.device;
+        // SAFETY: no submitted frame is still pending (waited above), so no fence is in use by
+        // a queue and no command buffer of the pool is pending, as destroying them requires.
         unsafe {
-            let pending: Vec<vk::Fence> = self
-                .fences
-                .iter()
-                .zip(&self.pending)
-                .filter(|(_, p)| p.get())
-                .map(|(&f, _)| f)
-                .collect();
-            if !pending.is_empty() {
-                let _ = device.wait_for_fences(&pending, true, u64::MAX);
-            }
             for &f in &self.fences {
                 device.destroy_fence(f, None);
             }

@@ -2,7 +2,7 @@
 
 use super::commands::submit_once;
 use super::pipeline::{set_layout, shader_module};
-use super::{Buffer, Check, Context, GpuError};
+use super::{memory_barrier, Buffer, Check, Context, GpuError};
 use ash::vk;
 use std::sync::Arc;
 
@@ -46,6 +46,7 @@ impl ComputePipeline {
             if push_bytes > 0 {
                 info = info.push_constant_ranges(&ranges);
             }
+            // SAFETY: one set layout of this device, and a push range of non-zero size only.
             pipeline.layout = unsafe { device.create_pipeline_layout(&info, None) }
                 .check(format!("creating the layout of {name}"))?;
             let stage = vk::PipelineShaderStageCreateInfo::default()
@@ -55,6 +56,8 @@ impl ComputePipeline {
             let info = vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(pipeline.layout);
+            // SAFETY: `module` is a compute shader with entry point `main` whose bindings and
+            // push block fit `pipeline.layout`, as the shaders in shaders/ are written.
             pipeline.pipeline = unsafe {
                 device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
             }
@@ -62,6 +65,7 @@ impl ComputePipeline {
             .check(format!("creating compute pipeline {name}"))?[0];
             Ok(())
         })();
+        // SAFETY: a shader module may be destroyed once the pipelines made from it exist.
         unsafe { device.destroy_shader_module(module, None) };
         result.map(|()| pipeline)
     }
@@ -81,6 +85,8 @@ impl ComputePipeline {
         groups: [u32; 3],
     ) {
         let device = &self.ctx.device;
+        // SAFETY: `cmd` is recording outside a pass (the recording contract in `gpu`'s module
+        // comment), and `set` was made with this pipeline's set layout.
         unsafe {
             device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
             device.cmd_bind_descriptor_sets(
@@ -91,11 +97,17 @@ impl ComputePipeline {
                 &[set],
                 &[],
             );
-            if !push.is_empty() {
-                device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
-            }
-            device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
+        if !push.is_empty() {
+            // SAFETY: callers pass the bytes of the shader's push block, which the layout's
+            // push range was sized for.
+            unsafe {
+                device.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, push)
+            };
+        }
+        // SAFETY: the pipeline and its set are bound, and callers keep `groups` within
+        // maxComputeWorkGroupCount.
+        unsafe { device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]) };
     }
 
     /// Runs `groups` workgroups over `buffers` (bound in order) and waits until the results
@@ -110,18 +122,17 @@ impl ComputePipeline {
         let pool = DescriptorPool::new(&self.ctx, 1, self.bindings)?;
         let bindings: Vec<Binding> = buffers.iter().map(|&b| Binding::Storage(b)).collect();
         let set = pool.set(self.set_layout, &bindings)?;
-        let device = &self.ctx.device;
-        submit_once(&self.ctx, |cmd| unsafe {
+        submit_once(&self.ctx, |cmd| {
             // Host writes before the submission are visible to it without a barrier.
             self.record(cmd, set, push, [groups, 1, 1]);
-            let to_host = [vk::MemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
-                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)];
-            device.cmd_pipeline_barrier2(
+            memory_barrier(
+                &self.ctx,
                 cmd,
-                &vk::DependencyInfo::default().memory_barriers(&to_host),
+                (
+                    vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::AccessFlags2::SHADER_STORAGE_WRITE,
+                ),
+                (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ),
             );
         })
     }
@@ -130,6 +141,8 @@ impl ComputePipeline {
 impl Drop for ComputePipeline {
     fn drop(&mut self) {
         let device = &self.ctx.device;
+        // SAFETY: the GPU is done with the pipeline (the lifetime rule in `gpu`'s module
+        // comment); handles not made yet are null, which destroying ignores.
         unsafe {
             device.destroy_pipeline(self.pipeline, None);
             device.destroy_pipeline_layout(self.layout, None);
@@ -158,6 +171,8 @@ impl DescriptorPool {
             size(vk::DescriptorType::UNIFORM_BUFFER),
             size(vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
         ];
+        // SAFETY: callers ask for at least one set of at least one descriptor, so maxSets and
+        // every descriptorCount are non-zero, as VkDescriptorPoolCreateInfo requires.
         let pool = unsafe {
             ctx.device.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
@@ -180,6 +195,8 @@ impl DescriptorPool {
         bindings: &[Binding],
     ) -> Result<vk::DescriptorSet, GpuError> {
         let layouts = [layout];
+        // SAFETY: `layout` is a set layout of this device, and callers size the pool for the
+        // sets they allocate; running out is an error result, not undefined behaviour.
         let set = unsafe {
             self.ctx.device.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
@@ -236,6 +253,8 @@ impl DescriptorPool {
                 }
             })
             .collect();
+        // SAFETY: the set is not bound by any command buffer yet, and each write's type is the
+        // one its binding has in `layout` (callers pass bindings in the layout's order).
         unsafe { self.ctx.device.update_descriptor_sets(&writes, &[]) };
         Ok(set)
     }
@@ -256,6 +275,8 @@ pub enum Binding<'a> {
 
 impl Drop for DescriptorPool {
     fn drop(&mut self) {
+        // SAFETY: the GPU is done with the pool's sets (the lifetime rule in `gpu`'s module
+        // comment); destroying the pool frees them.
         unsafe { self.ctx.device.destroy_descriptor_pool(self.pool, None) };
     }
 }

@@ -74,6 +74,8 @@ fn version(v: u32) -> String {
 fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: `device` was enumerated from `instance`, and the chained driver properties
+    // struct is core in Vulkan 1.2, below the 1.3 the instance asks for.
     unsafe { instance.get_physical_device_properties2(device, &mut props2) };
     let props = props2.properties;
     let name = props
@@ -86,11 +88,13 @@ fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) 
         .driver_info_as_c_str()
         .map_or(String::new(), |n| n.to_string_lossy().into_owned());
     let (kind, rank) = kind_and_rank(props.device_type);
+    // SAFETY: `device` was enumerated from `instance`.
     let families = unsafe { instance.get_physical_device_queue_family_properties(device) };
     let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
     let family = families.iter().position(|f| f.queue_flags.contains(wanted));
     let mut features13 = vk::PhysicalDeviceVulkan13Features::default();
     let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut features13);
+    // SAFETY: as above; the chained 1.3 features struct is core in the instance's version.
     unsafe { instance.get_physical_device_features2(device, &mut features) };
     let unsuitable = if props.api_version < vk::API_VERSION_1_3 {
         Some(format!(
@@ -117,6 +121,8 @@ fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) 
 }
 
 fn load_entry() -> Result<ash::Entry, GpuError> {
+    // SAFETY: the system's Vulkan loader is trusted to be a conforming one; the returned entry
+    // keeps it loaded.
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))
 }
 
@@ -132,6 +138,7 @@ fn create_instance(
     let mut layers = Vec::new();
     let mut extensions = window_extensions.to_vec();
     if validation {
+        // SAFETY: a global command of a loaded entry, with no arguments.
         let available = unsafe { entry.enumerate_instance_layer_properties() }
             .check("listing instance layers")?;
         if !available
@@ -152,7 +159,11 @@ fn create_instance(
     if validation {
         info = info.push_next(&mut features);
     }
-    match unsafe { entry.create_instance(&info, None) } {
+    // SAFETY: the layers and extensions named are NUL-terminated constants, present (the
+    // layer checked above, the window extensions asked of the loader), and `features` is only
+    // chained with the validation layer that reads it.
+    let instance = unsafe { entry.create_instance(&info, None) };
+    match instance {
         // The loader's answer when it finds no driver at all.
         Err(vk::Result::ERROR_INCOMPATIBLE_DRIVER) => Err(GpuError::NoDevice),
         other => other.check("creating the Vulkan instance"),
@@ -163,6 +174,7 @@ fn create_instance(
 pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
     let entry = load_entry()?;
     let instance = create_instance(&entry, false, &[])?;
+    // SAFETY: `instance` is alive until destroyed below.
     let devices =
         unsafe { instance.enumerate_physical_devices() }.check("listing physical devices");
     let infos = devices.map(|d| {
@@ -171,6 +183,7 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
             .map(|(i, &p)| describe(&instance, i, p))
             .collect()
     });
+    // SAFETY: nothing was created from the instance but the physical device list.
     unsafe { instance.destroy_instance(None) };
     infos
 }
@@ -181,10 +194,13 @@ unsafe extern "system" fn on_message(
     data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
     errors: *mut c_void,
 ) -> vk::Bool32 {
+    // SAFETY: the layer passes a valid callback-data pointer (or null, which `as_ref` turns
+    // into None) for the duration of the call.
     let message = unsafe { data.as_ref().and_then(|d| d.message_as_c_str()) }
         .map_or("(no message)".into(), |m| m.to_string_lossy());
     if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
-        // `errors` is the context's counter, alive as long as the messenger.
+        // SAFETY: `errors` is the user data given with the messenger: the context's counter,
+        // whose `Arc` the context keeps until after the messenger is destroyed.
         unsafe { &*(errors as *const AtomicUsize) }.fetch_add(1, Ordering::Relaxed);
         eprintln!("marrow: validation error: {message}");
     } else {
@@ -225,6 +241,7 @@ impl Context {
         match Self::with_instance(entry.clone(), instance.clone(), None, options) {
             Ok(ctx) => Ok(Arc::new(ctx)),
             Err(e) => {
+                // SAFETY: `with_instance` destroys what it made before failing.
                 unsafe { instance.destroy_instance(None) };
                 Err(e)
             }
@@ -243,12 +260,15 @@ impl Context {
             .check("finding the window system's Vulkan extensions")?;
         let instance = create_instance(&entry, options.validation, extensions)?;
         let loader = ash::khr::surface::Instance::new(&entry, &instance);
+        // SAFETY: the caller's window handles are alive (the window outlives the context in
+        // `marrow view`), and the instance has the extensions the window system needs.
         let surface =
             unsafe { ash_window::create_surface(&entry, &instance, display, window, None) }
                 .check("creating the window surface");
         let surface = match surface {
             Ok(s) => s,
             Err(e) => {
+                // SAFETY: nothing was created from the instance.
                 unsafe { instance.destroy_instance(None) };
                 return Err(e);
             }
@@ -261,6 +281,8 @@ impl Context {
         ) {
             Ok(ctx) => Ok(Arc::new(ctx)),
             Err(e) => {
+                // SAFETY: `with_instance` destroys what it made before failing, so only the
+                // surface is left, which goes before its instance.
                 unsafe {
                     loader.destroy_surface(surface, None);
                     instance.destroy_instance(None);
@@ -291,6 +313,8 @@ impl Context {
                 )
                 .pfn_user_callback(Some(on_message))
                 .user_data(Arc::as_ptr(&validation_errors) as *mut c_void);
+            // SAFETY: the instance has VK_EXT_debug_utils (asked for with validation), and the
+            // user data outlives the messenger (see `on_message`).
             let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }
                 .check("creating the debug messenger")?;
             Some((loader, messenger))
@@ -300,10 +324,12 @@ impl Context {
         let destroy_debug =
             |debug: &Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
                 if let Some((loader, messenger)) = debug {
+                    // SAFETY: the messenger was made from this instance and is destroyed once.
                     unsafe { loader.destroy_debug_utils_messenger(*messenger, None) };
                 }
             };
         let chosen = (|| {
+            // SAFETY: `instance` is alive.
             let physical = unsafe { instance.enumerate_physical_devices() }
                 .check("listing physical devices")?;
             let mut infos: Vec<DeviceInfo> = physical
@@ -313,6 +339,8 @@ impl Context {
                 .collect();
             if let Some((loader, surface)) = &surface {
                 for info in infos.iter_mut().filter(|i| i.unsuitable.is_none()) {
+                    // SAFETY: the device and the surface belong to `instance`, and the family
+                    // index is one of the device's (`describe` found it).
                     let presents = unsafe {
                         loader.get_physical_device_surface_support(
                             physical[info.index],
@@ -366,6 +394,7 @@ impl Context {
             .dynamic_rendering(true)
             .synchronization2(true)
             .shader_demote_to_helper_invocation(true);
+        // SAFETY: `physical` was enumerated from `instance`.
         let supported = unsafe { instance.get_physical_device_features(physical) };
         // Optional features used where present: one indirect call for many draws, and vertex
         // shaders that store (the readback of what the vertex path computes).
@@ -383,9 +412,11 @@ impl Context {
         if surface.is_some() {
             device_info = device_info.enabled_extension_names(&device_extensions);
         }
-        let device = match unsafe { instance.create_device(physical, &device_info, None) }
-            .check("creating the logical device")
-        {
+        // SAFETY: the queue family exists, every feature enabled was reported supported (the
+        // 1.3 ones by `describe`, the optional ones just above), and the swapchain extension
+        // is asked for only with a surface that the device can present to.
+        let created = unsafe { instance.create_device(physical, &device_info, None) };
+        let device = match created.check("creating the logical device") {
             Ok(d) => d,
             Err(e) => {
                 destroy_debug(&debug);
@@ -403,6 +434,7 @@ impl Context {
         let allocator = match allocator {
             Ok(a) => a,
             Err(source) => {
+                // SAFETY: nothing was created from the device.
                 unsafe { device.destroy_device(None) };
                 destroy_debug(&debug);
                 return Err(GpuError::Allocation {
@@ -411,7 +443,9 @@ impl Context {
                 });
             }
         };
+        // SAFETY: the device was created with one queue of this family.
         let queue = unsafe { device.get_device_queue(info.queue_family, 0) };
+        // SAFETY: `physical` was enumerated from `instance`.
         let limits = unsafe { instance.get_physical_device_properties(physical) }.limits;
         Ok(Self {
             entry,
@@ -434,7 +468,6 @@ impl Context {
         })
     }
 
-    /// Allocates memory for `desc`, within the memory budget if one is set.
     /// Submits to the queue; every submission goes through here.
     pub(crate) fn submit(
         &self,
@@ -445,17 +478,22 @@ impl Context {
         if self.lose_device_at.is_some_and(|at| n >= at) {
             return Err(vk::Result::ERROR_DEVICE_LOST);
         }
+        // SAFETY: callers submit command buffers they ended, with a fence that is unsignalled and
+        // not pending; marrow uses the queue from one thread, as queue access must be
+        // externally synchronised.
         unsafe { self.device.queue_submit2(self.queue, submits, fence) }
     }
 
     /// Waits until the device has finished everything submitted to it; `what` names the step
-    /// in the error.
+    /// in the error. Owners of what frames read call it in their `Drop` (see "GPU lifetimes" in
+    /// [`crate::gpu`]) and ignore the error: a lost device runs nothing more.
     pub fn wait_idle(&self, what: &str) -> Result<(), GpuError> {
         // SAFETY: vkDeviceWaitIdle needs host access to the device's queues externally
         // synchronized; like `submit`, it is only called from the thread that drives the GPU.
         unsafe { self.device.device_wait_idle() }.check(what)
     }
 
+    /// Allocates memory for `desc`, within the memory budget if one is set.
     pub(crate) fn allocate(
         &self,
         desc: &gpu_allocator::vulkan::AllocationCreateDesc,
@@ -528,6 +566,9 @@ impl Context {
 
 impl Drop for Context {
     fn drop(&mut self) {
+        // SAFETY: this is the last `Arc`, so every object made from the device is gone; after
+        // the wait nothing runs, and children go before their parents: the allocator's memory
+        // and the device, then the surface and the messenger, then the instance.
         unsafe {
             let _ = self.device.device_wait_idle();
             ManuallyDrop::drop(&mut self.allocator);

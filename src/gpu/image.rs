@@ -53,8 +53,11 @@ impl Image {
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(usage)
             .initial_layout(vk::ImageLayout::UNDEFINED);
+        // SAFETY: `info` is a complete 2D image description (one layer, `levels` levels, one
+        // sample, starting UNDEFINED as vkCreateImage requires) on a live device.
         let raw =
             unsafe { device.create_image(&info, None) }.check(format!("creating image {name}"))?;
+        // SAFETY: `raw` is an image of this device.
         let requirements = unsafe { device.get_image_memory_requirements(raw) };
         let allocation = match ctx.allocate(&AllocationCreateDesc {
             name,
@@ -65,6 +68,7 @@ impl Image {
         }) {
             Ok(a) => a,
             Err(e) => {
+                // SAFETY: `raw` was never used by any command.
                 unsafe { device.destroy_image(raw, None) };
                 return Err(e);
             }
@@ -79,6 +83,8 @@ impl Image {
             allocation: Some(allocation),
         };
         let a = image.allocation.as_ref().expect("just set");
+        // SAFETY: the image has no memory bound yet, and the allocation was made for its
+        // requirements (size, alignment and memory type).
         unsafe { device.bind_image_memory(raw, a.memory(), a.offset()) }
             .check(format!("binding memory to {name}"))?;
         let view = vk::ImageViewCreateInfo::default()
@@ -86,6 +92,8 @@ impl Image {
             .view_type(vk::ImageViewType::TYPE_2D)
             .format(format)
             .subresource_range(Self::range(aspect).level_count(levels));
+        // SAFETY: the image has memory bound, as a view requires, and the range covers exactly
+        // its levels and its one layer.
         image.view = unsafe { device.create_image_view(&view, None) }
             .check(format!("creating the view of {name}"))?;
         Ok(image)
@@ -120,6 +128,7 @@ impl Image {
             rgba.len() as u64,
             extent.width as u64 * extent.height as u64 * 4
         );
+        // SAFETY: `ctx.physical` was enumerated from `ctx.instance`.
         let features = unsafe {
             ctx.instance
                 .get_physical_device_format_properties(ctx.physical, format)
@@ -177,19 +186,15 @@ impl Image {
                 (extent.height >> l).max(1) as i32,
             )
         };
-        super::submit_once(ctx, |cmd| unsafe {
-            let all = vk::ImageMemoryBarrier2::default()
+        super::submit_once(ctx, |cmd| {
+            let all = [vk::ImageMemoryBarrier2::default()
                 .image(image.raw)
                 .subresource_range(Self::range(vk::ImageAspectFlags::COLOR).level_count(levels))
                 .old_layout(L::UNDEFINED)
                 .src_stage_mask(S::NONE)
                 .new_layout(L::TRANSFER_DST_OPTIMAL)
                 .dst_stage_mask(S::COPY | S::BLIT)
-                .dst_access_mask(A::TRANSFER_WRITE);
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&[all]),
-            );
+                .dst_access_mask(A::TRANSFER_WRITE)];
             let copy = vk::BufferImageCopy::default()
                 .image_subresource(
                     vk::ImageSubresourceLayers::default()
@@ -201,16 +206,25 @@ impl Image {
                     height: extent.height,
                     depth: 1,
                 });
-            device.cmd_copy_buffer_to_image(
-                cmd,
-                staging.raw,
-                image.raw,
-                L::TRANSFER_DST_OPTIMAL,
-                &[copy],
-            );
+            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); after the
+            // barrier every level is in TRANSFER_DST_OPTIMAL, the layout the copy names, and
+            // the copy reads `staging`'s width × height × 4 bytes into level 0.
+            unsafe {
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&all),
+                );
+                device.cmd_copy_buffer_to_image(
+                    cmd,
+                    staging.raw,
+                    image.raw,
+                    L::TRANSFER_DST_OPTIMAL,
+                    &[copy],
+                );
+            }
             // Level l - 1, written, becomes the source of level l.
             for l in 1..levels {
-                let to_source = barrier(
+                let to_source = [barrier(
                     l - 1,
                     (
                         L::TRANSFER_DST_OPTIMAL,
@@ -218,11 +232,7 @@ impl Image {
                         A::TRANSFER_WRITE,
                     ),
                     (L::TRANSFER_SRC_OPTIMAL, S::BLIT, A::TRANSFER_READ),
-                );
-                device.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().image_memory_barriers(&[to_source]),
-                );
+                )];
                 let layers = |l| {
                     vk::ImageSubresourceLayers::default()
                         .aspect_mask(vk::ImageAspectFlags::COLOR)
@@ -235,15 +245,24 @@ impl Image {
                     .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: sw, y: sh, z: 1 }])
                     .dst_subresource(layers(l))
                     .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: dw, y: dh, z: 1 }]);
-                device.cmd_blit_image(
-                    cmd,
-                    image.raw,
-                    L::TRANSFER_SRC_OPTIMAL,
-                    image.raw,
-                    L::TRANSFER_DST_OPTIMAL,
-                    &[blit],
-                    vk::Filter::LINEAR,
-                );
+                // SAFETY: after the barrier level l - 1 is in TRANSFER_SRC_OPTIMAL and level l
+                // still in TRANSFER_DST_OPTIMAL, the layouts the blit names; the format supports
+                // linear blits (`blits`, else there is one level and no blit).
+                unsafe {
+                    device.cmd_pipeline_barrier2(
+                        cmd,
+                        &vk::DependencyInfo::default().image_memory_barriers(&to_source),
+                    );
+                    device.cmd_blit_image(
+                        cmd,
+                        image.raw,
+                        L::TRANSFER_SRC_OPTIMAL,
+                        image.raw,
+                        L::TRANSFER_DST_OPTIMAL,
+                        &[blit],
+                        vk::Filter::LINEAR,
+                    );
+                }
             }
             let to_shaders: Vec<vk::ImageMemoryBarrier2> = (0..levels)
                 .map(|l| {
@@ -267,10 +286,13 @@ impl Image {
                     )
                 })
                 .collect();
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_shaders),
-            );
+            // SAFETY: each level's old layout is the one the commands above left it in.
+            unsafe {
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&to_shaders),
+                )
+            };
         })?;
         Ok(image)
     }
@@ -304,6 +326,8 @@ impl Sampler {
             } else {
                 0.0
             });
+        // SAFETY: `info` is a complete sampler description; no anisotropy or compare is asked
+        // for, so no device feature is needed.
         let raw = unsafe { ctx.device.create_sampler(&info, None) }.check("creating a sampler")?;
         Ok(Self {
             ctx: ctx.clone(),
@@ -314,6 +338,7 @@ impl Sampler {
 
 impl Drop for Sampler {
     fn drop(&mut self) {
+        // SAFETY: the GPU is done with the sampler (the lifetime rule in `gpu`'s module comment).
         unsafe { self.ctx.device.destroy_sampler(self.raw, None) };
     }
 }
@@ -321,6 +346,8 @@ impl Drop for Sampler {
 impl Drop for Image {
     fn drop(&mut self) {
         let device = &self.ctx.device;
+        // SAFETY: the GPU is done with the image (the lifetime rule in `gpu`'s module comment);
+        // a view not made yet is null, which destroying ignores.
         unsafe {
             device.destroy_image_view(self.view, None);
             device.destroy_image(self.raw, None);
@@ -329,22 +356,4 @@ impl Drop for Image {
             self.ctx.free(a);
         }
     }
-}
-
-/// A layout transition of a whole image, for `cmd_pipeline_barrier2`.
-pub fn transition(
-    image: vk::Image,
-    aspect: vk::ImageAspectFlags,
-    from: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
-    to: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
-) -> vk::ImageMemoryBarrier2<'static> {
-    vk::ImageMemoryBarrier2::default()
-        .image(image)
-        .subresource_range(Image::range(aspect))
-        .old_layout(from.0)
-        .src_stage_mask(from.1)
-        .src_access_mask(from.2)
-        .new_layout(to.0)
-        .dst_stage_mask(to.1)
-        .dst_access_mask(to.2)
 }

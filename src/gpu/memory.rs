@@ -30,8 +30,11 @@ impl Buffer {
             .size(size)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: `info` asks for at least one byte (`size.max(1)`, vkCreateBuffer forbids 0),
+        // used by one queue family, on a live device.
         let raw = unsafe { device.create_buffer(&info, None) }
             .check(format!("creating buffer {name}"))?;
+        // SAFETY: `raw` is a buffer of this device.
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
         let allocation = ctx.allocate(&AllocationCreateDesc {
             name,
@@ -43,15 +46,18 @@ impl Buffer {
         let allocation = match allocation {
             Ok(a) => a,
             Err(e) => {
+                // SAFETY: `raw` was never used by any command.
                 unsafe { device.destroy_buffer(raw, None) };
                 return Err(e);
             }
         };
-        if let Err(e) =
-            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
-                .check(format!("binding memory to {name}"))
-        {
+        // SAFETY: the buffer has no memory bound yet, and the allocation was made for its
+        // requirements (size, alignment and memory type).
+        let bound =
+            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) };
+        if let Err(e) = bound.check(format!("binding memory to {name}")) {
             ctx.free(allocation);
+            // SAFETY: `raw` was never used by any command.
             unsafe { device.destroy_buffer(raw, None) };
             return Err(e);
         }
@@ -116,10 +122,11 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        // SAFETY: the GPU is done with the buffer (the lifetime rule in `gpu`'s module comment).
+        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
         if let Some(allocation) = self.allocation.take() {
             self.ctx.free(allocation);
         }
-        unsafe { self.ctx.device.destroy_buffer(self.raw, None) };
     }
 }
 
@@ -145,10 +152,14 @@ impl Buffer {
             usage | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuOnly,
         )?;
-        super::submit_once(ctx, |cmd| unsafe {
+        super::submit_once(ctx, |cmd| {
             let region = [vk::BufferCopy::default().size(size.max(1))];
-            ctx.device
-                .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region);
+            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); both buffers hold
+            // at least `size.max(1)` bytes, with TRANSFER_SRC and TRANSFER_DST usage.
+            unsafe {
+                ctx.device
+                    .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region)
+            };
         })?;
         Ok(buffer)
     }
@@ -162,6 +173,8 @@ pub struct TexelView {
 
 impl TexelView {
     pub fn new(ctx: &Arc<Context>, buffer: &Buffer, format: vk::Format) -> Result<Self, GpuError> {
+        // SAFETY: callers make `buffer` with a texel-buffer usage and check that it holds no
+        // more texels of `format` than maxTexelBufferElements, as vkCreateBufferView requires.
         let raw = unsafe {
             ctx.device.create_buffer_view(
                 &vk::BufferViewCreateInfo::default()
@@ -181,6 +194,7 @@ impl TexelView {
 
 impl Drop for TexelView {
     fn drop(&mut self) {
+        // SAFETY: the GPU is done with the view (the lifetime rule in `gpu`'s module comment).
         unsafe { self.ctx.device.destroy_buffer_view(self.raw, None) };
     }
 }

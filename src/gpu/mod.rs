@@ -1,25 +1,61 @@
 //! The Vulkan layer, on ash: instance and device (with validation when asked), memory through
-//! gpu-allocator with named allocations, RAII buffers, compute pipelines from the build's
-//! SPIR-V, and one-shot command submission.
+//! gpu-allocator with named allocations, RAII buffers, images and pipelines from the build's
+//! SPIR-V, values kept per frame in flight, barriers, one-shot and per-frame command
+//! submission, swapchains and timestamps. Knows nothing of animation, models or files.
 //!
-//! Owns every Vulkan handle and its lifetime: each object has one owner whose `Drop` destroys
-//! it, and the [`Context`] (shared as `Arc`) outlives them all. Knows nothing of animation,
-//! models or files.
+//! # GPU lifetimes
+//!
+//! Who owns each Vulkan object and when it may be destroyed is written here once; `gpu` and
+//! `render` follow it, and nothing relies on the order of struct fields.
+//!
+//! - **One owner.** Every Vulkan object belongs to the one value that created it, whose `Drop`
+//!   destroys it: [`Buffer`], [`TexelView`], [`Image`] (with its view), [`Sampler`],
+//!   [`DescriptorPool`] (with the sets allocated from it), [`ComputePipeline`] and
+//!   [`GraphicsPipeline`] (with their layouts), [`FrameCommands`] (with its command buffers and
+//!   fences), [`Swapchain`] (with its views and semaphores), [`GpuTimer`]. Raw handles handed out
+//!   (`raw`, `view`, descriptor sets) are borrowed: they are not used once their owner is gone.
+//! - **The context outlives everything.** Every owner holds an `Arc<Context>`, so the device,
+//!   its allocator and the instance go last, when the last owner is dropped; `Context`'s `Drop`
+//!   waits for the device to be idle, frees the allocator's memory, then destroys the device,
+//!   the surface, the debug messenger and the instance, children before their parent.
+//! - **Nothing is destroyed while the GPU may still use it.** Work recorded through
+//!   [`submit_once`] has finished when it returns, so what only it used may go at once. A frame
+//!   in flight uses its own slot of each [`PerFrame`] value: frame `f`'s slot is rewritten only
+//!   after waiting for frame `f`'s fence ([`FrameCommands::wait`]), and `FrameCommands` waits
+//!   for every frame it submitted when it is dropped. An owner of what frames read, whose frames
+//!   someone else submits (`render`'s `SceneRenderer` and overlays), waits for the device to be
+//!   idle ([`Context::wait_idle`]) in its own `Drop`, before its fields go; so its caller may
+//!   drop it before or after the frames' `FrameCommands`.
+//! - **Otherwise the order of destruction is free.** Vulkan lets an object be destroyed while
+//!   others that refer to it (a view of a buffer, a descriptor set naming a view) still exist,
+//!   as long as those are not used again except to be destroyed (the specification's "Object
+//!   Lifetime"). Only parents and children are ordered, as above.
+//!
+//! Functions that record commands (`memory_barrier`, [`ComputePipeline::record`], `render`'s
+//! passes and draws) take a `vk::CommandBuffer` that their caller began
+//! ([`FrameCommands::begin`], or inside [`submit_once`]) and has not yet ended; their `unsafe`
+//! blocks rely on that contract, and each says in a `// SAFETY:` line what else it relies on.
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
+mod barrier;
 mod commands;
 mod compute;
 mod context;
 mod image;
 mod memory;
+mod per_frame;
 mod pipeline;
 mod swapchain;
 mod timer;
 
+pub use barrier::{memory_barrier, transition, StageAccess};
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
-pub use image::{transition, Image, Sampler};
+pub use image::{Image, Sampler};
 pub use memory::{Buffer, TexelView};
+pub use per_frame::PerFrame;
 pub use pipeline::{GraphicsPipeline, GraphicsPipelineDesc, VertexAttribute};
 pub use swapchain::{Acquired, PresentMode, Swapchain};
 pub use timer::GpuTimer;

@@ -14,6 +14,8 @@ pub(crate) fn shader_module(
         what: format!("{name}: the shader is not SPIR-V"),
         result: vk::Result::ERROR_INITIALIZATION_FAILED,
     })?;
+    // SAFETY: `words` is whole 32-bit words starting with the SPIR-V magic number
+    // (`shaders::words` checks), compiled by shaderc for Vulkan 1.3.
     unsafe {
         ctx.device
             .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
@@ -38,6 +40,7 @@ pub(crate) fn set_layout(
                 .stage_flags(stage)
         })
         .collect();
+    // SAFETY: bindings are numbered 0, 1, … without repeats, one descriptor each.
     unsafe {
         ctx.device.create_descriptor_set_layout(
             &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
@@ -113,6 +116,8 @@ impl GraphicsPipeline {
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(desc.push_bytes)];
+        // SAFETY: set layouts of this device, and one push range for both stages whose size
+        // callers keep within maxPushConstantsSize (at most 128 bytes here).
         me.layout = unsafe {
             device.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
@@ -127,6 +132,7 @@ impl GraphicsPipeline {
         let fragment = match shader_module(ctx, &format!("{name} fragment shader"), desc.fragment) {
             Ok(f) => f,
             Err(e) => {
+                // SAFETY: no pipeline was made from `vertex`.
                 unsafe { device.destroy_shader_module(vertex, None) };
                 return Err(e);
             }
@@ -222,8 +228,13 @@ impl GraphicsPipeline {
             .dynamic_state(&dynamic)
             .layout(me.layout)
             .push_next(&mut rendering);
+        // SAFETY: every state the dynamic-rendering pipeline needs is given (viewport and
+        // scissor are dynamic, counted here), the attribute formats and specialization
+        // constants match what the shaders declare, and `rendering` names the attachments'
+        // formats as VK_KHR_dynamic_rendering requires.
         let result =
             unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        // SAFETY: shader modules may be destroyed once the pipelines made from them exist.
         unsafe {
             device.destroy_shader_module(vertex, None);
             device.destroy_shader_module(fragment, None);
@@ -238,6 +249,8 @@ impl GraphicsPipeline {
 impl Drop for GraphicsPipeline {
     fn drop(&mut self) {
         let device = &self.ctx.device;
+        // SAFETY: the GPU is done with the pipeline (the lifetime rule in `gpu`'s module
+        // comment); handles not made yet are null, which destroying ignores.
         unsafe {
             device.destroy_pipeline(self.raw, None);
             device.destroy_pipeline_layout(self.layout, None);

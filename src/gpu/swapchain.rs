@@ -60,6 +60,7 @@ impl Swapchain {
         old: Option<Swapchain>,
     ) -> Result<Option<Self>, GpuError> {
         let (surface_loader, surface) = ctx.surface.as_ref().expect("a context made with_window");
+        // SAFETY: the surface belongs to `ctx.instance`, as does `ctx.physical`.
         let caps = unsafe {
             surface_loader.get_physical_device_surface_capabilities(ctx.physical, *surface)
         }
@@ -79,6 +80,7 @@ impl Swapchain {
         if extent.width == 0 || extent.height == 0 {
             return Ok(None);
         }
+        // SAFETY: as above.
         let formats =
             unsafe { surface_loader.get_physical_device_surface_formats(ctx.physical, *surface) }
                 .check("reading surface formats")?;
@@ -96,6 +98,7 @@ impl Swapchain {
                 what: "the surface offers no formats".into(),
                 result: vk::Result::ERROR_FORMAT_NOT_SUPPORTED,
             })?;
+        // SAFETY: as above.
         let modes = unsafe {
             surface_loader.get_physical_device_surface_present_modes(ctx.physical, *surface)
         }
@@ -124,11 +127,15 @@ impl Swapchain {
             .present_mode(present_mode)
             .clipped(true)
             .old_swapchain(old.as_ref().map_or(vk::SwapchainKHR::null(), |o| o.raw));
+        // SAFETY: the image count, extent, format, colour space, usage, transform and present
+        // mode come from what the surface reports, and the surface's queue family can present
+        // (checked when the device was chosen); `old`, if any, was made for this surface.
         let raw =
             unsafe { loader.create_swapchain(&info, None) }.check("creating the swapchain")?;
         // The old swapchain is retired by the new one; its images may still be in use until the
         // device is idle.
         if old.is_some() {
+            // SAFETY: marrow uses the queue from one thread, so nothing submits meanwhile.
             unsafe { ctx.device.device_wait_idle() }
                 .check("waiting before retiring the swapchain")?;
         }
@@ -143,6 +150,7 @@ impl Swapchain {
             format: format.format,
             extent,
         };
+        // SAFETY: `raw` is a swapchain of this device.
         me.images =
             unsafe { me.loader.get_swapchain_images(raw) }.check("listing swapchain images")?;
         for &image in &me.images {
@@ -151,27 +159,31 @@ impl Swapchain {
                 .view_type(vk::ImageViewType::TYPE_2D)
                 .format(me.format)
                 .subresource_range(super::Image::range(vk::ImageAspectFlags::COLOR));
-            me.views.push(
-                unsafe { ctx.device.create_image_view(&view, None) }
-                    .check("creating a swapchain image view")?,
-            );
-            me.render_finished.push(
-                unsafe {
-                    ctx.device
-                        .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
-                }
-                .check("creating a semaphore")?,
-            );
+            // SAFETY: `image` is a swapchain image, bound to memory by the swapchain, and the
+            // view matches its format and single layer.
+            let view = unsafe { ctx.device.create_image_view(&view, None) }
+                .check("creating a swapchain image view")?;
+            me.views.push(view);
+            // SAFETY: a plain binary semaphore.
+            let finished = unsafe {
+                ctx.device
+                    .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
+            }
+            .check("creating a semaphore")?;
+            me.render_finished.push(finished);
         }
         Ok(Some(me))
     }
 
     /// Acquires the next image, signalling `ready` when it can be drawn to.
     pub fn acquire(&self, ready: vk::Semaphore) -> Result<Acquired, GpuError> {
-        match unsafe {
+        // SAFETY: `ready` is unsignalled with no pending signal (callers wait for the frame
+        // that last used it before acquiring with it again), as vkAcquireNextImageKHR requires.
+        let acquired = unsafe {
             self.loader
                 .acquire_next_image(self.raw, u64::MAX, ready, vk::Fence::null())
-        } {
+        };
+        match acquired {
             Ok((index, suboptimal)) => Ok(Acquired::Image { index, suboptimal }),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Acquired::OutOfDate),
             Err(vk::Result::ERROR_SURFACE_LOST_KHR) => Ok(Acquired::SurfaceLost),
@@ -192,7 +204,10 @@ impl Swapchain {
             .wait_semaphores(&waits)
             .swapchains(&swapchains)
             .image_indices(&indices);
-        match unsafe { self.loader.queue_present(self.ctx.queue, &info) } {
+        // SAFETY: image `index` was acquired and a submitted frame signals its semaphore; the
+        // queue can present to the surface (checked when the device was chosen).
+        let presented = unsafe { self.loader.queue_present(self.ctx.queue, &info) };
+        match presented {
             Ok(suboptimal) => Ok(suboptimal),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR | vk::Result::ERROR_SURFACE_LOST_KHR) => Ok(true),
             Err(result) => Err(GpuError::Vulkan {
@@ -206,6 +221,8 @@ impl Swapchain {
 impl Drop for Swapchain {
     fn drop(&mut self) {
         let device = &self.ctx.device;
+        // SAFETY: once the device is idle no submission or presentation still uses the
+        // semaphores, views or images; marrow uses the queue from one thread.
         unsafe {
             let _ = device.device_wait_idle();
             for &s in &self.render_finished {

@@ -18,6 +18,7 @@ pub struct GpuTimer {
 impl GpuTimer {
     /// `marks` timestamps for each of `slots` frames; `None` when the queue cannot time.
     pub fn new(ctx: &Arc<Context>, slots: usize, marks: u32) -> Result<Option<Self>, GpuError> {
+        // SAFETY: `ctx.physical` was enumerated from `ctx.instance`.
         let families = unsafe {
             ctx.instance
                 .get_physical_device_queue_family_properties(ctx.physical)
@@ -28,6 +29,7 @@ impl GpuTimer {
         if bits == 0 || ctx.limits.timestamp_period <= 0.0 {
             return Ok(None);
         }
+        // SAFETY: a timestamp pool of at least one query needs no pipeline statistics flags.
         let pool = unsafe {
             ctx.device.create_query_pool(
                 &vk::QueryPoolCreateInfo::default()
@@ -53,6 +55,8 @@ impl GpuTimer {
 
     /// Resets `slot`'s marks; record before any [`GpuTimer::mark`] of the frame, outside a pass.
     pub fn reset(&self, cmd: vk::CommandBuffer, slot: usize) {
+        // SAFETY: `cmd` is recording outside a pass (the recording contract in `gpu`'s module
+        // comment), and the queries reset are `slot`'s, inside the pool.
         unsafe {
             self.ctx.device.cmd_reset_query_pool(
                 cmd,
@@ -67,6 +71,9 @@ impl GpuTimer {
     /// Records mark `k` of `slot`: the time at which every command before it has finished.
     pub fn mark(&self, cmd: vk::CommandBuffer, slot: usize, k: u32) {
         debug_assert!(k < self.marks);
+        // SAFETY: `cmd` is recording (the recording contract in `gpu`'s module comment), the
+        // query is inside the pool and was reset earlier in the same frame (`reset`), and the
+        // queue supports timestamps (checked in `new`).
         unsafe {
             self.ctx.device.cmd_write_timestamp2(
                 cmd,
@@ -84,6 +91,9 @@ impl GpuTimer {
             return Ok(None);
         }
         let mut ticks = vec![0u64; self.marks as usize];
+        // SAFETY: the queries are inside the pool, callers read a slot only once the fence of
+        // the frame that wrote it was waited on (so WAIT returns), and `ticks` holds one u64
+        // per query, as TYPE_64 asks.
         unsafe {
             self.ctx.device.get_query_pool_results(
                 self.pool,
@@ -108,6 +118,7 @@ impl GpuTimer {
 
 impl Drop for GpuTimer {
     fn drop(&mut self) {
+        // SAFETY: the GPU is done with the pool (the lifetime rule in `gpu`'s module comment).
         unsafe { self.ctx.device.destroy_query_pool(self.pool, None) };
     }
 }

@@ -1,0 +1,40 @@
+//! Pipeline barriers (synchronization2): image layout transitions, and global memory
+//! dependencies between one stage's writes and another's reads.
+
+use super::{Context, Image};
+use ash::vk;
+
+/// One side of a dependency: the stages and, in them, the memory accesses.
+pub type StageAccess = (vk::PipelineStageFlags2, vk::AccessFlags2);
+
+/// A layout transition of a whole image, for `cmd_pipeline_barrier2`.
+pub fn transition(
+    image: vk::Image,
+    aspect: vk::ImageAspectFlags,
+    from: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
+    to: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
+) -> vk::ImageMemoryBarrier2<'static> {
+    vk::ImageMemoryBarrier2::default()
+        .image(image)
+        .subresource_range(Image::range(aspect))
+        .old_layout(from.0)
+        .src_stage_mask(from.1)
+        .src_access_mask(from.2)
+        .new_layout(to.0)
+        .dst_stage_mask(to.1)
+        .dst_access_mask(to.2)
+}
+
+/// Records into `cmd`, outside a pass, a memory dependency over every resource: the accesses of
+/// `to` wait for, and see, those of `from`.
+pub fn memory_barrier(ctx: &Context, cmd: vk::CommandBuffer, from: StageAccess, to: StageAccess) {
+    let barrier = [vk::MemoryBarrier2::default()
+        .src_stage_mask(from.0)
+        .src_access_mask(from.1)
+        .dst_stage_mask(to.0)
+        .dst_access_mask(to.1)];
+    let dependency = vk::DependencyInfo::default().memory_barriers(&barrier);
+    // SAFETY: `cmd` is recording, outside a render pass instance (the recording contract in
+    // `gpu`'s module comment), where a barrier may name any stages.
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &dependency) };
+}
