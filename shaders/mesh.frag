@@ -14,7 +14,7 @@ layout(location = 0) out vec4 out_color;
 
 #include "mesh_push.glsl"
 
-// src/render/material.rs `MaterialBlock`.
+// src/render/layout.rs `MaterialBlock`.
 layout(std140, set = 1, binding = 0) uniform Material {
     vec4 base_color;  // linear RGBA factor
     vec4 emissive;    // rgb: factor × strength; w: normal map scale (0: none)

@@ -1,15 +1,19 @@
-// Push constants of the mesh pass; src/render/scene.rs `MeshPush` is the same layout.
+// Push constants of the mesh pass; src/render/layout.rs `MeshPush` is the same layout.
 layout(push_constant) uniform Push {
     mat4 view_proj;
     vec4 camera;           // xyz: the eye, in the space positions are drawn in
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw, in instance 0's palette
-    int weight_joint;      // joint (index in the draw's skin) whose weights are shown; -1: none
+    int weight_joint;      // joint (index in the draw's skin) whose weights are shown, or below
     uint flags;            // FLAT_NORMALS | PLAIN
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
 } push;
+
+// `weight_joint` naming no joint (src/render/layout.rs `weight_joint`): WEIGHTS_OFF (-1), no
+// heat map, materials are shaded; NO_JOINT (2147483647), a heat map of another skin's joint,
+// so every weight here reads 0.
 
 // The file had no normals: shade each face flat (glTF 3.7.2.1).
 const uint FLAT_NORMALS = 1u;

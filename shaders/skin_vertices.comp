@@ -1,9 +1,9 @@
 #version 450
 // The compute skinning path: skins one draw's vertices for every instance of a crowd into a
 // vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own vertices
-// (src/render/scene.rs `Vertex`, six RGBA32UI texels each) and writes four RGBA32F texels per
-// vertex: position (w: the weight of the joint the heat map shows), normal, texture
-// coordinates, tangent; instance after instance. Invocation (x, y): vertex x of
+// (src/render/layout.rs `Vertex`, six RGBA32UI texels each) and writes four RGBA32F texels per
+// vertex (src/render/layout.rs `SkinnedVertex`): position (w: the weight of the joint the heat
+// map shows), normal, texture coordinates, tangent; instance after instance. Invocation (x, y): vertex x of
 // instance y. Every buffer is a texel buffer: on CPU devices texel fetches gather per lane
 // where storage buffer loads loop over lanes.
 
@@ -19,7 +19,8 @@ layout(push_constant) uniform Push {
     uint palette_base;     // its first palette entry in instance 0's palette
     uint instance_joints;  // palette entries per instance
     uint first_out;        // where instance 0's first skinned vertex goes in `skinned`
-    int weight_joint;      // joint whose weight goes in the position's w for the heat map; -1: none
+    int weight_joint;      // joint whose weight goes in the position's w for the heat map, or:
+                           // WEIGHTS_OFF (-1), no heat map; NO_JOINT (2147483647), another skin's
     uint first_instance;   // instance of invocation y = 0 (dispatches come in slices)
 } push;
 

@@ -12,28 +12,15 @@ use std::ops::{Index, IndexMut};
 pub struct PerFrame<T>(Vec<T>);
 
 impl<T> PerFrame<T> {
-    /// `make(f)` for every frame `f` in `0..in_flight`.
-    pub fn new(in_flight: usize, make: impl FnMut(usize) -> T) -> Self {
-        Self((0..in_flight).map(make).collect())
-    }
-
     /// `make(f)` for every frame `f` in `0..in_flight`, or the first error (the frames made
     /// before it are dropped).
-    pub fn try_new<E>(
-        in_flight: usize,
-        make: impl FnMut(usize) -> Result<T, E>,
-    ) -> Result<Self, E> {
+    pub fn new<E>(in_flight: usize, make: impl FnMut(usize) -> Result<T, E>) -> Result<Self, E> {
         (0..in_flight).map(make).collect::<Result<_, _>>().map(Self)
     }
 
     /// How many frames are in flight.
     pub fn in_flight(&self) -> usize {
         self.0.len()
-    }
-
-    /// Every frame's value, frame 0 first.
-    pub fn iter(&self) -> std::slice::Iter<'_, T> {
-        self.0.iter()
     }
 }
 
@@ -57,11 +44,11 @@ mod tests {
 
     #[test]
     fn one_value_per_frame_made_by_its_index() {
-        let mut frames = PerFrame::new(3, |f| f * 10);
+        let mut frames = PerFrame::new(3, |f| Ok::<_, ()>(f * 10)).unwrap();
         assert_eq!(frames.in_flight(), 3);
         frames[1] += 1;
-        assert_eq!(frames.iter().copied().collect::<Vec<_>>(), [0, 11, 20]);
-        let failed = PerFrame::try_new(3, |f| if f < 2 { Ok(f) } else { Err(f) });
+        assert_eq!([frames[0], frames[1], frames[2]], [0, 11, 20]);
+        let failed = PerFrame::new(3, |f| if f < 2 { Ok(f) } else { Err(f) });
         assert_eq!(failed.err(), Some(2));
     }
 }

@@ -4,6 +4,7 @@
 //! the importer could not read or decode, or one larger than the device takes, becomes a
 //! warning, and its materials use their factors alone.
 
+use super::layout::MaterialBlock;
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
 use crate::model::{AlphaMode, Filter, ImageSource, Material, Model, TextureRef, Wrap};
 use ash::vk;
@@ -18,19 +19,6 @@ pub const MATERIAL_BINDINGS: [vk::DescriptorType; 5] = [
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
 ];
-
-/// `mesh.frag`'s `Material` block, std140.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct MaterialBlock {
-    base_color: [f32; 4],
-    /// rgb: emissive factor × strength; w: normal map scale (0: no normal map).
-    emissive: [f32; 4],
-    /// metallic, roughness, alpha cutoff (MASK; negative otherwise), blend (1 for BLEND).
-    params: [f32; 4],
-    /// rgb: the ambient colour; w: 1 when the material has one (else ambient takes the base).
-    ambient: [f32; 4],
-}
 
 fn filter(f: Filter) -> vk::Filter {
     match f {
@@ -47,8 +35,8 @@ fn wrap(w: Wrap) -> vk::SamplerAddressMode {
     }
 }
 
+/// A model's material sets and everything they bind.
 pub struct Materials {
-    // Sets before the pool, the pool and buffer before the images they refer to.
     sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
     _blocks: Buffer,

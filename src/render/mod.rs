@@ -1,16 +1,24 @@
-//! Draws and evaluates scene data with [`crate::gpu`]: the mesh pass with its materials and
-//! skinning paths, crowds, overlays, offscreen and window targets, and the GPU skinning
+//! Draws and evaluates scene data with [`crate::gpu`]: the pass helpers, the mesh pass with
+//! its materials, packed geometry and skinning paths (vertex shader or compute), the layouts
+//! the shaders read, crowds, overlays, offscreen and window targets, and the GPU skinning
 //! readbacks that tests check against the CPU reference.
 //!
-//! Owns the mapping from model data to GPU buffers and shaders. Parses no files, opens no
-//! windows (it draws into one it is handed), and leaves animation to [`crate::anim`].
+//! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
+//! lifetime rule written in [`crate::gpu`]. Parses no files, opens no windows (it draws into
+//! one it is handed), and leaves animation to [`crate::anim`].
+
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 mod camera;
+mod compute_skinning;
 mod crowd;
+mod geometry;
+mod layout;
 mod material;
 mod offscreen;
 mod overlay;
 mod palette;
+mod pass;
 mod scene;
 mod skeleton;
 mod skin_readback;
@@ -22,9 +30,8 @@ pub use camera::{animated_bounds, Camera};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
-pub use scene::{
-    begin_pass, end_pass, ColorTarget, FrameView, SceneRenderer, Skinning, DEPTH_FORMAT,
-};
+pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
+pub use scene::{FrameView, HeatMap, SceneRenderer, Skinning};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{gpu_pose, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};

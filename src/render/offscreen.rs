@@ -1,8 +1,10 @@
 //! Headless rendering: a colour and depth target and a readback buffer per frame in flight, so
 //! one frame is drawn while the previous one is read back and encoded.
 
-use super::scene::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
-use crate::gpu::{transition, Buffer, Context, FrameCommands, GpuError, Image};
+use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
+use crate::gpu::{
+    memory_barrier, transition, Buffer, Context, FrameCommands, GpuError, Image, PerFrame,
+};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -18,22 +20,22 @@ struct Target {
     pending: bool,
 }
 
+/// Frames drawn offscreen, `in_flight` at a time, each into its own target.
 pub struct Offscreen {
     ctx: Arc<Context>,
     pub extent: vk::Extent2D,
-    // Dropped first: waits for frames in flight before their targets go.
     commands: FrameCommands,
-    targets: Vec<Target>,
+    targets: PerFrame<Target>,
 }
 
 impl Offscreen {
+    /// Targets of `extent` for `in_flight` frames.
     pub fn new(
         ctx: &Arc<Context>,
         extent: vk::Extent2D,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let mut targets = Vec::new();
-        for f in 0..in_flight {
+        let targets = PerFrame::new(in_flight, |f| {
             let color = Image::new_2d(
                 ctx,
                 &format!("frame {f} colour"),
@@ -58,13 +60,13 @@ impl Offscreen {
                 vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?;
-            targets.push(Target {
+            Ok::<_, GpuError>(Target {
                 color,
                 depth,
                 readback,
                 pending: false,
-            });
-        }
+            })
+        })?;
         Ok(Self {
             ctx: ctx.clone(),
             extent,
@@ -73,8 +75,9 @@ impl Offscreen {
         })
     }
 
+    /// How many frames can be in flight.
     pub fn in_flight(&self) -> usize {
-        self.targets.len()
+        self.targets.in_flight()
     }
 
     /// Waits until slot `f`'s last frame has finished on the GPU.
@@ -111,7 +114,6 @@ impl Offscreen {
         let target = &mut self.targets[f];
         let cmd = self.commands.begin(f)?;
         before_pass(cmd);
-        let device = &self.ctx.device;
         let color_aspect = vk::ImageAspectFlags::COLOR;
         use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
         let color = ColorTarget {
@@ -151,11 +153,10 @@ impl Offscreen {
                 height: self.extent.height,
                 depth: 1,
             })];
-        let to_host = [vk::MemoryBarrier2::default()
-            .src_stage_mask(S::COPY)
-            .src_access_mask(A::TRANSFER_WRITE)
-            .dst_stage_mask(S::HOST)
-            .dst_access_mask(A::HOST_READ)];
+        let device = &self.ctx.device;
+        // SAFETY: `cmd` is recording outside the pass, which has ended; the barrier leaves the
+        // colour image in TRANSFER_SRC_OPTIMAL, the layout the copy names, and the readback
+        // buffer (TRANSFER_DST usage) holds width × height × 4 bytes, the image's RGBA8 size.
         unsafe {
             device.cmd_pipeline_barrier2(
                 cmd,
@@ -168,13 +169,22 @@ impl Offscreen {
                 target.readback.raw,
                 &region,
             );
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().memory_barriers(&to_host),
-            );
         }
+        memory_barrier(
+            &self.ctx,
+            cmd,
+            (S::COPY, A::TRANSFER_WRITE),
+            (S::HOST, A::HOST_READ),
+        );
         self.commands.submit(f)?;
         target.pending = true;
         Ok(())
+    }
+}
+
+impl Drop for Offscreen {
+    fn drop(&mut self) {
+        // Frames in flight still write the targets; see "GPU lifetimes" in `crate::gpu`.
+        let _ = self.commands.wait_all();
     }
 }

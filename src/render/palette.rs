@@ -3,10 +3,12 @@
 //! may still read frame N's.
 
 use crate::anim::Pose;
-use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, TexelView};
+use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, PerFrame, TexelView};
 use crate::model::Model;
 use ash::vk;
 use glam::{Mat4, Vec4};
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
 
 /// A joint's skinning matrix as the shaders read it: the top three rows of the affine matrix
 /// (`skinning.glsl`).
@@ -16,8 +18,6 @@ pub type JointRows = [Vec4; 3];
 pub fn rows(m: &Mat4) -> JointRows {
     [m.row(0), m.row(1), m.row(2)]
 }
-use gpu_allocator::MemoryLocation;
-use std::sync::Arc;
 
 /// Where each skin's and each rigid node's matrices sit in the frame's palette.
 pub struct PaletteLayout {
@@ -79,12 +79,16 @@ impl PaletteLayout {
 /// texture units, which serve loads whose address differs per vertex better than storage
 /// buffer loads do on CPU devices (see docs/PERFORMANCE.md).
 pub struct PaletteRing {
-    // Views and sets before the buffers they refer to.
-    sets: Vec<vk::DescriptorSet>,
     _pool: DescriptorPool,
-    views: Vec<TexelView>,
-    buffers: Vec<Buffer>,
+    frames: PerFrame<PaletteFrame>,
     staging: Vec<JointRows>,
+}
+
+/// One frame's palettes, their texel view, and the set that binds it (with a set layout).
+struct PaletteFrame {
+    buffer: Buffer,
+    view: TexelView,
+    set: Option<vk::DescriptorSet>,
 }
 
 impl PaletteRing {
@@ -106,10 +110,7 @@ impl PaletteRing {
             )));
         }
         let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
-        let mut buffers = Vec::new();
-        let mut views = Vec::new();
-        let mut sets = Vec::new();
-        for f in 0..in_flight {
+        let frames = PerFrame::new(in_flight, |f| {
             let buffer = Buffer::new(
                 ctx,
                 &format!("joint palette, frame {f}"),
@@ -118,29 +119,32 @@ impl PaletteRing {
                 MemoryLocation::CpuToGpu,
             )?;
             let view = TexelView::new(ctx, &buffer, vk::Format::R32G32B32A32_SFLOAT)?;
-            if let Some(layout) = set_layout {
-                sets.push(pool.set(layout, &[Binding::Texels(view.raw)])?);
-            }
-            views.push(view);
-            buffers.push(buffer);
-        }
+            let set = match set_layout {
+                Some(layout) => Some(pool.set(layout, &[Binding::Texels(view.raw)])?),
+                None => None,
+            };
+            Ok::<_, GpuError>(PaletteFrame { buffer, view, set })
+        })?;
         Ok(Self {
-            sets,
             _pool: pool,
-            views,
-            buffers,
+            frames,
             staging: vec![rows(&Mat4::IDENTITY); len],
         })
     }
 
     /// The descriptor set that binds frame `f`'s buffer, if there are sets.
     pub fn set(&self, f: usize) -> Option<vk::DescriptorSet> {
-        self.sets.get(f).copied()
+        self.frames[f].set
     }
 
     /// The texel view of frame `f`'s buffer.
     pub fn view(&self, f: usize) -> vk::BufferView {
-        self.views[f].raw
+        self.frames[f].view.raw
+    }
+
+    /// How many frames have their own palettes.
+    pub fn in_flight(&self) -> usize {
+        self.frames.in_flight()
     }
 
     /// Where the next frame's palettes are assembled before [`PaletteRing::upload`].
@@ -148,12 +152,13 @@ impl PaletteRing {
         &mut self.staging
     }
 
+    /// The palettes as last assembled.
     pub fn staging(&self) -> &[JointRows] {
         &self.staging
     }
 
     /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
     pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
-        self.buffers[f].write(&self.staging)
+        self.frames[f].buffer.write(&self.staging)
     }
 }

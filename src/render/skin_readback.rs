@@ -1,23 +1,37 @@
-//! Skinned positions computed by the GPU (`skin_pose.comp`, built on the same `skinning.glsl`
-//! as the renderer) and read back, and the whole pose evaluated that way ([`gpu_pose`]).
+//! Skinned positions computed by the GPU and read back, for the tests and `pose --gpu` to check
+//! against the CPU reference: one primitive at a time by `skin_pose.comp` (built on the same
+//! `skinning.glsl` as the renderer), the whole pose evaluated that way ([`gpu_pose`]), and every
+//! instance as the renderer's own skinning paths compute it
+//! ([`SceneRenderer::read_back_positions`]). Owns only the short-lived objects of each
+//! readback, waited for before it returns.
 
+use super::crowd::Crowd;
+use super::layout::{
+    skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex, SKIN_POSE_WORKGROUP,
+};
+use super::material::MATERIAL_BINDINGS;
 use super::palette::{rows, JointRows};
+use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
+use super::scene::{DrawInputs, FrameView, SceneRenderer, Skinning};
 use crate::evaluate::{report, Placement, PoseReport};
-use crate::gpu::{Buffer, ComputePipeline, Context, GpuError};
+use crate::gpu::{
+    memory_barrier, submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool,
+    GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image,
+};
 use crate::model::{Model, Primitive};
 use ash::vk;
 use glam::{UVec4, Vec3, Vec4};
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
-const WORKGROUP: u32 = 64;
-
+/// `skin_pose.comp` and what it runs with.
 pub struct SkinReadback {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
 }
 
 impl SkinReadback {
+    /// Builds the `skin_pose.comp` pipeline.
     pub fn new(ctx: &Arc<Context>) -> Result<Self, GpuError> {
         Ok(Self {
             ctx: ctx.clone(),
@@ -26,7 +40,7 @@ impl SkinReadback {
                 "skin_pose.comp",
                 crate::shaders::SKIN_POSE_COMP,
                 &[vk::DescriptorType::STORAGE_BUFFER; 5],
-                12,
+                std::mem::size_of::<SkinPosePush>() as u32,
             )?,
         })
     }
@@ -69,11 +83,15 @@ impl SkinReadback {
             storage,
             MemoryLocation::GpuToCpu,
         )?;
-        let push: [u32; 3] = [n as u32, sets as u32, 0];
+        let push = SkinPosePush {
+            vertex_count: n as u32,
+            influence_sets: sets as u32,
+            palette_base: 0,
+        };
         self.pipeline.run_once(
             &[&palette, &positions, &joints, &weights, &out],
-            bytemuck::cast_slice(&push),
-            (n as u32).div_ceil(WORKGROUP),
+            bytemuck::bytes_of(&push),
+            (n as u32).div_ceil(SKIN_POSE_WORKGROUP),
         )?;
         let flat: Vec<f32> = out.read(n * 3)?;
         Ok(flat.chunks_exact(3).map(Vec3::from_slice).collect())
@@ -95,4 +113,191 @@ pub fn gpu_pose(
     drop(readback);
     ctx.check_teardown()?;
     Ok(report)
+}
+
+impl SceneRenderer {
+    /// Every instance's skinned vertex positions from frame `f`'s palettes as this renderer's
+    /// path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
+    /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
+    /// vertex path runs a variant of its vertex shader that also stores what it computes; the
+    /// compute path's output is copied back. Each mesh must be drawn by one node at most.
+    pub fn read_back_positions(
+        &self,
+        f: usize,
+        crowd: &Crowd,
+        view: &FrameView,
+    ) -> Result<Vec<Vec3>, GpuError> {
+        match self.skinning {
+            Skinning::Compute => self.read_back_compute(f, crowd, view),
+            Skinning::Vertex => self.read_back_vertex(f, crowd, view),
+            Skinning::None => Err(GpuError::Unsupported(
+                "the unskinned path computes no skinned positions to read back".into(),
+            )),
+        }
+    }
+
+    /// The compute path's output for frame `f`, copied to the host.
+    fn read_back_compute(
+        &self,
+        f: usize,
+        crowd: &Crowd,
+        view: &FrameView,
+    ) -> Result<Vec<Vec3>, GpuError> {
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        let ctx = &self.ctx;
+        let compute = self
+            .compute
+            .as_ref()
+            .expect("the compute path has its outputs");
+        let total = self.geometry.vertex_count as usize;
+        let mut out = vec![Vec3::NAN; crowd.count as usize * total];
+        let skinned = compute.output(f);
+        let mut host = Buffer::new(
+            ctx,
+            "skinned vertices readback",
+            skinned.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        submit_once(ctx, |cmd| {
+            self.record_before_pass(cmd, f, crowd, view.heat_map);
+            memory_barrier(
+                ctx,
+                cmd,
+                (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
+                (S::COPY, A::TRANSFER_READ),
+            );
+            let region = [vk::BufferCopy::default().size(skinned.size)];
+            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`), both buffers
+            // hold `skinned.size` bytes, the source with TRANSFER_SRC usage and the destination
+            // with TRANSFER_DST.
+            unsafe {
+                ctx.device
+                    .cmd_copy_buffer(cmd, skinned.raw, host.raw, &region)
+            };
+            memory_barrier(
+                ctx,
+                cmd,
+                (S::COPY, A::TRANSFER_WRITE),
+                (S::HOST, A::HOST_READ),
+            );
+        })?;
+        let count = skinned.size as usize / std::mem::size_of::<SkinnedVertex>();
+        let values: Vec<SkinnedVertex> = host.read(count)?;
+        for draw in &self.draws {
+            let range = &self.geometry.primitives[draw.primitive];
+            let per = range.vertex_count as usize;
+            for i in 0..crowd.count as usize {
+                for v in 0..per {
+                    let skinned = &values[draw.first_out as usize + i * per + v];
+                    // The grid offset is added as the skinned copies are drawn.
+                    out[i * total + range.first_vertex as usize + v] =
+                        Vec3::from_slice(&skinned.position[..3]) + crowd.offset(i as u32);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The vertex path's positions for frame `f`, stored by `mesh_record.vert` as it draws
+    /// every instance into a one-pixel target.
+    fn read_back_vertex(
+        &self,
+        f: usize,
+        crowd: &Crowd,
+        view: &FrameView,
+    ) -> Result<Vec<Vec3>, GpuError> {
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        let ctx = &self.ctx;
+        if ctx.features.vertex_pipeline_stores_and_atomics != vk::TRUE {
+            return Err(GpuError::Unsupported(
+                "this device's vertex shaders cannot store, so the vertex path cannot be read \
+                 back"
+                    .into(),
+            ));
+        }
+        let vertex_count = self.geometry.vertex_count;
+        let n = crowd.count as usize * vertex_count as usize;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let mut recorded = Buffer::with_data(
+            ctx,
+            "recorded vertex positions",
+            storage,
+            &vec![f32::NAN; 3 * n],
+        )?;
+        let attributes = skinning_attributes();
+        let bindings = [
+            vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            vk::DescriptorType::STORAGE_BUFFER,
+        ];
+        let pipeline = GraphicsPipeline::new(
+            ctx,
+            &GraphicsPipelineDesc {
+                name: "mesh, recording positions",
+                vertex: crate::shaders::MESH_RECORD_VERT,
+                fragment: crate::shaders::MESH_FRAG,
+                stride: std::mem::size_of::<Vertex>() as u32,
+                attributes: &attributes,
+                bindings: &bindings,
+                fragment_bindings: &MATERIAL_BINDINGS,
+                blend: false,
+                specialization: &[vertex_count],
+                push_bytes: std::mem::size_of::<MeshPush>() as u32,
+                color_format: super::OFFSCREEN_FORMAT,
+                depth_format: DEPTH_FORMAT,
+                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                depth_test: true,
+                cull_back: false,
+            },
+        )?;
+        let pool = DescriptorPool::new(ctx, 1, 2)?;
+        let set = pool.set(
+            pipeline.set_layout,
+            &[
+                Binding::Texels(self.palettes.view(f)),
+                Binding::Storage(&recorded),
+            ],
+        )?;
+        let extent = vk::Extent2D {
+            width: 1,
+            height: 1,
+        };
+        let image =
+            |name, format, usage, aspect| Image::new_2d(ctx, name, extent, format, usage, aspect);
+        let color = image(
+            "recording colour",
+            super::OFFSCREEN_FORMAT,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        let depth = image(
+            "recording depth",
+            DEPTH_FORMAT,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            vk::ImageAspectFlags::DEPTH,
+        )?;
+        let target = ColorTarget {
+            image: color.raw,
+            view: color.view,
+            last_use: (S::NONE, A::NONE),
+        };
+        let inputs = DrawInputs {
+            pipelines: [&pipeline; 4],
+            set: Some(set),
+            vertices: self.geometry.vertices.raw,
+        };
+        submit_once(ctx, |cmd| {
+            begin_pass(ctx, cmd, &target, &depth, extent, [0.0; 4]);
+            self.record_draws(cmd, extent, &inputs, crowd, view);
+            end_pass(ctx, cmd);
+            memory_barrier(
+                ctx,
+                cmd,
+                (S::VERTEX_SHADER, A::SHADER_STORAGE_WRITE),
+                (S::HOST, A::HOST_READ),
+            );
+        })?;
+        let values: Vec<f32> = recorded.read(3 * n)?;
+        Ok(values.chunks_exact(3).map(Vec3::from_slice).collect())
+    }
 }

@@ -3,7 +3,9 @@
 //! all draw through it.
 
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{animated_bounds, Camera, FrameView, SceneRenderer, SkeletonOverlay, Skinning};
+use super::{
+    animated_bounds, Camera, FrameView, HeatMap, SceneRenderer, SkeletonOverlay, Skinning,
+};
 use crate::anim::Pose;
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -55,7 +57,7 @@ impl Actor {
             camera: Vec3::Z,
             light_direction: Vec3::NEG_Y,
             plain: false,
-            weights_of: None,
+            heat_map: None,
         };
         self.renderer.read_back_positions(f, &self.crowd, &view)
     }
@@ -104,14 +106,14 @@ pub struct Overlays {
     pub weights: Option<Option<(usize, u32)>>,
 }
 
-/// What actor `n` shows as a weight heat map: (skin, joint), or a skin that matches nothing.
-fn weights_of(n: usize, overlays: Overlays) -> Option<(u32, u32)> {
-    match overlays.weights {
-        Some(Some((actor, joint))) if actor == n => Some((0, joint)),
-        // Everything else is neutral while weights are shown.
-        Some(_) => Some((u32::MAX, 0)),
-        None => None,
-    }
+/// The heat map actor `n` is drawn with, while one is shown: the selected joint of its first
+/// skin when it is the selected actor, no joint (every vertex neutral) otherwise.
+fn heat_map(n: usize, overlays: Overlays) -> Option<HeatMap> {
+    overlays.weights.map(|selected| HeatMap {
+        joint: selected
+            .filter(|&(actor, _)| actor == n)
+            .map(|(_, joint)| (0, joint)),
+    })
 }
 
 pub struct Stage {
@@ -269,7 +271,7 @@ impl Stage {
     pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, overlays: Overlays) {
         for (n, a) in self.actors.iter().enumerate() {
             a.renderer
-                .record_before_pass(cmd, f, &a.crowd, weights_of(n, overlays));
+                .record_before_pass(cmd, f, &a.crowd, heat_map(n, overlays));
         }
     }
 
@@ -293,7 +295,7 @@ impl Stage {
                 camera: a.model_to_world().inverse().transform_point3(camera.eye()),
                 light_direction: camera.light_direction(),
                 plain: overlays.plain,
-                weights_of: weights_of(n, overlays),
+                heat_map: heat_map(n, overlays),
             })
             .collect();
         for (a, view) in self.actors.iter().zip(&views) {

@@ -1,42 +1,37 @@
 //! A text panel drawn over the frame (the viewer's key list): 8×8 bitmap glyphs from font8x8,
 //! each row's runs of lit pixels turned into quads in screen space.
 
-use super::overlay::{draw_overlay, overlay_pipeline, OverlayVertex};
-use crate::gpu::{Buffer, Context, GpuError, GraphicsPipeline};
+use super::layout::OverlayVertex;
+use super::overlay::OverlayBatch;
+use crate::gpu::{Context, GpuError};
 use ash::vk;
 use glam::Mat4;
-use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
 const TEXT: [f32; 4] = [0.92, 0.92, 0.92, 1.0];
 const PANEL: [f32; 4] = [0.004, 0.004, 0.006, 1.0];
 
+/// A panel of text lines, one batch of quads per frame in flight.
 pub struct TextOverlay {
-    ctx: Arc<Context>,
-    pipeline: GraphicsPipeline,
-    buffers: Vec<Option<Buffer>>,
-    counts: Vec<u32>,
-    staging: Vec<OverlayVertex>,
+    quads: OverlayBatch,
 }
 
 impl TextOverlay {
+    /// A panel drawn into `color_format` passes; its buffers grow with the text.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let pipeline = overlay_pipeline(
-            ctx,
-            "text overlay",
-            color_format,
-            vk::PrimitiveTopology::TRIANGLE_LIST,
-        )?;
         Ok(Self {
-            ctx: ctx.clone(),
-            pipeline,
-            buffers: (0..in_flight).map(|_| None).collect(),
-            counts: vec![0; in_flight],
-            staging: Vec::new(),
+            quads: OverlayBatch::new(
+                ctx,
+                "text overlay",
+                color_format,
+                vk::PrimitiveTopology::TRIANGLE_LIST,
+                in_flight,
+                0,
+            )?,
         })
     }
 
@@ -49,7 +44,7 @@ impl TextOverlay {
         extent: vk::Extent2D,
         scale: f32,
     ) -> Result<(), GpuError> {
-        self.staging.clear();
+        let quads = self.quads.vertices();
         let (w, h) = (extent.width.max(1) as f32, extent.height.max(1) as f32);
         let mut quad = |x0: f32, y0: f32, x1: f32, y1: f32, color: [f32; 4]| {
             // Pixels to Vulkan's normalised device coordinates (y down).
@@ -57,7 +52,7 @@ impl TextOverlay {
                 position: [2.0 * x / w - 1.0, 2.0 * y / h - 1.0, 0.0],
                 color,
             };
-            self.staging.extend([
+            quads.extend([
                 p(x0, y0),
                 p(x1, y0),
                 p(x1, y1),
@@ -109,35 +104,12 @@ impl TextOverlay {
                 }
             }
         }
-        let bytes = (self.staging.len() * std::mem::size_of::<OverlayVertex>()) as u64;
-        if self.buffers[f].as_ref().is_none_or(|b| b.size < bytes) {
-            self.buffers[f] = Some(Buffer::new(
-                &self.ctx,
-                &format!("text, frame {f}"),
-                bytes,
-                vk::BufferUsageFlags::VERTEX_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?);
-        }
-        self.buffers[f]
-            .as_mut()
-            .expect("just made")
-            .write(&self.staging)?;
-        self.counts[f] = self.staging.len() as u32;
-        Ok(())
+        self.quads.upload(f)
     }
 
     /// Records frame `f`'s panel into a begun pass.
     pub fn draw(&self, cmd: vk::CommandBuffer, f: usize) {
-        if let Some(buffer) = &self.buffers[f] {
-            draw_overlay(
-                &self.ctx,
-                cmd,
-                &self.pipeline,
-                buffer,
-                self.counts[f],
-                Mat4::IDENTITY,
-            );
-        }
+        // Vertices are already in clip space.
+        self.quads.draw(cmd, f, Mat4::IDENTITY);
     }
 }

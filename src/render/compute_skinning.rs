@@ -1,0 +1,223 @@
+//! The compute skinning path: before the pass, `skin_vertices.comp` skins every draw's vertices
+//! for every instance of a crowd into this frame's vertex buffer of [`SkinnedVertex`], and the
+//! draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
+//! and the set that binds it, and the indirect draw commands; records the dispatches and the
+//! barrier that makes their output visible to the draws.
+
+use super::crowd::Crowd;
+use super::geometry::Geometry;
+use super::layout::{
+    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
+    VERTEX_TEXELS,
+};
+use super::palette::PaletteRing;
+use super::scene::Draw;
+use super::HeatMap;
+use crate::gpu::{
+    memory_barrier, Binding, Buffer, ComputePipeline, Context, DescriptorPool, GpuError, PerFrame,
+    TexelView,
+};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// One frame's skinned vertices and the set that binds them (with that frame's palettes).
+struct SkinnedFrame {
+    output: Buffer,
+    _view: TexelView,
+    set: vk::DescriptorSet,
+}
+
+/// One dispatch per draw: its push constants but for the instance slice and the heat map.
+struct Dispatch {
+    push: SkinPush,
+    skin: Option<u32>,
+}
+
+/// The compute path's pipeline, per-frame outputs and indirect draws.
+pub struct ComputeSkinning {
+    ctx: Arc<Context>,
+    pipeline: ComputePipeline,
+    _pool: DescriptorPool,
+    /// The model's vertex buffer seen as texels, which every frame's set binds.
+    _vertex_texels: TexelView,
+    frames: PerFrame<SkinnedFrame>,
+    dispatches: Vec<Dispatch>,
+    /// Per draw, one indexed draw per instance at its skinned copy's vertex offset, issued in one
+    /// indirect call where the device draws many at once.
+    indirect: Option<Buffer>,
+}
+
+impl ComputeSkinning {
+    /// Outputs for `instances` copies of every draw of `draws` (in the order they are drawn),
+    /// each reading `instance_joints` palette entries per instance from `palettes`.
+    pub fn new(
+        ctx: &Arc<Context>,
+        name: &str,
+        geometry: &Geometry,
+        draws: &[Draw],
+        palettes: &PaletteRing,
+        instance_joints: u32,
+        instances: u32,
+    ) -> Result<Self, GpuError> {
+        let skinned_vertices: u64 = draws
+            .iter()
+            .map(|d| geometry.primitives[d.primitive].vertex_count as u64)
+            .sum::<u64>()
+            * instances.max(1) as u64;
+        let limit = ctx.limits.max_texel_buffer_elements as u64;
+        let texels = skinned_vertices * SKINNED_TEXELS;
+        if texels > limit || VERTEX_TEXELS * geometry.vertex_count as u64 > limit {
+            return Err(GpuError::Unsupported(format!(
+                "{name}: {skinned_vertices} skinned vertices need {texels} texels, more than \
+                 this device's texel buffers hold ({limit}); use fewer instances or \
+                 --skinning vertex"
+            )));
+        }
+        let pipeline = ComputePipeline::new(
+            ctx,
+            "skin_vertices.comp",
+            crate::shaders::SKIN_VERTICES_COMP,
+            &[
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                vk::DescriptorType::STORAGE_TEXEL_BUFFER,
+            ],
+            std::mem::size_of::<SkinPush>() as u32,
+        )?;
+        let in_flight = palettes.in_flight();
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 3)?;
+        let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
+        let frames = PerFrame::new(in_flight, |f| {
+            let output = Buffer::new(
+                ctx,
+                &format!("{name} skinned vertices, frame {f}"),
+                skinned_vertices * std::mem::size_of::<SkinnedVertex>() as u64,
+                // Copied from only by `read_back_positions`.
+                vk::BufferUsageFlags::VERTEX_BUFFER
+                    | vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::GpuOnly,
+            )?;
+            let view = TexelView::new(ctx, &output, vk::Format::R32G32B32A32_SFLOAT)?;
+            let set = pool.set(
+                pipeline.set_layout(),
+                &[
+                    Binding::Texels(palettes.view(f)),
+                    Binding::Texels(vertex_texels.raw),
+                    Binding::StorageTexels(view.raw),
+                ],
+            )?;
+            Ok(SkinnedFrame {
+                output,
+                _view: view,
+                set,
+            })
+        })?;
+        // Each command names its instance by firstInstance.
+        let many = ctx.features.multi_draw_indirect == vk::TRUE
+            && ctx.features.draw_indirect_first_instance == vk::TRUE
+            && instances <= ctx.limits.max_draw_indirect_count;
+        let indirect = if many {
+            let commands: Vec<IndirectDraw> = draws
+                .iter()
+                .flat_map(|d| {
+                    let range = &geometry.primitives[d.primitive];
+                    (0..instances.max(1)).map(move |i| IndirectDraw {
+                        index_count: range.index_count,
+                        instance_count: 1,
+                        first_index: range.first_index,
+                        vertex_offset: (d.first_out + i * range.vertex_count) as i32,
+                        first_instance: i,
+                    })
+                })
+                .collect();
+            Some(Buffer::upload(
+                ctx,
+                &format!("{name} instance draws"),
+                vk::BufferUsageFlags::INDIRECT_BUFFER,
+                &commands,
+            )?)
+        } else {
+            None
+        };
+        let dispatches = draws
+            .iter()
+            .map(|draw| {
+                let range = &geometry.primitives[draw.primitive];
+                Dispatch {
+                    push: SkinPush {
+                        vertex_count: range.vertex_count,
+                        first_vertex: range.first_vertex,
+                        palette_base: draw.palette_base,
+                        instance_joints,
+                        first_out: draw.first_out,
+                        weight_joint: 0,
+                        first_instance: 0,
+                    },
+                    skin: draw.skin,
+                }
+            })
+            .collect();
+        Ok(Self {
+            ctx: ctx.clone(),
+            pipeline,
+            _pool: pool,
+            _vertex_texels: vertex_texels,
+            frames,
+            dispatches,
+            indirect,
+        })
+    }
+
+    /// Frame `f`'s skinned vertices: instance i's copy of a draw's vertices from its
+    /// `first_out + i × vertex count`.
+    pub fn output(&self, f: usize) -> &Buffer {
+        &self.frames[f].output
+    }
+
+    /// The indirect draw commands, where the device takes them.
+    pub fn indirect(&self) -> Option<&Buffer> {
+        self.indirect.as_ref()
+    }
+
+    /// Records the skinning of `crowd`'s instances into frame `f`'s output (with the weights
+    /// `heat_map` shows), and the barrier that makes it visible to vertex input.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        f: usize,
+        crowd: &Crowd,
+        heat_map: Option<HeatMap>,
+    ) {
+        // Instances go in the second dimension, in slices the device can dispatch.
+        let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
+        for dispatch in &self.dispatches {
+            let vertices = dispatch.push.vertex_count;
+            for first_instance in (0..crowd.count).step_by(per_dispatch as usize) {
+                let push = SkinPush {
+                    weight_joint: weight_joint(dispatch.skin, heat_map),
+                    first_instance,
+                    ..dispatch.push
+                };
+                self.pipeline.record(
+                    cmd,
+                    self.frames[f].set,
+                    bytemuck::bytes_of(&push),
+                    [
+                        vertices.div_ceil(SKIN_WORKGROUP),
+                        (crowd.count - first_instance).min(per_dispatch),
+                        1,
+                    ],
+                );
+            }
+        }
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        memory_barrier(
+            &self.ctx,
+            cmd,
+            (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
+            (S::VERTEX_ATTRIBUTE_INPUT, A::VERTEX_ATTRIBUTE_READ),
+        );
+    }
+}
