@@ -472,6 +472,7 @@ impl Drop for SceneRenderer {
     fn drop(&mut self) {
         // Frames that draw this model are submitted by their targets; see "GPU lifetimes" in
         // `crate::gpu`.
-        self.ctx.wait_idle();
+        // A lost device runs nothing more, so its error needs no handling here.
+        let _ = self.ctx.wait_idle("waiting for frames before teardown");
     }
 }
