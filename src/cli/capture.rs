@@ -8,7 +8,7 @@ use crate::gpu::{Context, ContextOptions};
 use anyhow::{bail, Result};
 use clap::Args;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -95,11 +95,6 @@ pub(super) fn parse_color(s: &str) -> Result<[f32; 4], String> {
         }
     };
     Ok([linear(byte(0)?), linear(byte(2)?), linear(byte(4)?), 1.0])
-}
-
-/// [`crate::output::write_png`], for `view`'s screenshots.
-pub(super) fn write_png(path: &Path, size: (u32, u32), rgba: &[u8]) -> Result<()> {
-    Ok(crate::output::write_png(path, size, rgba)?)
 }
 
 /// Each model's clip for `--clip`: the named one where a model has it, else its first; an error

@@ -4,10 +4,10 @@
 use super::input::{Action, Input, KEYS};
 use super::ViewArgs;
 use crate::anim::{CrossFadeClock, LoopMode, Playback};
-use crate::cli::capture::write_png;
 use crate::cli::{choose_clip, warn, CrowdArgs};
 use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
+use crate::output::write_png;
 use crate::render::{
     Acquire, Camera, Offscreen, Overlays, Stage, Surface, TextOverlay, WindowTarget,
     OFFSCREEN_FORMAT,
@@ -368,7 +368,7 @@ impl Viewer {
             },
         )?;
         let pixels = target.take_pixels(0)?.expect("just drawn");
-        write_png(path, (extent.width, extent.height), &pixels)
+        Ok(write_png(path, (extent.width, extent.height), &pixels)?)
     }
 
     /// Does what `action` asks.
