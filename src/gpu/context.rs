@@ -229,7 +229,21 @@ pub struct Context {
     debug: Option<(ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// The window surface, for contexts made with [`Context::with_window`].
     pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
+    /// The native window under `surface`, held so that it outlives the surface (dropped after
+    /// `Drop::drop` destroyed the surface).
+    window: Option<Arc<dyn NativeWindow>>,
     validation_errors: Arc<AtomicUsize>,
+}
+
+/// A native window a surface can be made on, shareable between threads.
+pub trait NativeWindow:
+    raw_window_handle::HasDisplayHandle + raw_window_handle::HasWindowHandle + Send + Sync
+{
+}
+
+impl<W> NativeWindow for W where
+    W: raw_window_handle::HasDisplayHandle + raw_window_handle::HasWindowHandle + Send + Sync
+{
 }
 
 impl Context {
@@ -249,19 +263,26 @@ impl Context {
     }
 
     /// A context that presents to `window`: its surface is created first, and only devices
-    /// that can present to it are chosen.
+    /// that can present to it are chosen. The context keeps `window` until its surface is gone.
     pub fn with_window(
         options: &ContextOptions,
-        display: raw_window_handle::RawDisplayHandle,
-        window: raw_window_handle::RawWindowHandle,
+        native: Arc<dyn NativeWindow>,
     ) -> Result<Arc<Self>, GpuError> {
+        let display = native
+            .display_handle()
+            .map_err(|e| GpuError::Unsupported(format!("the window has no display handle: {e}")))?
+            .as_raw();
+        let window = native
+            .window_handle()
+            .map_err(|e| GpuError::Unsupported(format!("the window has no handle: {e}")))?
+            .as_raw();
         let entry = load_entry()?;
         let extensions = ash_window::enumerate_required_extensions(display)
             .check("finding the window system's Vulkan extensions")?;
         let instance = create_instance(&entry, options.validation, extensions)?;
         let loader = ash::khr::surface::Instance::new(&entry, &instance);
-        // SAFETY: the caller's window handles are alive (the window outlives the context in
-        // `marrow view`), and the instance has the extensions the window system needs.
+        // SAFETY: the window handles are alive, since the context keeps `native` until the
+        // surface is destroyed, and the instance has the extensions the window system needs.
         let surface =
             unsafe { ash_window::create_surface(&entry, &instance, display, window, None) }
                 .check("creating the window surface");
@@ -279,7 +300,10 @@ impl Context {
             Some((loader.clone(), surface)),
             options,
         ) {
-            Ok(ctx) => Ok(Arc::new(ctx)),
+            Ok(mut ctx) => {
+                ctx.window = Some(native);
+                Ok(Arc::new(ctx))
+            }
             Err(e) => {
                 // SAFETY: `with_instance` destroys what it made before failing, so only the
                 // surface is left, which goes before its instance.
@@ -464,6 +488,7 @@ impl Context {
             submissions: std::sync::atomic::AtomicU64::new(0),
             debug,
             surface,
+            window: None,
             validation_errors,
         })
     }

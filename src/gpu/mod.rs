@@ -52,7 +52,7 @@ mod timer;
 pub use barrier::{memory_barrier, transition, StageAccess};
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
-pub use context::{list_devices, Context, ContextOptions, DeviceInfo};
+pub use context::{list_devices, Context, ContextOptions, DeviceInfo, NativeWindow};
 pub use image::{Image, Sampler};
 pub use memory::{Buffer, TexelView};
 pub use per_frame::PerFrame;

@@ -8,10 +8,9 @@
 use super::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use crate::gpu::{
     transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError, Image,
-    PresentMode, Swapchain,
+    NativeWindow, PresentMode, Swapchain,
 };
 use ash::vk;
-use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use std::sync::Arc;
 
 /// Frames the CPU records while the GPU is still drawing earlier ones.
@@ -68,19 +67,11 @@ impl WindowTarget {
     /// swapchain of `size`, the window's inner size in pixels, presenting with `mode`.
     pub fn new(
         options: &ContextOptions,
-        window: &(impl HasDisplayHandle + HasWindowHandle),
+        window: Arc<dyn NativeWindow>,
         size: vk::Extent2D,
         mode: PresentMode,
     ) -> Result<Self, GpuError> {
-        let display = window
-            .display_handle()
-            .map_err(|e| GpuError::Unsupported(format!("the window has no display handle: {e}")))?
-            .as_raw();
-        let handle = window
-            .window_handle()
-            .map_err(|e| GpuError::Unsupported(format!("the window has no handle: {e}")))?
-            .as_raw();
-        let ctx = Context::with_window(options, display, handle)?;
+        let ctx = Context::with_window(options, window)?;
         let mut target = Self {
             ctx: ctx.clone(),
             swapchain: None,

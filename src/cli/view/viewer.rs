@@ -69,7 +69,7 @@ impl Viewer {
         let size = extent(window.inner_size());
         let target = WindowTarget::new(
             &ContextOptions::from_env(args.device),
-            window.as_ref(),
+            window.clone(),
             size,
             args.present_mode.into(),
         )?;
@@ -417,9 +417,11 @@ impl Viewer {
                 .clocks
                 .iter_mut()
                 .for_each(|c| c.clock.speed = (c.clock.speed / 1.25).max(0.1)),
+            // The clip time is read under the old mode, so the pose does not jump.
             Action::CycleLoop => self.clocks.iter_mut().for_each(|c| {
+                let at = c.clock.clip_time();
                 c.clock.mode = c.clock.mode.next();
-                c.clock.seek(c.clock.clip_time());
+                c.clock.seek(at);
             }),
             Action::ToggleSkeleton => self.show_skeleton = !self.show_skeleton,
             Action::ToggleWeights => {
