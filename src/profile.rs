@@ -7,7 +7,9 @@
 
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
-use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+use crate::render::{
+    Camera, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+};
 use ash::vk;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -15,7 +17,6 @@ use std::time::{Duration, Instant};
 /// GPU timestamps per frame: start, after the work before the pass (compute skinning), after
 /// the pass.
 const MARKS: u32 = 3;
-const IN_FLIGHT: usize = 2;
 const BACKGROUND: [f32; 4] = [0.03, 0.03, 0.04, 1.0];
 /// Clip time advances as if frames came at this rate, whatever the real frame rate.
 const CLIP_FPS: f32 = 60.0;
@@ -105,7 +106,7 @@ pub fn measure(
 ) -> Result<Profile, GpuError> {
     let (width, height) = job.size;
     let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, Some(job.skinning));
+    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, Some(job.skinning));
     let warnings = stage.add(
         job.model.clone(),
         None,
@@ -117,14 +118,12 @@ pub fn measure(
     let texture_upload = stage.actors[0].texture_upload();
     let (lo, hi) = stage.world_bounds().expect("one actor");
     let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
-    // Declared before the target, so that on failure the target (waiting for frames in flight)
-    // is dropped first.
-    let timer = GpuTimer::new(ctx, IN_FLIGHT, MARKS)?;
+    let timer = GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?;
     let overlays = Overlays {
         plain: job.plain,
         ..Overlays::default()
     };
-    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
+    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
     let duration = job.clip.map_or(0.0, |c| job.model.clips[c].duration());
     let total = job.warmup + job.frames;
     let mut samples = FrameSamples::with_capacity(job.frames as usize);
@@ -132,12 +131,12 @@ pub fn measure(
     let mut frame_start = Instant::now();
     // Frames i and i + 1 are in flight together; frame i's GPU times are read when its slot
     // comes round again.
-    for i in 0..total + IN_FLIGHT as u32 {
-        let slot = i as usize % IN_FLIGHT;
+    for i in 0..total + FRAMES_IN_FLIGHT as u32 {
+        let slot = i as usize % FRAMES_IN_FLIGHT;
         target.wait(slot)?;
-        // The frame that last used this slot was frame i - IN_FLIGHT.
-        if i >= IN_FLIGHT as u32 {
-            let previous = i - IN_FLIGHT as u32;
+        // The frame that last used this slot was frame i - FRAMES_IN_FLIGHT.
+        if i >= FRAMES_IN_FLIGHT as u32 {
+            let previous = i - FRAMES_IN_FLIGHT as u32;
             let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
             if let (Some(marks), true) = (marks, previous >= job.warmup) {
                 // Other paths record nothing between the first two marks.

@@ -93,11 +93,12 @@ impl CrowdArgs {
 /// `--skinning`: the command line's names for [`Skinning`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum SkinningArg {
-    /// The vertex shader skins from the palette as it draws
+    /// The vertex shader skins from the palette storage buffer as it draws.
     Vertex,
-    /// A compute pass skins every instance into a vertex buffer first
+    /// A compute pass skins every instance into a vertex buffer first; the draw only places.
     Compute,
-    /// No skinning: every instance in bind pose
+    /// No skinning: every instance drawn in bind pose (the baseline skinning is measured
+    /// against).
     None,
 }
 

@@ -106,13 +106,21 @@ impl ComputePipeline {
             };
         }
         // SAFETY: the pipeline and its set are bound, and callers keep `groups` within
-        // maxComputeWorkGroupCount.
+        // maxComputeWorkGroupCount (`run_once` below, `render`'s compute skinning when it is
+        // made and by slicing instances).
         unsafe { device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]) };
     }
 
     /// Runs `groups` workgroups over `buffers` (bound in order) and waits until the results
     /// are visible to the host.
     pub fn run_once(&self, buffers: &[&Buffer], push: &[u8], groups: u32) -> Result<(), GpuError> {
+        let most = self.ctx.limits.max_compute_work_group_count[0];
+        if groups > most {
+            return Err(GpuError::Unsupported(format!(
+                "{}: {groups} workgroups is more than this device dispatches at once ({most})",
+                self.name
+            )));
+        }
         assert_eq!(
             buffers.len() as u32,
             self.bindings,

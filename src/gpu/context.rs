@@ -74,8 +74,9 @@ fn version(v: u32) -> String {
 fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
-    // SAFETY: `device` was enumerated from `instance`, and the chained driver properties
-    // struct is core in Vulkan 1.2, below the 1.3 the instance asks for.
+    // SAFETY: `device` was enumerated from `instance`; the chained driver properties struct is
+    // core in Vulkan 1.2 and a valid pNext of VkPhysicalDeviceProperties2 for the 1.3
+    // instance (a device below 1.2 may leave it unfilled: it is zeroed and only printed).
     unsafe { instance.get_physical_device_properties2(device, &mut props2) };
     let props = props2.properties;
     let name = props
@@ -94,7 +95,9 @@ fn describe(instance: &ash::Instance, index: usize, device: vk::PhysicalDevice) 
     let family = families.iter().position(|f| f.queue_flags.contains(wanted));
     let mut features13 = vk::PhysicalDeviceVulkan13Features::default();
     let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut features13);
-    // SAFETY: as above; the chained 1.3 features struct is core in the instance's version.
+    // SAFETY: `device` was enumerated from `instance`, and the chained 1.3 features struct is a
+    // valid pNext of VkPhysicalDeviceFeatures2 for the 1.3 instance; its values are used only
+    // when the device reports 1.3 or later (checked just below).
     unsafe { instance.get_physical_device_features2(device, &mut features) };
     let unsuitable = if props.api_version < vk::API_VERSION_1_3 {
         Some(format!(

@@ -23,7 +23,7 @@
 //!   in flight uses its own slot of each [`PerFrame`] value: frame `f`'s slot is rewritten only
 //!   after waiting for frame `f`'s fence ([`FrameCommands::wait`]), and `FrameCommands` waits
 //!   for every frame it submitted when it is dropped. An owner of what frames read, whose frames
-//!   someone else submits (`render`'s `SceneRenderer` and overlays), waits for the device to be
+//!   someone else submits ([`GpuTimer`], `render`'s `SceneRenderer` and overlays), waits for the device to be
 //!   idle ([`Context::wait_idle`]) in its own `Drop`, before its fields go; so its caller may
 //!   drop it before or after the frames' `FrameCommands`.
 //! - **Otherwise the order of destruction is free.** Vulkan lets an object be destroyed while

@@ -135,9 +135,7 @@ impl Swapchain {
         // The old swapchain is retired by the new one; its images may still be in use until the
         // device is idle.
         if old.is_some() {
-            // SAFETY: marrow uses the queue from one thread, so nothing submits meanwhile.
-            unsafe { ctx.device.device_wait_idle() }
-                .check("waiting before retiring the swapchain")?;
+            ctx.wait_idle("waiting before retiring the swapchain")?;
         }
         drop(old);
         let mut me = Self {
@@ -221,10 +219,13 @@ impl Swapchain {
 impl Drop for Swapchain {
     fn drop(&mut self) {
         let device = &self.ctx.device;
+        // A lost device runs nothing more, so its error needs no handling here.
+        let _ = self
+            .ctx
+            .wait_idle("waiting before destroying the swapchain");
         // SAFETY: once the device is idle no submission or presentation still uses the
         // semaphores, views or images; marrow uses the queue from one thread.
         unsafe {
-            let _ = device.device_wait_idle();
             for &s in &self.render_finished {
                 device.destroy_semaphore(s, None);
             }

@@ -118,7 +118,11 @@ impl GpuTimer {
 
 impl Drop for GpuTimer {
     fn drop(&mut self) {
-        // SAFETY: the GPU is done with the pool (the lifetime rule in `gpu`'s module comment).
+        // Frames that write the queries are submitted by their targets; see "GPU lifetimes"
+        // above. A lost device runs nothing more, so its error needs no handling here.
+        let _ = self.ctx.wait_idle("waiting for frames before teardown");
+        // SAFETY: the device is idle, so no command buffer that writes the pool is pending
+        // (vkDestroyQueryPool: all submitted commands that refer to it must have completed).
         unsafe { self.ctx.device.destroy_query_pool(self.pool, None) };
     }
 }

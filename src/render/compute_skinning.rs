@@ -158,7 +158,18 @@ impl ComputeSkinning {
                     skin: draw.skin,
                 }
             })
-            .collect();
+            .collect::<Vec<_>>();
+        let most = ctx.limits.max_compute_work_group_count[0];
+        if let Some(big) = dispatches
+            .iter()
+            .find(|d| d.push.vertex_count.div_ceil(SKIN_WORKGROUP) > most)
+        {
+            return Err(GpuError::Unsupported(format!(
+                "{name}: a primitive of {} vertices is more than this device skins in one \
+                 dispatch ({most} workgroups of {SKIN_WORKGROUP})",
+                big.push.vertex_count
+            )));
+        }
         Ok(Self {
             ctx: ctx.clone(),
             pipeline,

@@ -23,18 +23,21 @@ struct OverlayFrame {
 /// (which grows it as needed), drawn by [`OverlayBatch::draw`].
 pub struct OverlayBatch {
     ctx: Arc<Context>,
-    name: String,
+    /// What frame `f`'s buffer is called: `"{buffers}, frame {f}"`.
+    buffers: String,
     pipeline: GraphicsPipeline,
     frames: PerFrame<OverlayFrame>,
     staging: Vec<OverlayVertex>,
 }
 
 impl OverlayBatch {
-    /// A batch named `name` drawing `topology` into `color_format` passes, with room for
-    /// `capacity` vertices in each of `in_flight` frames from the start.
+    /// A batch whose pipeline is named `name` and whose per-frame buffers `buffers`, drawing
+    /// `topology` into `color_format` passes, with room for `capacity` vertices in each of
+    /// `in_flight` frames from the start.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
+        buffers: &str,
         color_format: vk::Format,
         topology: vk::PrimitiveTopology,
         in_flight: usize,
@@ -63,13 +66,13 @@ impl OverlayBatch {
         let frames = PerFrame::new(in_flight, |f| {
             let buffer = match capacity {
                 0 => None,
-                _ => Some(Self::buffer(ctx, name, f, capacity)?),
+                _ => Some(Self::buffer(ctx, buffers, f, capacity)?),
             };
             Ok::<_, GpuError>(OverlayFrame { buffer, count: 0 })
         })?;
         Ok(Self {
             ctx: ctx.clone(),
-            name: name.into(),
+            buffers: buffers.into(),
             pipeline,
             frames,
             staging: Vec::with_capacity(capacity),
@@ -103,7 +106,12 @@ impl OverlayBatch {
         let bytes = (self.staging.len() * std::mem::size_of::<OverlayVertex>()) as u64;
         let frame = &mut self.frames[f];
         if frame.buffer.as_ref().is_none_or(|b| b.size < bytes) {
-            frame.buffer = Some(Self::buffer(&self.ctx, &self.name, f, self.staging.len())?);
+            frame.buffer = Some(Self::buffer(
+                &self.ctx,
+                &self.buffers,
+                f,
+                self.staging.len(),
+            )?);
         }
         frame
             .buffer

@@ -34,6 +34,7 @@ impl SkeletonOverlay {
         let lines = OverlayBatch::new(
             ctx,
             "skeleton overlay",
+            "skeleton lines",
             color_format,
             vk::PrimitiveTopology::LINE_LIST,
             in_flight,

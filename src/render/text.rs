@@ -27,6 +27,7 @@ impl TextOverlay {
             quads: OverlayBatch::new(
                 ctx,
                 "text overlay",
+                "text",
                 color_format,
                 vk::PrimitiveTopology::TRIANGLE_LIST,
                 in_flight,
