@@ -5,9 +5,10 @@
 //! Without arguments it draws the bundled `assets/Fox.glb` at 0.5 s of its first clip into
 //! `fox.png`. Any Vulkan 1.3 device works, Mesa's lavapipe included.
 
-use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Framing};
+use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::{write_png, OutputError};
+use marrow::render::Framing;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 

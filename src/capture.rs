@@ -9,15 +9,14 @@
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use crate::output::{prepare_folder, write_png, OutputError};
-use crate::render::{Camera, Offscreen, Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+use crate::render::{
+    Camera, Framing, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+};
 use ash::vk;
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
-
-/// Frames drawn at once: the GPU draws one while the CPU poses the next.
-const IN_FLIGHT: usize = 2;
 
 /// One model of a capture: the model, where it stands and what it plays.
 pub struct CaptureModel {
@@ -32,39 +31,6 @@ impl CaptureModel {
     /// Length of its clip in seconds; 0 without one.
     pub fn clip_duration(&self) -> f32 {
         self.clip.map_or(0.0, |c| self.model.clips[c].duration())
-    }
-}
-
-/// Where the camera looks from: an orbit around the centre of the models' bounds over their
-/// clips.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Framing {
-    /// Degrees around the vertical axis (0 looks from +Z).
-    pub yaw: f32,
-    /// Degrees above the horizon, clamped to ±90.
-    pub pitch: f32,
-    /// Distance from the centre; `None` is just far enough back to keep the bounds in view.
-    pub distance: Option<f32>,
-}
-
-impl Default for Framing {
-    /// 30° round, 15° up, the whole clip in view.
-    fn default() -> Self {
-        Self {
-            yaw: 30.0,
-            pitch: 15.0,
-            distance: None,
-        }
-    }
-}
-
-impl Framing {
-    /// The camera for this framing of the box `lo`..`hi` seen at `aspect` (width over height).
-    pub fn camera(&self, (lo, hi): (Vec3, Vec3), aspect: f32) -> Camera {
-        let pitch = self.pitch.clamp(-90.0, 90.0);
-        let mut camera = Camera::framing(lo, hi, aspect, self.yaw, pitch);
-        camera.distance = self.distance.unwrap_or(camera.distance);
-        camera
     }
 }
 
@@ -219,7 +185,6 @@ pub enum CaptureError {
 /// A capture set up on the GPU: the job's models uploaded, the camera framed on them, ready to
 /// draw its frames.
 pub struct Capture {
-    // Dropped before the stage: waits for the frames in flight that read the stage's buffers.
     target: Offscreen,
     stage: Stage,
     ctx: Arc<Context>,
@@ -246,7 +211,7 @@ impl Capture {
         mut warn: impl FnMut(&[String]),
     ) -> Result<Self, GpuError> {
         let (width, height) = job.size;
-        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, IN_FLIGHT, job.skinning);
+        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, job.skinning);
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {
             clips.push((model.clip, model.clip_duration()));
@@ -261,7 +226,7 @@ impl Capture {
         }
         let bounds = stage.world_bounds().expect("at least one model");
         let camera = job.framing.camera(bounds, width as f32 / height as f32);
-        let target = Offscreen::new(ctx, vk::Extent2D { width, height }, IN_FLIGHT)?;
+        let target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
         Ok(Self {
             target,
             stage,

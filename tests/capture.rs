@@ -123,8 +123,8 @@ fn a_frame_of_a_sequence_equals_the_same_time_alone() {
 }
 
 #[test]
-fn every_shared_model_captures_cleanly() {
-    let dir = scratch("shared");
+fn every_sample_model_captures_cleanly() {
+    let dir = scratch("samples");
     for (i, model) in sample_models().iter().enumerate() {
         let out_dir = dir.join(i.to_string());
         let out = capture(&[

@@ -4,9 +4,10 @@
 
 mod common;
 use common::*;
-use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Framing, Progress};
+use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
+use marrow::render::Framing;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 

@@ -6,7 +6,7 @@ use serde_json::Value;
 use std::path::PathBuf;
 
 #[test]
-fn inspect_every_shared_model_as_text_and_json() {
+fn inspect_every_sample_model_as_text_and_json() {
     for model in sample_models() {
         let path = model.to_str().unwrap();
         let text = marrow(&["inspect", path]);
@@ -75,7 +75,7 @@ fn inspect_without_a_model_shows_the_bundled_fox() {
 }
 
 #[test]
-fn pose_json_has_the_documented_shape_on_every_shared_model() {
+fn pose_json_has_the_documented_shape_on_every_sample_model() {
     for model in sample_models() {
         let path = model.to_str().unwrap();
         let out = marrow(&["pose", path, "--time", "0.5", "--json"]);

@@ -2,7 +2,7 @@
 //! the importer and by `inspect`, `pose`, `capture` and `view`, and never with a panic.
 //!
 //! The corpus is generated here from one small valid skinned, animated glTF whose byte layout
-//! is known, each case breaking one thing, plus GLB cases cut from the shared Fox.
+//! is known, each case breaking one thing, plus GLB cases cut from the bundled Fox.
 
 mod common;
 use base64::Engine;

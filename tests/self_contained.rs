@@ -25,7 +25,16 @@ fn nothing_reads_outside_the_repository() {
     let outside = format!("../{}", "shared");
     let mut files = Vec::new();
     for root in [
-        "src", "tests", "benches", "fuzz", "tools", "examples", "shaders", "build.rs", ".ci",
+        "src",
+        "tests",
+        "benches",
+        "fuzz",
+        "tools",
+        "examples",
+        "shaders",
+        "build.rs",
+        "Cargo.toml",
+        ".ci",
     ] {
         files_under(Path::new(root), &mut files);
     }

@@ -482,7 +482,7 @@ fn the_key_list_is_drawn_on_screen() {
 }
 
 #[test]
-fn every_shared_model_opens() {
+fn every_sample_model_opens() {
     let _one_at_a_time = serial();
     let display = Display::get();
     for model in sample_models() {

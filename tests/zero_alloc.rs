@@ -1,5 +1,5 @@
 //! Per-frame animation allocates nothing once set up: sampling, local to world, palettes and
-//! CPU skinning over the shared skinned models, counted by a global allocator.
+//! CPU skinning over skinned sample models, counted by a global allocator.
 
 use glam::Vec3;
 use marrow::anim::{skin_vertices, LoopMode, Playback, Pose};

@@ -22,10 +22,21 @@ pub struct Pose {
     locals: Vec<Transform>,
     worlds: Vec<Affine3A>,
     palettes: Vec<Vec<Mat4>>,
-    /// The clip whose tracks last overwrote `locals`; `None` while they hold the rest pose.
-    sampled: Option<usize>,
+    /// What last wrote `locals`, so the rest pose is restored only when that changes.
+    locals_hold: Locals,
     /// The outgoing clip's locals during a cross-fade.
     blend_from: Vec<Transform>,
+}
+
+/// What a [`Pose`]'s local transforms hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Locals {
+    /// The rest pose.
+    Rest,
+    /// The rest pose overwritten by the tracks of this clip.
+    Clip(usize),
+    /// A cross-fade of two clips: every local written.
+    Blended,
 }
 
 impl Pose {
@@ -52,7 +63,7 @@ impl Pose {
                 .iter()
                 .map(|s| vec![Mat4::IDENTITY; s.joints.len()])
                 .collect(),
-            sampled: None,
+            locals_hold: Locals::Rest,
             blend_from: skeleton.rest.clone(),
         }
     }
@@ -104,7 +115,7 @@ impl Pose {
         self.sample(skeleton, clips, to.0, to.1);
         blend(&self.blend_from, &mut self.locals, weight);
         // The blend overwrote every local, so the next sample must restore the rest pose.
-        self.sampled = Some(usize::MAX);
+        self.locals_hold = Locals::Blended;
     }
 
     /// The first of [`Pose::evaluate`]'s three stages, for callers that time them apart:
@@ -113,13 +124,14 @@ impl Pose {
     pub fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
         // A clip overwrites the same properties every frame, so the rest pose is restored only
         // when the clip changes.
-        if self.sampled.is_some() && self.sampled != clip {
+        let wanted = clip.map_or(Locals::Rest, Locals::Clip);
+        if self.locals_hold != Locals::Rest && self.locals_hold != wanted {
             self.locals.copy_from_slice(&skeleton.rest);
         }
         if let Some(c) = clip {
             sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
         }
-        self.sampled = clip;
+        self.locals_hold = wanted;
     }
 
     /// The second stage: world matrices from the sampled locals ([`local_to_world`]).

@@ -3,8 +3,9 @@
 //! capture itself is [`crate::capture`].
 
 use super::{choose_clip, load_models, parse_model_spec, CrowdArgs, ModelSpec};
-use crate::capture::{Capture, CaptureJob, CaptureModel, Framing, PngSequence, Progress};
+use crate::capture::{Capture, CaptureJob, CaptureModel, PngSequence, Progress};
 use crate::gpu::{Context, ContextOptions};
+use crate::render::Framing;
 use anyhow::{bail, Result};
 use clap::Args;
 use std::io::IsTerminal;

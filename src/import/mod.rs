@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 mod collada;
+mod geometry;
 mod gltf;
 mod image;
 

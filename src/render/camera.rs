@@ -166,6 +166,39 @@ pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (V
     (lo, hi)
 }
 
+/// Where the camera looks from: an orbit around the centre of the models' bounds over their
+/// clips.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Framing {
+    /// Degrees around the vertical axis (0 looks from +Z).
+    pub yaw: f32,
+    /// Degrees above the horizon, clamped to ±90.
+    pub pitch: f32,
+    /// Distance from the centre; `None` is just far enough back to keep the bounds in view.
+    pub distance: Option<f32>,
+}
+
+impl Default for Framing {
+    /// 30° round, 15° up, the whole clip in view.
+    fn default() -> Self {
+        Self {
+            yaw: 30.0,
+            pitch: 15.0,
+            distance: None,
+        }
+    }
+}
+
+impl Framing {
+    /// The camera for this framing of the box `lo`..`hi` seen at `aspect` (width over height).
+    pub fn camera(&self, (lo, hi): (Vec3, Vec3), aspect: f32) -> Camera {
+        let pitch = self.pitch.clamp(-90.0, 90.0);
+        let mut camera = Camera::framing(lo, hi, aspect, self.yaw, pitch);
+        camera.distance = self.distance.unwrap_or(camera.distance);
+        camera
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

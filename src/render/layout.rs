@@ -437,6 +437,25 @@ mod tests {
             grid_spacing,
         });
         assert_block(MESH_PUSH, "Push", &fields, size_of::<MeshPush>());
+        let declared: Vec<String> = block(MESH_PUSH, "Push")
+            .0
+            .iter()
+            .map(|(ty, name)| format!("{ty} {name}"))
+            .collect();
+        assert_eq!(
+            declared,
+            [
+                "mat4 view_proj",
+                "vec4 camera",
+                "vec4 light_direction",
+                "uint palette_base",
+                "int weight_joint",
+                "uint flags",
+                "uint instance_joints",
+                "uint grid_columns",
+                "float grid_spacing"
+            ]
+        );
         assert_eq!(offset_of!(MeshPush, camera), 64);
         assert_eq!(offset_of!(MeshPush, light_direction), 80);
         assert_eq!(offset_of!(MeshPush, palette_base), 96);

@@ -26,7 +26,7 @@ mod stage;
 mod text;
 mod window;
 
-pub use camera::{animated_bounds, Camera};
+pub use camera::{animated_bounds, Camera, Framing};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
@@ -39,6 +39,10 @@ pub use text::TextOverlay;
 pub use window::{Acquire, Surface, WindowFrame, WindowTarget};
 
 use crate::model::Model;
+
+/// Frames recorded ahead of the GPU by the window target, captures and the profiler: two, so
+/// the GPU draws one while the CPU poses and records the next.
+pub const FRAMES_IN_FLIGHT: usize = 2;
 
 /// Vertices the default scene draws: those of every mesh of every drawn node.
 pub fn drawn_vertices(model: &Model) -> u64 {

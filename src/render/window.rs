@@ -5,16 +5,13 @@
 //! date, and the barrier that hands each drawn image to presentation. Takes the window through
 //! raw-window-handle: knows nothing of winit, of events, or of what is drawn.
 
-use super::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
+use super::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT, FRAMES_IN_FLIGHT};
 use crate::gpu::{
     transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError, Image,
     NativeWindow, PresentMode, Swapchain,
 };
 use ash::vk;
 use std::sync::Arc;
-
-/// Frames the CPU records while the GPU is still drawing earlier ones.
-const IN_FLIGHT: usize = 2;
 
 /// Whether the window's surface is still there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -76,14 +73,14 @@ impl WindowTarget {
             ctx: ctx.clone(),
             swapchain: None,
             depth: None,
-            commands: FrameCommands::new(&ctx, IN_FLIGHT as u32)?,
+            commands: FrameCommands::new(&ctx, FRAMES_IN_FLIGHT as u32)?,
             acquired: Vec::new(),
             frame: 0,
             mode,
             color_format: vk::Format::B8G8R8A8_SRGB,
             size,
         };
-        for _ in 0..IN_FLIGHT {
+        for _ in 0..FRAMES_IN_FLIGHT {
             // SAFETY: the device lives as long as `ctx`, and a default VkSemaphoreCreateInfo is
             // a valid binary semaphore description (vkCreateSemaphore: pCreateInfo must point
             // to a valid VkSemaphoreCreateInfo).
@@ -113,7 +110,7 @@ impl WindowTarget {
 
     /// Frames in flight: per-frame resources drawn here need one copy for each.
     pub fn in_flight(&self) -> usize {
-        IN_FLIGHT
+        FRAMES_IN_FLIGHT
     }
 
     /// The window's size in pixels, as last given.
@@ -138,7 +135,7 @@ impl WindowTarget {
                 return Ok(Acquire::Skip);
             }
         }
-        let slot = self.frame % IN_FLIGHT;
+        let slot = self.frame % FRAMES_IN_FLIGHT;
         // The slot's last frame waited on its acquire semaphore; it must be done first.
         self.commands.wait(slot)?;
         let swapchain = self.swapchain.as_ref().expect("checked above");

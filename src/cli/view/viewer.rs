@@ -9,7 +9,7 @@ use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
 use crate::output::write_png;
 use crate::render::{
-    Acquire, Camera, Offscreen, Overlays, Stage, Surface, TextOverlay, WindowTarget,
+    Acquire, Camera, Framing, Offscreen, Overlays, Stage, Surface, TextOverlay, WindowTarget,
     OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
@@ -89,8 +89,8 @@ impl Viewer {
             clocks: Vec::new(),
             stage,
             target,
-            camera: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
-            home: Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0, 30.0, 15.0),
+            camera: Framing::default().camera((Vec3::splat(-1.0), Vec3::splat(1.0)), 1.0),
+            home: Framing::default().camera((Vec3::splat(-1.0), Vec3::splat(1.0)), 1.0),
             playing: !args.paused,
             last: Instant::now(),
             frames: 0,

@@ -5,7 +5,7 @@
 
 use super::skin::{influence_sets, Weights};
 use super::xml::{attribute, child, children, fault, input_stride, need, uints, Collada, Source};
-use crate::import::gltf::face_normals;
+use crate::import::geometry::face_normals;
 use crate::import::Result;
 use crate::model::{Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3};

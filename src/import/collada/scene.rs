@@ -7,7 +7,7 @@
 
 use super::xml::{attribute, child, children, fault, floats, matrix, Collada};
 use crate::anim::{Skeleton, Transform, NO_PARENT};
-use crate::import::gltf::decompose;
+use crate::import::geometry::decompose;
 use crate::import::{Fault, Result};
 use crate::model::Node;
 use glam::{Mat4, Vec3};

@@ -1,6 +1,7 @@
 //! Meshes: vertex streams, influences, indices and topology, validated and normalised.
 
 use super::accessor::{accessor_place, Accept, Data};
+use crate::import::geometry::face_normals;
 use crate::import::{Fault, Result};
 use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3, Vec4};
@@ -360,29 +361,6 @@ fn expand(
     }
 }
 
-/// Area-weighted vertex normals from the triangles; +Z where a vertex touches no face.
-pub(in crate::import) fn face_normals(
-    positions: &[Vec3],
-    topology: Topology,
-    indices: Option<&[u32]>,
-) -> Vec<Vec3> {
-    let mut sums = vec![Vec3::ZERO; positions.len()];
-    if topology == Topology::Triangles {
-        let count = indices.map_or(positions.len(), <[u32]>::len);
-        let at = |i: usize| indices.map_or(i, |x| x[i] as usize);
-        for t in 0..count / 3 {
-            let [a, b, c] = [at(3 * t), at(3 * t + 1), at(3 * t + 2)];
-            let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
-            sums[a] += n;
-            sums[b] += n;
-            sums[c] += n;
-        }
-    }
-    sums.into_iter()
-        .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -424,14 +402,5 @@ mod tests {
             .unwrap_err()
             .problem
             .contains("all-zero"));
-    }
-
-    #[test]
-    fn generated_normals_face_counter_clockwise() {
-        let p = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        assert_eq!(
-            face_normals(&p, Topology::Triangles, None),
-            vec![Vec3::Z; 3]
-        );
     }
 }

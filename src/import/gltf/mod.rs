@@ -11,10 +11,6 @@ mod mesh;
 mod nodes;
 mod source;
 
-// COLLADA meshes and transforms need the same normals and the same decomposition.
-pub(super) use mesh::face_normals;
-pub(super) use nodes::decompose;
-
 use crate::import::{Fault, Result};
 use crate::model::Model;
 use gltf::json::validation::Validate;
