@@ -7,16 +7,30 @@ use ash::vk;
 /// One side of a dependency: the stages and, in them, the memory accesses.
 pub type StageAccess = (vk::PipelineStageFlags2, vk::AccessFlags2);
 
+/// One side of a layout transition: the layout, and the stages and accesses around it.
+pub type LayoutAccess = (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2);
+
 /// A layout transition of a whole image, for `cmd_pipeline_barrier2`.
 pub fn transition(
     image: vk::Image,
     aspect: vk::ImageAspectFlags,
-    from: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
-    to: (vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2),
+    from: LayoutAccess,
+    to: LayoutAccess,
+) -> vk::ImageMemoryBarrier2<'static> {
+    transition_range(image, Image::range(aspect), from, to)
+}
+
+/// A layout transition of `range` of an image (some of its mip levels), for
+/// `cmd_pipeline_barrier2`.
+pub fn transition_range(
+    image: vk::Image,
+    range: vk::ImageSubresourceRange,
+    from: LayoutAccess,
+    to: LayoutAccess,
 ) -> vk::ImageMemoryBarrier2<'static> {
     vk::ImageMemoryBarrier2::default()
         .image(image)
-        .subresource_range(Image::range(aspect))
+        .subresource_range(range)
         .old_layout(from.0)
         .src_stage_mask(from.1)
         .src_access_mask(from.2)

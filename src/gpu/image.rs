@@ -169,15 +169,7 @@ impl Image {
                 .layer_count(1)
         };
         let barrier = |l: u32, from: (L, S, A), to: (L, S, A)| {
-            vk::ImageMemoryBarrier2::default()
-                .image(image.raw)
-                .subresource_range(level(l))
-                .old_layout(from.0)
-                .src_stage_mask(from.1)
-                .src_access_mask(from.2)
-                .new_layout(to.0)
-                .dst_stage_mask(to.1)
-                .dst_access_mask(to.2)
+            super::transition_range(image.raw, level(l), from, to)
         };
         let device = &ctx.device;
         let size = |l: u32| {
