@@ -124,3 +124,80 @@ fn normal_maps_get_generated_tangents() {
     }
     assert_eq!(mapped, 1);
 }
+
+/// Sixteen joints, joint i at x = i (identity inverse binds), and two vertices at the origin
+/// whose influences come in four sets: vertex 0 has all sixteen (eight of 0.12 on joints 0..7,
+/// eight of 0.005 on joints 8..15), vertex 1 only joint 15, from the fourth set.
+fn sixteen_influence_model() -> Vec<u8> {
+    let mut b: Vec<u8> = Vec::new();
+    b.extend([0.0f32; 6].iter().flat_map(|x| x.to_le_bytes()));
+    // JOINTS_0..3 as bytes, each accessor 8 bytes (two vertices).
+    for set in 0..4u8 {
+        b.extend([4 * set, 4 * set + 1, 4 * set + 2, 4 * set + 3]);
+        b.extend(if set == 3 { [15, 0, 0, 0] } else { [0; 4] });
+    }
+    // WEIGHTS_0..3 as floats, each accessor 32 bytes.
+    for set in 0..4 {
+        let w = if set < 2 { 0.12f32 } else { 0.005 };
+        let second = if set == 3 {
+            [1.0f32, 0.0, 0.0, 0.0]
+        } else {
+            [0.0; 4]
+        };
+        b.extend([w; 4].iter().chain(&second).flat_map(|x| x.to_le_bytes()));
+    }
+    let mut nodes = vec![json!({"name": "mesh", "mesh": 0, "skin": 0})];
+    for i in 0..16 {
+        nodes.push(json!({"name": format!("j{i}"), "translation": [i as f32, 0.0, 0.0]}));
+    }
+    let mut attributes = json!({"POSITION": 0});
+    let mut accessors = vec![
+        json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]}),
+    ];
+    for set in 0..4 {
+        attributes[format!("JOINTS_{set}")] = json!(accessors.len());
+        accessors.push(json!({"bufferView": 1, "byteOffset": 8 * set, "componentType": 5121, "count": 2, "type": "VEC4"}));
+        attributes[format!("WEIGHTS_{set}")] = json!(accessors.len());
+        accessors.push(json!({"bufferView": 2, "byteOffset": 32 * set, "componentType": 5126, "count": 2, "type": "VEC4"}));
+    }
+    let view = |offset: usize, length: usize| json!({"buffer": 0, "byteOffset": offset, "byteLength": length});
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": (0..17).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": attributes, "mode": 0}]}],
+        "skins": [{"joints": (1..17).collect::<Vec<_>>()}],
+        "accessors": accessors,
+        "bufferViews": [view(0, 24), view(24, 32), view(56, 128)],
+        "buffers": [{"byteLength": b.len(), "uri": format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&b))}]
+    });
+    serde_json::to_vec(&gltf).unwrap()
+}
+
+/// Four influence sets open: each vertex keeps its eight strongest influences, renormalised,
+/// the import says what it dropped, and the pose stays within what the dropped weights can move
+/// it from an evaluation with every influence.
+#[test]
+fn more_than_two_influence_sets_keep_the_strongest_eight() {
+    let model =
+        marrow::import::from_bytes("Sixteen.gltf", &sixteen_influence_model(), None).unwrap();
+    let prim = &model.meshes[0].primitives[0];
+    assert_eq!(prim.influences.len(), 2);
+    assert_eq!(model.notes.len(), 1, "{:?}", model.notes);
+    assert!(
+        model.notes[0]
+            .starts_with("meshes[0].primitives[0]: 1 vertices had more than 8 influences")
+            && model.notes[0].ends_with("(largest weight dropped: 0.0050)"),
+        "{}",
+        model.notes[0]
+    );
+    let pose = cpu_pose(&model, None, 0.0);
+    let p = &pose.meshes[0].positions;
+    // Every influence: x = Σ wᵢ·i = 0.12·(0+…+7) + 0.005·(8+…+15) = 3.82. The eight kept,
+    // renormalised to 0.125 each: 3.5; the dropped 0.04 of weight moves it at most 0.04 · 15.
+    let every_influence = 0.12 * 28.0 + 0.005 * 92.0;
+    assert!((p[0][0] - 3.5).abs() < 1e-5, "{p:?}");
+    assert!((p[0][0] - every_influence).abs() <= 0.04 * 15.0);
+    // Vertex 1's one influence is in the fourth set: nothing dropped, exactly joint 15.
+    assert!((p[1][0] - 15.0).abs() < 1e-5, "{p:?}");
+}

@@ -11,6 +11,7 @@ mod collada;
 mod geometry;
 mod gltf;
 mod image;
+mod influences;
 
 /// Required glTF extensions marrow implements.
 pub use self::gltf::SUPPORTED_EXTENSIONS;

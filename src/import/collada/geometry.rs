@@ -3,9 +3,10 @@
 //! has none), the first texture coordinates with v flipped to glTF's direction, skin weights per
 //! position when a controller gives them, and the material its symbol binds.
 
-use super::skin::{influence_sets, Weights};
+use super::skin::Weights;
 use super::xml::{attribute, child, children, fault, input_stride, need, uints, Collada, Source};
 use crate::import::geometry::face_normals;
+use crate::import::influences::influence_sets;
 use crate::import::Result;
 use crate::model::{Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3};

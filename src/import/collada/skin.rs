@@ -1,6 +1,6 @@
 //! Skins: an `instance_controller`'s `<skin>`: the bind shape, joints found in the node tree
 //! (under `<skeleton>` first), inverse bind matrices checked affine, and each position's vertex
-//! weights, the largest [`MAX_INFLUENCES`] kept and packed in sets of four as for glTF.
+//! weights, the eight largest kept and packed in sets of four as for glTF.
 //! Morph controllers are refused.
 
 use super::scene::Scene;
@@ -10,15 +10,11 @@ use super::xml::{
 };
 use crate::anim::Skin;
 use crate::import::Result;
-use crate::model::InfluenceSet;
 use glam::{Affine3A, Mat4};
 use roxmltree::Node as X;
 
-/// Influences kept per vertex (two sets of four), as for glTF.
-const MAX_INFLUENCES: usize = 8;
-
-/// One vertex's (joint, weight) list, weights summing to one.
-pub(super) type Weights = Vec<(u16, f32)>;
+use crate::import::influences::keep_strongest;
+pub(super) use crate::import::influences::Weights;
 
 /// What an `instance_controller` binds: a skin, and the geometry it deforms with each of that
 /// geometry's positions' weights.
@@ -134,7 +130,7 @@ pub(super) fn controller<'a, 'i>(
     })
 }
 
-/// Each position's (joint, weight) list, the largest [`MAX_INFLUENCES`] kept.
+/// Each position's (joint, weight) list, the eight largest kept.
 fn vertex_weights(
     c: &Collada,
     weights: X,
@@ -192,7 +188,6 @@ fn vertex_weights(
     }
     let mut out = Vec::with_capacity(count);
     let mut at = 0;
-    let mut trimmed = 0;
     for &n in &vcount {
         let mut list = Vec::with_capacity(n as usize);
         for _ in 0..n {
@@ -222,52 +217,8 @@ fn vertex_weights(
                 list.push((j as u16, weight));
             }
         }
-        if list.len() > MAX_INFLUENCES {
-            list.sort_by(|a, b| b.1.total_cmp(&a.1));
-            list.truncate(MAX_INFLUENCES);
-            trimmed += 1;
-        }
-        let sum: f32 = list.iter().map(|x| x.1).sum();
-        for x in &mut list {
-            x.1 /= sum.max(f32::MIN_POSITIVE);
-        }
         out.push(list);
     }
-    if trimmed > 0 {
-        notes.push(format!(
-            "{}: {trimmed} vertices had more than {MAX_INFLUENCES} influences; the {MAX_INFLUENCES} largest were kept and renormalised",
-            place(weights)
-        ));
-    }
+    notes.extend(keep_strongest(&mut out).note(&place(weights)));
     Ok(out)
-}
-
-/// The influence sets of a primitive's vertices (`weights`, one list each): as many sets of
-/// four as the longest list needs, at least one.
-pub(super) fn influence_sets(weights: &[Weights]) -> Vec<InfluenceSet> {
-    let n = weights.len();
-    let sets = weights
-        .iter()
-        .map(Vec::len)
-        .max()
-        .unwrap_or(0)
-        .div_ceil(4)
-        .max(1);
-    let mut influence_sets: Vec<InfluenceSet> = (0..sets)
-        .map(|_| InfluenceSet {
-            joints: vec![[0; 4]; n],
-            weights: vec![[0.0; 4]; n],
-        })
-        .collect();
-    for (v, list) in weights.iter().enumerate() {
-        for (k, &(j, w)) in list.iter().enumerate() {
-            influence_sets[k / 4].joints[v][k % 4] = j;
-            influence_sets[k / 4].weights[v][k % 4] = w;
-        }
-        if list.is_empty() {
-            // Bound to the bind shape alone: follow the first joint.
-            influence_sets[0].weights[v][0] = 1.0;
-        }
-    }
-    influence_sets
 }

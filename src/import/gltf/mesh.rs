@@ -2,17 +2,15 @@
 
 use super::accessor::{accessor_place, Accept, Data};
 use crate::import::geometry::face_normals;
+use crate::import::influences::{influence_sets, keep_strongest, Weights, MAX_INFLUENCES};
 use crate::import::{Fault, Result};
 use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
 use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::Dimensions;
 use gltf::mesh::{Mode, Semantic};
 
-/// Influence sets marrow reads: JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1.
-const MAX_INFLUENCE_SETS: u32 = 2;
-
 /// The primitives of `mesh`, each validated and normalised.
-pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
+pub(super) fn build(data: &Data, mesh: &gltf::Mesh, notes: &mut Vec<String>) -> Result<Mesh> {
     let primitives = mesh
         .primitives()
         .map(|p| {
@@ -20,6 +18,7 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
                 data,
                 &p,
                 &format!("meshes[{}].primitives[{}]", mesh.index(), p.index()),
+                notes,
             )
         })
         .collect::<Result<Vec<_>>>()?;
@@ -41,7 +40,12 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh) -> Result<Mesh> {
     })
 }
 
-fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Primitive> {
+fn primitive(
+    data: &Data,
+    primitive: &gltf::Primitive,
+    place: &str,
+    notes: &mut Vec<String>,
+) -> Result<Primitive> {
     let attribute = |name: &str| format!("{place}.attributes.{name}");
     let position_accessor = primitive
         .get(&Semantic::Positions)
@@ -119,15 +123,6 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
                 ))
             }
         };
-        if set >= MAX_INFLUENCE_SETS {
-            return Err(Fault::new(
-                attribute(&format!("JOINTS_{set}")),
-                format!(
-                    "more than {} influences per vertex are not supported",
-                    4 * MAX_INFLUENCE_SETS
-                ),
-            ));
-        }
         let jname = format!("JOINTS_{set}");
         let wname = format!("WEIGHTS_{set}");
         let joints =
@@ -156,6 +151,9 @@ fn primitive(data: &Data, primitive: &gltf::Primitive, place: &str) -> Result<Pr
         });
     }
     normalise_weights(&mut influences, &attribute("WEIGHTS_0"))?;
+    if influences.len() > MAX_INFLUENCES / 4 {
+        influences = strongest_influences(&influences, place, notes);
+    }
 
     let topology_and_indices = {
         let indices = match primitive.indices() {
@@ -279,6 +277,26 @@ fn mikk_tangents(
     // Degenerate geometry keeps the default tangents.
     let _ = bevy_mikktspace::generate_tangents(&mut faces);
     faces.tangents
+}
+
+/// More sets than the GPU vertex carries: each vertex's strongest [`MAX_INFLUENCES`], in as
+/// few sets as they need, with a note of what was dropped.
+fn strongest_influences(
+    sets: &[InfluenceSet],
+    place: &str,
+    notes: &mut Vec<String>,
+) -> Vec<InfluenceSet> {
+    let vertices = sets[0].weights.len();
+    let mut lists: Vec<Weights> = (0..vertices)
+        .map(|v| {
+            sets.iter()
+                .flat_map(|s| s.joints[v].into_iter().zip(s.weights[v]))
+                .filter(|&(_, w)| w > 0.0)
+                .collect()
+        })
+        .collect();
+    notes.extend(keep_strongest(&mut lists).note(place));
+    influence_sets(&lists)
 }
 
 /// Scales each vertex's weights (over all sets) to sum to 1, and zeroes the joints of zero

@@ -46,9 +46,10 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     let materials = material::materials(&document);
     let textures = material::textures(&document);
     let images = source::images(&document, &buffers, base);
+    let mut notes = Vec::new();
     let meshes = document
         .meshes()
-        .map(|m| mesh::build(&data, &m))
+        .map(|m| mesh::build(&data, &m, &mut notes))
         .collect::<Result<Vec<_>>>()?;
     let skins = nodes::skins(&document, &data, &hierarchy)?;
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
@@ -68,7 +69,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         materials,
         textures,
         images,
-        notes: Vec::new(),
+        notes,
     })
 }
 
