@@ -13,6 +13,7 @@ fn models() -> Vec<PathBuf> {
     let mut m = sample_models();
     m.push("tests/assets/Tentacle.gltf".into());
     m.push("tests/assets/millipede_64.glb".into());
+    m.push("tests/assets/ManyInfluences.gltf".into());
     m
 }
 
