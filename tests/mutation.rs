@@ -85,6 +85,7 @@ fn mutated_models_never_panic() {
         "tests/assets/AnimatedTriangle/glTF-Embedded/AnimatedTriangle.gltf",
         "tests/assets/RiggedSimple/COLLADA/riggedSimple.dae",
         "tests/assets/LibraryAnimationClips/COLLADA/library_animation_clips.dae",
+        "tests/assets/ManyInfluences.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()
