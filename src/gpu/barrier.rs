@@ -39,6 +39,18 @@ pub fn transition_range(
         .dst_access_mask(to.2)
 }
 
+/// Records `barriers` (layout transitions, from [`transition`] or [`transition_range`]) into
+/// `cmd`, outside a pass. Each barrier's old layout must be the one its image is in when the
+/// barrier runs, or UNDEFINED.
+pub fn image_barriers(ctx: &Context, cmd: vk::CommandBuffer, barriers: &[vk::ImageMemoryBarrier2]) {
+    let dependency = vk::DependencyInfo::default().image_memory_barriers(barriers);
+    // SAFETY: `cmd` is recording, outside a render pass instance (the recording contract in
+    // `gpu`'s module comment), and the caller names each image's current layout as its old
+    // one (vkCmdPipelineBarrier2: oldLayout must match the layout at that point, or be
+    // UNDEFINED).
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &dependency) };
+}
+
 /// Records into `cmd`, outside a pass, a memory dependency over every resource: the accesses of
 /// `to` wait for, and see, those of `from`.
 pub fn memory_barrier(ctx: &Context, cmd: vk::CommandBuffer, from: StageAccess, to: StageAccess) {

@@ -198,14 +198,11 @@ impl Image {
                     height: extent.height,
                     depth: 1,
                 });
+            super::image_barriers(ctx, cmd, &all);
             // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); after the
             // barrier every level is in TRANSFER_DST_OPTIMAL, the layout the copy names, and
             // the copy reads `staging`'s width × height × 4 bytes into level 0.
             unsafe {
-                device.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().image_memory_barriers(&all),
-                );
                 device.cmd_copy_buffer_to_image(
                     cmd,
                     staging.raw,
@@ -237,14 +234,11 @@ impl Image {
                     .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: sw, y: sh, z: 1 }])
                     .dst_subresource(layers(l))
                     .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: dw, y: dh, z: 1 }]);
+                super::image_barriers(ctx, cmd, &to_source);
                 // SAFETY: after the barrier level l - 1 is in TRANSFER_SRC_OPTIMAL and level l
                 // still in TRANSFER_DST_OPTIMAL, the layouts the blit names; the format supports
                 // linear blits (`blits`, else there is one level and no blit).
                 unsafe {
-                    device.cmd_pipeline_barrier2(
-                        cmd,
-                        &vk::DependencyInfo::default().image_memory_barriers(&to_source),
-                    );
                     device.cmd_blit_image(
                         cmd,
                         image.raw,
@@ -278,13 +272,8 @@ impl Image {
                     )
                 })
                 .collect();
-            // SAFETY: each level's old layout is the one the commands above left it in.
-            unsafe {
-                device.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().image_memory_barriers(&to_shaders),
-                )
-            };
+            // Each level's old layout is the one the commands above left it in.
+            super::image_barriers(ctx, cmd, &to_shaders);
         })?;
         Ok(image)
     }

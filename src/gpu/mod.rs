@@ -49,7 +49,9 @@ mod pipeline;
 mod swapchain;
 mod timer;
 
-pub use barrier::{memory_barrier, transition, transition_range, LayoutAccess, StageAccess};
+pub use barrier::{
+    image_barriers, memory_barrier, transition, transition_range, LayoutAccess, StageAccess,
+};
 pub use commands::{submit_once, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo, NativeWindow};

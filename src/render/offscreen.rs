@@ -3,7 +3,8 @@
 
 use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use crate::gpu::{
-    memory_barrier, transition, Buffer, Context, FrameCommands, GpuError, Image, PerFrame,
+    image_barriers, memory_barrier, transition, Buffer, Context, FrameCommands, GpuError, Image,
+    PerFrame,
 };
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -154,14 +155,11 @@ impl Offscreen {
                 depth: 1,
             })];
         let device = &self.ctx.device;
-        // SAFETY: `cmd` is recording outside the pass, which has ended; the barrier leaves the
+        image_barriers(&self.ctx, cmd, &to_copy);
+        // SAFETY: `cmd` is recording outside the pass, which has ended; the barrier left the
         // colour image in TRANSFER_SRC_OPTIMAL, the layout the copy names, and the readback
         // buffer (TRANSFER_DST usage) holds width × height × 4 bytes, the image's RGBA8 size.
         unsafe {
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
-            );
             device.cmd_copy_image_to_buffer(
                 cmd,
                 target.color.raw,

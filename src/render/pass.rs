@@ -2,7 +2,7 @@
 //! cleared, and rendered to with dynamic rendering. Owns no GPU objects; targets (offscreen
 //! images, swapchain images) belong to their callers.
 
-use crate::gpu::{transition, Context, Image};
+use crate::gpu::{image_barriers, transition, Context, Image};
 use ash::vk;
 
 /// The depth format of every pass.
@@ -79,17 +79,12 @@ pub fn begin_pass(
         .layer_count(1)
         .color_attachments(&color_attachment)
         .depth_attachment(&depth_attachment);
+    image_barriers(ctx, cmd, &to_attachments);
     // SAFETY: `cmd` is recording outside a pass (the recording contract in `gpu`'s module
-    // comment); the barrier leaves both images in the layouts the attachments name, the views
+    // comment); the barrier left both images in the layouts the attachments name, the views
     // are of images with attachment usage and at least `extent` in size, and pipelines drawn in
     // the pass are made for these formats (`DEPTH_FORMAT` and the target's colour format).
-    unsafe {
-        ctx.device.cmd_pipeline_barrier2(
-            cmd,
-            &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
-        );
-        ctx.device.cmd_begin_rendering(cmd, &rendering);
-    }
+    unsafe { ctx.device.cmd_begin_rendering(cmd, &rendering) };
 }
 
 /// Ends the pass [`begin_pass`] began.

@@ -7,8 +7,8 @@
 
 use super::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT, FRAMES_IN_FLIGHT};
 use crate::gpu::{
-    transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError, Image,
-    NativeWindow, PresentMode, Swapchain,
+    image_barriers, transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError,
+    Image, NativeWindow, PresentMode, Swapchain,
 };
 use ash::vk;
 use std::sync::Arc;
@@ -190,15 +190,7 @@ impl WindowTarget {
             ),
             (L::PRESENT_SRC_KHR, S::NONE, A::NONE),
         )];
-        // SAFETY: `cmd` was begun by `FrameCommands::begin` and is not yet submitted
-        // (vkCmdPipelineBarrier2: commandBuffer must be in the recording state), and the
-        // barrier names an image of this device's swapchain.
-        unsafe {
-            self.ctx.device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_present),
-            )
-        };
+        image_barriers(&self.ctx, cmd, &to_present);
         self.commands.submit_waiting(
             frame.slot,
             &[self.acquired[frame.slot]],
