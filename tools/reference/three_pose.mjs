@@ -5,9 +5,13 @@
 //
 // For every clip it samples a few times (before the first key, at keys, between keys, at and
 // after the end) and writes every node's world matrix and the world positions of up to
-// MAX_VERTICES (default 64) evenly spaced vertices of every mesh primitive. Skinned positions
-// follow glTF §3.7.3: sum of weight × joint world × inverse bind matrix, the mesh node's own
-// transform ignored (three.js itself applies it, so skinning is done here from three's bones).
+// MAX_VERTICES (default 64) evenly spaced vertices of every mesh primitive. Positions are morphed
+// first (three's Mesh.getVertexPosition: base + Σ influence × relative delta, the influences
+// from three's interpolants of the clip's `weights` tracks, else the mesh's or node's default
+// weights as GLTFLoader set them), then placed. Skinned positions follow glTF §3.7.3: sum of
+// weight × joint world × inverse bind matrix, the mesh node's own transform ignored (three.js
+// itself applies it, so skinning is done here from three's bones). In a model with morph targets
+// every mesh entry also carries `weights`, its primitive's current influences.
 import { readFileSync, writeFileSync } from 'node:fs';
 import { basename } from 'node:path';
 import * as THREE from 'three';
@@ -94,6 +98,9 @@ primitives.sort((x, y) => x.node - y.node || x.primitive - y.primitive);
 
 const rest = new Map();
 for (const [i, o] of nodeObject) rest.set(i, [o.position.clone(), o.quaternion.clone(), o.scale.clone()]);
+const restInfluences = new Map(primitives.map(({ mesh }) => [mesh, [...(mesh.morphTargetInfluences ?? [])]]));
+const morphed = primitives.some(({ mesh }) => mesh.morphTargetInfluences?.length);
+const isMorphTrack = (track) => THREE.PropertyBinding.parseTrackName(track.name).propertyName === 'morphTargetInfluences';
 
 function pose(clip, time) {
   for (const [i, [p, q, s]] of rest) {
@@ -102,13 +109,17 @@ function pose(clip, time) {
     o.quaternion.copy(q);
     o.scale.copy(s);
   }
+  for (const [mesh, influences] of restInfluences) mesh.morphTargetInfluences?.splice(0, influences.length, ...influences);
   if (clip) {
     for (const track of clip.tracks) {
       const { nodeName, propertyName } = THREE.PropertyBinding.parseTrackName(track.name);
-      if (propertyName === 'morphTargetInfluences') continue;
       const target = THREE.PropertyBinding.findNode(scene, nodeName);
       const value = track.createInterpolant().evaluate(time);
-      target[propertyName].fromArray(value);
+      if (propertyName === 'morphTargetInfluences') {
+        target.morphTargetInfluences.splice(0, value.length, ...value);
+      } else {
+        target[propertyName].fromArray(value);
+      }
     }
   }
   scene.updateMatrixWorld(true);
@@ -124,7 +135,7 @@ function positions(entry) {
   const m = new THREE.Matrix4();
   const joint = new THREE.Matrix4();
   for (let i = 0; i < count; i += stride) {
-    v.fromBufferAttribute(position, i);
+    THREE.Mesh.prototype.getVertexPosition.call(mesh, i, v);
     if (mesh.isSkinnedMesh) {
       const bones = mesh.skeleton.bones;
       const inverses = mesh.skeleton.boneInverses;
@@ -149,11 +160,22 @@ function positions(entry) {
   return out;
 }
 
+// A clip with `weights` tracks is also sampled, on every timeline, at its first four keys and
+// a half and a quarter of the way between them.
 function sampleTimes(clip) {
   const keys = clip.tracks[0].times;
   const d = clip.duration;
   const times = [-0.25, 0, keys[Math.min(1, keys.length - 1)], d * 0.37, d * 0.81, d, d + 0.5];
   if (keys.length > 2) times.push((keys[1] + keys[2]) / 2);
+  if (clip.tracks.some(isMorphTrack)) {
+    for (const track of clip.tracks) {
+      const first = Array.from(track.times.slice(0, 4));
+      times.push(...first);
+      for (let k = 0; k + 1 < first.length; k++) {
+        times.push((first[k] + first[k + 1]) / 2, first[k] + (first[k + 1] - first[k]) / 4);
+      }
+    }
+  }
   return [...new Set(times.map((t) => Math.fround(t)))].sort((a, b) => a - b);
 }
 
@@ -168,6 +190,7 @@ for (const [index, clip] of clips) {
       node: p.node,
       primitive: p.primitive,
       skinned: !!p.mesh.isSkinnedMesh,
+      ...(morphed ? { weights: [...(p.mesh.morphTargetInfluences ?? [])] } : {}),
       vertices: positions(p),
     }));
     samples.push({ clip: index, time, nodes, meshes });
