@@ -9,6 +9,9 @@ layout(push_constant) uniform Push {
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
+    int morph_entry;       // first palette entry of the draw's morph-target list (morphing.glsl)
+                           // in instance 0's palette, or -1: no morph targets
+    int morph_origin;      // where the draw's deltas sit in morph_deltas (morphing.glsl)
 } push;
 
 // `weight_joint` naming no joint (src/render/layout.rs `weight_joint`): WEIGHTS_OFF (-1), no

@@ -1,6 +1,7 @@
 // The vertex shader of the skinned mesh pass (mesh.vert, and mesh_record.vert, which also
-// stores what it computes): every vertex is placed by its instance's palette slice through
-// skinning.glsl, then moved to its instance's place in the grid. Rigid meshes use a one-entry
+// stores what it computes): every vertex is morphed by its instance's active targets
+// (morphing.glsl), placed by its instance's palette slice through skinning.glsl, then moved to
+// its instance's place in the grid. Rigid meshes use a one-entry
 // slice (their node's world matrix) and weight (1, 0, 0, 0).
 
 layout(location = 0) in vec3 in_position;
@@ -19,14 +20,22 @@ vec4 palette_row(uint i) {
     return texelFetch(palette, int(i));
 }
 
+// Every morph-target delta of the model (src/render/geometry.rs).
+layout(set = 0, binding = 1) uniform samplerBuffer morph_deltas;
+
+vec4 morph_delta(int i) {
+    return texelFetch(morph_deltas, i);
+}
+
 #include "mesh_push.glsl"
 
 #ifdef RECORD_POSITIONS
 // Vertices of the whole model: instance i's vertex v is stored at i * RECORD_STRIDE + v.
 layout(constant_id = 0) const uint RECORD_STRIDE = 1u;
-layout(std430, set = 0, binding = 1) writeonly buffer Recorded { float xyz[]; } recorded;
+layout(std430, set = 0, binding = 2) writeonly buffer Recorded { float xyz[]; } recorded;
 #endif
 #include "skinning.glsl"
+#include "morphing.glsl"
 
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
@@ -40,14 +49,22 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
-    uint base = push.palette_base + uint(gl_InstanceIndex) * push.instance_joints;
+    uint instance_base = uint(gl_InstanceIndex) * push.instance_joints;
+    uint base = push.palette_base + instance_base;
+    vec3 position = in_position;
+    vec3 normal = in_normal;
+    vec3 tangent = in_tangent.xyz;
+    if (push.morph_entry >= 0) {
+        add_morphs(position, normal, tangent, instance_base + uint(push.morph_entry),
+                   push.morph_origin, uint(gl_VertexIndex));
+    }
     Skin m = no_skin();
     add_influences(m, base, in_joints0, in_weights0);
     // Most vertices have at most four influences: skip the second set's loads then.
     if (in_weights1 != vec4(0.0)) {
         add_influences(m, base, in_joints1, in_weights1);
     }
-    out_position = skin_point(m, in_position) + grid_offset(uint(gl_InstanceIndex));
+    out_position = skin_point(m, position) + grid_offset(uint(gl_InstanceIndex));
 #ifdef RECORD_POSITIONS
     uint at = 3u * (uint(gl_InstanceIndex) * RECORD_STRIDE + uint(gl_VertexIndex));
     recorded.xyz[at] = out_position.x;
@@ -55,9 +72,9 @@ void main() {
     recorded.xyz[at + 2u] = out_position.z;
 #endif
     gl_Position = push.view_proj * vec4(out_position, 1.0);
-    out_normal = normal_matrix(m) * in_normal;
+    out_normal = normal_matrix(m) * normal;
     out_uv = in_uv;
-    out_tangent = vec4(skin_direction(m, in_tangent.xyz), in_tangent.w);
+    out_tangent = vec4(skin_direction(m, tangent), in_tangent.w);
     out_weight = push.weight_joint < 0
         ? -1.0
         : weight_of(uint(push.weight_joint), in_joints0, in_weights0)

@@ -1,7 +1,7 @@
 #version 450
-// Skins bind-pose vertices into a storage buffer: the GPU twin of the CPU reference skinning,
-// read back by `pose --gpu` and the GPU = CPU tests. With no influence sets the vertices are
-// rigid and take palette[palette_base] whole (a node's world matrix).
+// Morphs and skins bind-pose vertices into a storage buffer: the GPU twin of the CPU reference
+// morphing and skinning, read back by `pose --gpu` and the GPU = CPU tests. With no influence
+// sets the vertices are rigid and take palette[palette_base] whole (a node's world matrix).
 
 layout(local_size_x = 64) in;
 
@@ -14,14 +14,21 @@ layout(std430, set = 0, binding = 1) readonly buffer Positions { float xyz[]; } 
 layout(std430, set = 0, binding = 2) readonly buffer Joints { uvec4 sets[]; } joints;
 layout(std430, set = 0, binding = 3) readonly buffer Weights { vec4 sets[]; } weights;
 layout(std430, set = 0, binding = 4) writeonly buffer Skinned { float xyz[]; } skinned;
+layout(std430, set = 0, binding = 5) readonly buffer Deltas { vec4 texels[]; } deltas;
+
+vec4 morph_delta(int i) {
+    return deltas.texels[i];
+}
 
 layout(push_constant) uniform Push {
     uint vertex_count;
     uint influence_sets;
     uint palette_base;
+    int morph_entry;   // the morph-target list's palette entry (morphing.glsl), or -1: none
 } push;
 
 #include "skinning.glsl"
+#include "morphing.glsl"
 
 void main() {
     uint v = gl_GlobalInvocationID.x;
@@ -37,6 +44,11 @@ void main() {
         add_influences(m, push.palette_base, joints.sets[i], weights.sets[i]);
     }
     vec3 p = vec3(positions.xyz[3 * v], positions.xyz[3 * v + 1], positions.xyz[3 * v + 2]);
+    if (push.morph_entry >= 0) {
+        vec3 normal = vec3(0.0);
+        vec3 tangent = vec3(0.0);
+        add_morphs(p, normal, tangent, uint(push.morph_entry), 0, v);
+    }
     vec3 q = skin_point(m, p);
     skinned.xyz[3 * v] = q.x;
     skinned.xyz[3 * v + 1] = q.y;

@@ -1,17 +1,18 @@
 #version 450
-// The compute skinning path: skins one draw's vertices for every instance of a crowd into a
-// vertex buffer that mesh_unskinned.vert then draws. Reads the mesh pass's own vertices
-// (src/render/layout.rs `Vertex`, six RGBA32UI texels each) and writes four RGBA32F texels per
-// vertex (src/render/layout.rs `SkinnedVertex`): position (w: the weight of the joint the heat
-// map shows), normal, texture coordinates, tangent; instance after instance. Invocation (x, y): vertex x of
-// instance y. Every buffer is a texel buffer: on CPU devices texel fetches gather per lane
-// where storage buffer loads loop over lanes.
+// The compute skinning path: morphs (morphing.glsl) and skins one draw's vertices for every
+// instance of a crowd into a vertex buffer that mesh_unskinned.vert then draws. Reads the mesh
+// pass's own vertices (src/render/layout.rs `Vertex`, six RGBA32UI texels each) and writes four
+// RGBA32F texels per vertex (src/render/layout.rs `SkinnedVertex`): position (w: the weight of
+// the joint the heat map shows), normal, texture coordinates, tangent; instance after
+// instance. Invocation (x, y): vertex x of instance y. Every buffer is a texel buffer: on CPU
+// devices texel fetches gather per lane where storage buffer loads loop over lanes.
 
 layout(local_size_x = 64) in;
 
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
 layout(set = 0, binding = 1) uniform usamplerBuffer vertices;
 layout(set = 0, binding = 2, rgba32f) uniform writeonly imageBuffer skinned;
+layout(set = 0, binding = 3) uniform samplerBuffer morph_deltas;
 
 layout(push_constant) uniform Push {
     uint vertex_count;     // vertices of the draw
@@ -22,13 +23,21 @@ layout(push_constant) uniform Push {
     int weight_joint;      // joint whose weight goes in the position's w for the heat map, or:
                            // WEIGHTS_OFF (-1), no heat map; NO_JOINT (2147483647), another skin's
     uint first_instance;   // instance of invocation y = 0 (dispatches come in slices)
+    int morph_entry;       // first palette entry of the morph-target list in instance 0's
+                           // palette (morphing.glsl), or -1: no morph targets
+    int morph_origin;      // where the draw's deltas sit in morph_deltas (morphing.glsl)
 } push;
 
 vec4 palette_row(uint i) {
     return texelFetch(palette, int(i));
 }
 
+vec4 morph_delta(int i) {
+    return texelFetch(morph_deltas, i);
+}
+
 #include "skinning.glsl"
+#include "morphing.glsl"
 
 float weight_of(uint joint, uvec4 joints, vec4 weights) {
     return dot(vec4(equal(joints, uvec4(joint))), weights);
@@ -49,7 +58,8 @@ void main() {
     uvec4 a = texelFetch(vertices, t);      // position.xyz, normal.x
     uvec4 b = texelFetch(vertices, t + 1);  // normal.yz, joints0
     vec4 weights0 = uintBitsToFloat(texelFetch(vertices, t + 2));
-    uint base = push.palette_base + instance * push.instance_joints;
+    uint instance_base = instance * push.instance_joints;
+    uint base = push.palette_base + instance_base;
     Skin m = no_skin();
     uvec4 joints0 = unpack_joints(b.zw);
     add_influences(m, base, joints0, weights0);
@@ -64,10 +74,14 @@ void main() {
     }
     vec3 position = uintBitsToFloat(a.xyz);
     vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
+    vec4 tangent = uintBitsToFloat(texelFetch(vertices, t + 5));
+    if (push.morph_entry >= 0) {
+        add_morphs(position, normal, tangent.xyz, instance_base + uint(push.morph_entry),
+                   push.morph_origin, push.first_vertex + v);
+    }
     int o = 4 * int(push.first_out + instance * push.vertex_count + v);
     imageStore(skinned, o, vec4(skin_point(m, position), push.weight_joint < 0 ? 0.0 : weight));
     imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, 0.0));
     imageStore(skinned, o + 2, vec4(uintBitsToFloat(d.zw), 0.0, 0.0));
-    vec4 tangent = uintBitsToFloat(texelFetch(vertices, t + 5));
     imageStore(skinned, o + 3, vec4(skin_direction(m, tangent.xyz), tangent.w));
 }

@@ -1,5 +1,5 @@
-//! The oracle: a model's whole pose at one clip time — every node's world matrix and every
-//! mesh's world-space positions — as plain data, the same for every caller (`marrow pose`, the
+//! The oracle: a model's whole pose at one clip time — every node's world matrix and morph
+//! weights, and every mesh's world-space positions (morphed, then skinned) — as plain data, the same for every caller (`marrow pose`, the
 //! conformance, GPU and fuzz tests, other programs).
 //!
 //! Owns the report's shape and the CPU evaluation through [`crate::anim`]. Knows nothing of
@@ -7,7 +7,7 @@
 //! [`report`] with positions skinned on the device.
 #![warn(missing_docs)]
 
-use crate::anim::{skin_vertices, Pose, NO_PARENT};
+use crate::anim::{morph_vertices, skin_vertices, Pose, NO_PARENT};
 use crate::model::{Model, Primitive};
 use glam::{Mat4, Vec3};
 use serde::Serialize;
@@ -43,6 +43,8 @@ pub struct NodePose {
     pub parent: Option<u32>,
     /// World matrix, column-major (`world[12..15]` is the translation).
     pub world: [f32; 16],
+    /// The current weight of each morph target of its mesh (empty without targets).
+    pub weights: Vec<f32>,
 }
 
 /// One primitive's vertices, placed in the world.
@@ -72,7 +74,8 @@ pub enum Placement<'a> {
 }
 
 /// The pose of `model` at `time` seconds of `clip` (`None`: the rest pose), with each
-/// primitive's world-space positions from `place`; the first error `place` returns ends it.
+/// primitive's world-space positions from `place`, which is given the primitive, its placement
+/// and its node's current morph weights; the first error `place` returns ends it.
 ///
 /// `clip` indexes `model.clips` (one outside panics); times before the first key or after the
 /// last hold the end values, with no looping. Allocates a fresh [`Pose`] and the report each
@@ -81,7 +84,7 @@ pub fn report<E>(
     model: &Model,
     clip: Option<usize>,
     time: f32,
-    mut place: impl FnMut(&Primitive, Placement) -> Result<Vec<Vec3>, E>,
+    mut place: impl FnMut(&Primitive, Placement, &[f32]) -> Result<Vec<Vec3>, E>,
 ) -> Result<PoseReport, E> {
     let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
     pose.evaluate(&model.skeleton, &model.skins, &model.clips, clip, time);
@@ -97,6 +100,7 @@ pub fn report<E>(
                 name: node.name.clone(),
                 parent: (parent != NO_PARENT).then(|| model.nodes[parent as usize].source),
                 world: Mat4::from(worlds[i as usize]).to_cols_array(),
+                weights: pose.weights(i as usize).to_vec(),
             }
         })
         .collect();
@@ -115,7 +119,7 @@ pub fn report<E>(
                 name: mesh.name.clone(),
                 primitive: p,
                 skinned: node.skin.is_some(),
-                positions: place(prim, placement)?
+                positions: place(prim, placement, pose.weights(i as usize))?
                     .iter()
                     .map(|v| v.to_array())
                     .collect(),
@@ -131,11 +135,11 @@ pub fn report<E>(
     })
 }
 
-/// [`report`] with positions from the CPU reference skinning ([`skin_vertices`]) or, for rigid
-/// meshes, the node's world matrix.
+/// [`report`] with positions from the CPU reference morphing ([`morph_vertices`]) and skinning
+/// ([`skin_vertices`]) or, for rigid meshes, the node's world matrix.
 pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
-    let placed = report(model, clip, time, |prim, placement| {
-        Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement))
+    let placed = report(model, clip, time, |prim, placement, weights| {
+        Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement, weights))
     });
     match placed {
         Ok(r) => r,
@@ -143,9 +147,12 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
     }
 }
 
-/// World-space positions of `primitive` placed by `placement`, on the CPU, one per vertex.
-/// Allocates the result (and, when skinned, scratch normals that are discarded).
-pub fn cpu_positions(primitive: &Primitive, placement: Placement) -> Vec<Vec3> {
+/// World-space positions of `primitive`, morphed by `weights` (one per morph target; empty for
+/// none) and placed by `placement`, on the CPU, one per vertex. Allocates the result (and
+/// scratch: morphed positions, and when skinned normals that are discarded).
+pub fn cpu_positions(primitive: &Primitive, placement: Placement, weights: &[f32]) -> Vec<Vec3> {
+    let morphed = morphed_positions(primitive, weights);
+    let positions = morphed.as_deref().unwrap_or(&primitive.positions);
     match placement {
         Placement::Skinned(palette) => {
             let sets = primitive.influence_views();
@@ -154,17 +161,33 @@ pub fn cpu_positions(primitive: &Primitive, placement: Placement) -> Vec<Vec3> {
             skin_vertices(
                 palette,
                 &sets,
-                &primitive.positions,
+                positions,
                 &primitive.normals,
                 &mut out,
                 &mut normals,
             );
             out
         }
-        Placement::Rigid(world) => primitive
-            .positions
+        Placement::Rigid(world) => positions
             .iter()
             .map(|&v| world.transform_point3(v))
             .collect(),
     }
+}
+
+/// The primitive's positions after its morph targets at `weights`; `None` where no target with a
+/// non-zero weight moves them, so the bind-pose positions stand.
+pub fn morphed_positions(primitive: &Primitive, weights: &[f32]) -> Option<Vec<Vec3>> {
+    let moving = || {
+        primitive
+            .morph_targets
+            .iter()
+            .zip(weights)
+            .filter_map(|(t, &w)| Some((w, t.positions.as_deref()?)))
+            .filter(|&(w, _)| w != 0.0)
+    };
+    moving().next()?;
+    let mut out = vec![Vec3::ZERO; primitive.vertex_count()];
+    morph_vertices(&primitive.positions, moving(), &mut out);
+    Some(out)
 }

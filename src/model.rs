@@ -71,6 +71,32 @@ pub struct Mesh {
     pub name: Option<String>,
     /// Its primitives, in the file's order; all have the same number of morph targets.
     pub primitives: Vec<Primitive>,
+    /// The morph targets' weights where no node or clip sets them (glTF `mesh.weights`; zeros
+    /// where the file gives none), one per target.
+    pub weights: Vec<f32>,
+    /// The targets' names (glTF `extras.targetNames`), one per target where the file names
+    /// them, else empty.
+    pub target_names: Vec<String>,
+}
+
+impl Mesh {
+    /// The number of morph targets of each of its primitives.
+    pub fn morph_targets(&self) -> usize {
+        self.weights.len()
+    }
+}
+
+/// One morph target of a primitive: per-vertex displacements added, scaled by the target's
+/// weight, to the bind-pose streams before skinning (glTF 2.0 §3.7.2.2). Each stream the target
+/// has holds one finite delta per vertex of its primitive; a stream it lacks moves nothing.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MorphTarget {
+    /// Position displacements, in the mesh's own space.
+    pub positions: Option<Vec<Vec3>>,
+    /// Normal displacements (the morphed normal is renormalised after skinning).
+    pub normals: Option<Vec<Vec3>>,
+    /// Tangent displacements (xyz; the handedness in the base tangent's w is kept).
+    pub tangents: Option<Vec<Vec3>>,
 }
 
 /// How a primitive's indices (or, without indices, its vertices in order) form elements.
@@ -136,8 +162,8 @@ pub struct Primitive {
     pub indices: Option<Vec<u32>>,
     /// Its material, an index into [`Model::materials`]; `None` draws the renderer's default.
     pub material: Option<u32>,
-    /// The number of morph targets in the file; their data is not imported.
-    pub morph_targets: usize,
+    /// Its morph targets, as many as [`Mesh::weights`] has weights.
+    pub morph_targets: Vec<MorphTarget>,
     /// Lower corner of the bind-pose positions' bounds (zero without vertices). Skinned
     /// vertices may move outside these bounds.
     pub min: Vec3,

@@ -93,7 +93,15 @@ fn pose_json_has_the_documented_shape_on_every_sample_model() {
             assert_eq!(n["index"], i);
             assert_eq!(n["world"].as_array().unwrap().len(), 16);
             assert_eq!(n["parent"], inspect["nodes"][i]["parent"]);
-            assert_eq!(n.as_object().unwrap().len(), 4);
+            let targets = match inspect["nodes"][i]["mesh"].as_u64() {
+                Some(m) => inspect["meshes"][m as usize]["weights"]
+                    .as_array()
+                    .unwrap()
+                    .len(),
+                None => 0,
+            };
+            assert_eq!(n["weights"].as_array().unwrap().len(), targets, "{path}");
+            assert_eq!(n.as_object().unwrap().len(), 5);
         }
         for m in v["meshes"].as_array().unwrap() {
             let node = m["node"].as_u64().unwrap() as usize;

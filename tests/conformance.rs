@@ -1,9 +1,10 @@
 //! `pose` against an independent evaluation: three.js (GLTFLoader and its keyframe
 //! interpolants) sampled the models in `tests/assets/` and the bundled Fox at times before,
 //! at and between keys and past the end; `tools/reference/make_references.sh` wrote the data in
-//! `tests/reference/`. Every node world matrix and every sampled skinned position must agree
-//! within 1e-4 of the model's size at key times and 1e-3 between keys (where three.js, unlike
-//! marrow, leaves slightly non-unit interpolated rotations unnormalised).
+//! `tests/reference/`. Every node world matrix, morph weight and sampled morphed and skinned
+//! position must agree within 1e-4 of the model's size at key times and 1e-3 between keys
+//! (where three.js, unlike marrow, leaves slightly non-unit interpolated rotations
+//! unnormalised).
 
 use marrow::evaluate::cpu_pose;
 use serde_json::Value;
@@ -121,6 +122,30 @@ fn check(reference: &Path) -> Worst {
                 .iter()
                 .find(|p| p.node == node && p.primitive == primitive)
                 .unwrap_or_else(|| panic!("{at}: no mesh for nodes[{node}] primitive {primitive}"));
+            // Weights are listed only for models with morph targets.
+            if let Some(want) = m.get("weights") {
+                let got = &pose.nodes[node as usize].weights;
+                let want = numbers(want);
+                assert_eq!(got.len(), want.len(), "{at}: nodes[{node}] weight count");
+                for (t, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= allowed,
+                        "{at}: nodes[{node}] weight {t} is {g} but three.js gives {w}"
+                    );
+                }
+            }
+            // Weights are listed only for models with morph targets.
+            if let Some(want) = m.get("weights") {
+                let got = &pose.nodes[node as usize].weights;
+                let want = numbers(want);
+                assert_eq!(got.len(), want.len(), "{at}: nodes[{node}] weight count");
+                for (t, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= allowed,
+                        "{at}: nodes[{node}] weight {t} is {g} but three.js gives {w}"
+                    );
+                }
+            }
             for v in m["vertices"].as_array().unwrap() {
                 let i = v["vertex"].as_u64().unwrap() as usize;
                 let want = glam::Vec3::from_slice(&numbers(&v["position"]));

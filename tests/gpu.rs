@@ -14,6 +14,8 @@ fn models() -> Vec<PathBuf> {
     m.push("tests/assets/Tentacle.gltf".into());
     m.push("tests/assets/millipede_64.glb".into());
     m.push("tests/assets/ManyInfluences.gltf".into());
+    m.push("tests/assets/MorphSparse.gltf".into());
+    m.push("tests/assets/MorphSkin.gltf".into());
     m
 }
 

@@ -86,6 +86,9 @@ fn mutated_models_never_panic() {
         "tests/assets/RiggedSimple/COLLADA/riggedSimple.dae",
         "tests/assets/LibraryAnimationClips/COLLADA/library_animation_clips.dae",
         "tests/assets/ManyInfluences.gltf",
+        "tests/assets/SimpleMorph/glTF/SimpleMorph.gltf",
+        "tests/assets/MorphSparse.gltf",
+        "tests/assets/MorphSkin.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

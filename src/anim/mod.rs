@@ -1,9 +1,10 @@
 //! The skeleton module: pure math on glam that turns immutable animation data into joint matrices.
 //!
-//! Owns clips and their sampling, node hierarchies, joint palettes, playback clocks (with the
-//! cross-fade between clips) and the CPU reference skinning. Must not touch Vulkan, file formats
-//! or I/O, and must not allocate inside the per-frame calls: callers own every buffer (see
-//! [`Pose`]) and reuse it frame after frame.
+//! Owns clips and their sampling (node transforms and morph-target weights), node hierarchies,
+//! joint palettes, playback clocks (with the cross-fade between clips) and the CPU reference
+//! morphing and skinning. Must not touch Vulkan, file formats or I/O, and must not allocate
+//! inside the per-frame calls: callers own every buffer (see [`Pose`]) and reuse it frame after
+//! frame.
 //!
 //! Per frame, one character runs three stages over slices:
 //! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
@@ -14,6 +15,7 @@ mod blend;
 mod clip;
 mod crossfade;
 mod hierarchy;
+mod morph;
 mod palette;
 mod playback;
 mod pose;
@@ -29,10 +31,11 @@ pub use clip::{
 };
 pub use crossfade::{CrossFadeClock, FadeSample};
 pub use hierarchy::{local_to_world, NO_PARENT};
+pub use morph::morph_vertices;
 pub use palette::palette;
 pub use playback::{LoopMode, Playback};
 pub use pose::Pose;
-pub use sample::{sample, ClipCursor};
+pub use sample::{sample, sample_weights, ClipCursor};
 pub use skeleton::{Skeleton, Skin};
 pub use skin_cpu::{skin_vertices, Influences};
 pub use slerp::{slerp, slerp4};

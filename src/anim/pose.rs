@@ -4,13 +4,13 @@ use super::blend::blend;
 use super::clip::Clip;
 use super::hierarchy::local_to_world;
 use super::palette::palette;
-use super::sample::{sample, ClipCursor};
+use super::sample::{sample, sample_weights, ClipCursor};
 use super::skeleton::{Skeleton, Skin};
 use super::transform::Transform;
 use glam::{Affine3A, Mat4};
 
-/// Per-instance animation state: a key cursor per clip, local transforms, world matrices and a
-/// joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
+/// Per-instance animation state: a key cursor per clip, local transforms and morph-target
+/// weights, world matrices and a joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
 /// allocating.
 ///
 /// Every method takes the same `skeleton`, `skins` and `clips` that [`Pose::new`] was given;
@@ -20,12 +20,16 @@ use glam::{Affine3A, Mat4};
 pub struct Pose {
     cursors: Vec<ClipCursor>,
     locals: Vec<Transform>,
+    /// Each node's morph-target weights (empty lists for nodes without targets).
+    weights: Vec<Vec<f32>>,
     worlds: Vec<Affine3A>,
     palettes: Vec<Vec<Mat4>>,
-    /// What last wrote `locals`, so the rest pose is restored only when that changes.
+    /// What last wrote `locals` and `weights`, so the rest pose is restored only when that
+    /// changes.
     locals_hold: Locals,
-    /// The outgoing clip's locals during a cross-fade.
+    /// The outgoing clip's locals and weights during a cross-fade.
     blend_from: Vec<Transform>,
+    blend_from_weights: Vec<Vec<f32>>,
 }
 
 /// What a [`Pose`]'s local transforms hold.
@@ -42,7 +46,8 @@ enum Locals {
 impl Pose {
     /// Allocates every buffer for one instance, holding the rest pose (worlds and palettes are
     /// identity until the first evaluation). Panics unless the skeleton is ordered parent
-    /// first and every clip's nodes and every skin's joints are nodes of it.
+    /// first, every clip's nodes and every skin's joints are nodes of it, and every weight
+    /// track has as many weights per key as its node's rest weights.
     pub fn new(skeleton: &Skeleton, skins: &[Skin], clips: &[Clip]) -> Self {
         assert!(
             skeleton.is_ordered(),
@@ -51,6 +56,14 @@ impl Pose {
         let nodes = skeleton.len();
         for clip in clips {
             assert!(clip.max_node().is_none_or(|n| (n as usize) < nodes));
+            for track in clip.weights() {
+                assert_eq!(
+                    track.width(),
+                    skeleton.rest_weights[track.node() as usize].len(),
+                    "weight track of node {}",
+                    track.node()
+                );
+            }
         }
         for skin in skins {
             assert!(skin.joints.iter().all(|&j| (j as usize) < nodes));
@@ -58,6 +71,7 @@ impl Pose {
         Self {
             cursors: clips.iter().map(ClipCursor::new).collect(),
             locals: skeleton.rest.clone(),
+            weights: skeleton.rest_weights.clone(),
             worlds: vec![Affine3A::IDENTITY; nodes],
             palettes: skins
                 .iter()
@@ -65,6 +79,7 @@ impl Pose {
                 .collect(),
             locals_hold: Locals::Rest,
             blend_from: skeleton.rest.clone(),
+            blend_from_weights: skeleton.rest_weights.clone(),
         }
     }
 
@@ -112,24 +127,36 @@ impl Pose {
     ) {
         self.sample(skeleton, clips, from.0, from.1);
         self.blend_from.copy_from_slice(&self.locals);
+        for (from, now) in self.blend_from_weights.iter_mut().zip(&self.weights) {
+            from.copy_from_slice(now);
+        }
         self.sample(skeleton, clips, to.0, to.1);
         blend(&self.blend_from, &mut self.locals, weight);
+        for (from, to) in self.blend_from_weights.iter().zip(&mut self.weights) {
+            for (a, b) in from.iter().zip(to.iter_mut()) {
+                *b = a + (*b - a) * weight;
+            }
+        }
         // The blend overwrote every local, so the next sample must restore the rest pose.
         self.locals_hold = Locals::Blended;
     }
 
     /// The first of [`Pose::evaluate`]'s three stages, for callers that time them apart:
-    /// local transforms at `time` of `clips[clip]` (the rest pose for `None`). Properties the
-    /// clip does not drive hold their rest values.
+    /// local transforms and morph-target weights at `time` of `clips[clip]` (the rest pose for
+    /// `None`). Properties the clip does not drive hold their rest values.
     pub fn sample(&mut self, skeleton: &Skeleton, clips: &[Clip], clip: Option<usize>, time: f32) {
         // A clip overwrites the same properties every frame, so the rest pose is restored only
         // when the clip changes.
         let wanted = clip.map_or(Locals::Rest, Locals::Clip);
         if self.locals_hold != Locals::Rest && self.locals_hold != wanted {
             self.locals.copy_from_slice(&skeleton.rest);
+            for (now, rest) in self.weights.iter_mut().zip(&skeleton.rest_weights) {
+                now.copy_from_slice(rest);
+            }
         }
         if let Some(c) = clip {
             sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
+            sample_weights(&clips[c], time, &mut self.cursors[c], &mut self.weights);
         }
         self.locals_hold = wanted;
     }
@@ -149,6 +176,12 @@ impl Pose {
     /// Each node's local transform from the last sampling, one per node.
     pub fn locals(&self) -> &[Transform] {
         &self.locals
+    }
+
+    /// The morph-target weights of node `node` from the last sampling (empty for a node without
+    /// morph targets); panics for a node outside the skeleton.
+    pub fn weights(&self, node: usize) -> &[f32] {
+        &self.weights[node]
     }
 
     /// Each node's world matrix (in the model's space) from the last [`Pose::update_worlds`],
@@ -179,6 +212,7 @@ mod tests {
                 translation: Vec3::new(1.0, 2.0, 3.0),
                 ..Transform::IDENTITY
             }],
+            rest_weights: vec![vec![]],
         };
         let tl = || Timeline::new(vec![0.0, 1.0]).unwrap();
         let moves = Track::new(

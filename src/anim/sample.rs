@@ -219,6 +219,51 @@ pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Tra
     }
 }
 
+/// Samples `clip`'s morph-target weight tracks at `time` seconds into `weights` (one list per
+/// node, marrow's order): each driven node's list is overwritten whole, by the same rules as
+/// [`sample`] (end values hold, exact keys untouched, CUBICSPLINE per weight with its tangents
+/// scaled by the key interval); other lists are left as they were. A clip without weight
+/// tracks changes nothing and costs nothing.
+///
+/// Each driven node's list must hold exactly the track's [`Track::width`] weights, and
+/// `weights` must cover every node the clip drives, or this panics; `cursor` is the one
+/// [`sample`] takes for this clip (it only speeds the search up). Allocates nothing.
+pub fn sample_weights(clip: &Clip, time: f32, cursor: &mut ClipCursor, weights: &mut [Vec<f32>]) {
+    for track in clip.weights() {
+        let t = track.timeline();
+        let span = locate(clip.timelines()[t].times(), time, cursor.spans[t].k0);
+        cursor.spans[t] = span;
+        let out = &mut weights[track.node() as usize];
+        let n = track.width();
+        assert_eq!(out.len(), n, "weights of node {}", track.node());
+        let v = track.values();
+        let k = span.k0 as usize;
+        match track.interpolation() {
+            Interpolation::Step => out.copy_from_slice(&v[k * n..(k + 1) * n]),
+            Interpolation::Linear if span.u == 0.0 => out.copy_from_slice(&v[k * n..(k + 1) * n]),
+            Interpolation::Linear => {
+                let (a, b) = (&v[k * n..(k + 1) * n], &v[(k + 1) * n..(k + 2) * n]);
+                for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+                    *o = a + (b - a) * span.u;
+                }
+            }
+            Interpolation::CubicSpline if span.u == 0.0 => {
+                out.copy_from_slice(&v[3 * k * n + n..3 * k * n + 2 * n])
+            }
+            Interpolation::CubicSpline => {
+                // Per key: n in-tangents, n values, n out-tangents.
+                let [h00, h10, h01, h11] = hermite_weights(span.u);
+                let (this, next) = (3 * k * n, 3 * (k + 1) * n);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let (v0, out0) = (v[this + n + i], v[this + 2 * n + i]);
+                    let (in1, v1) = (v[next + i], v[next + n + i]);
+                    *o = v0 * h00 + out0 * (h10 * span.dt) + v1 * h01 + in1 * (h11 * span.dt);
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -343,6 +388,50 @@ mod tests {
         let clip = Clip::new(None, vec![tl], vec![], vec![track], vec![], vec![]).unwrap();
         let r = at(&clip, 0.5).rotation;
         assert!(r.is_finite() && (r.length() - 1.0).abs() < 1e-6, "{r}");
+    }
+
+    fn weights_at(clip: &Clip, t: f32) -> Vec<f32> {
+        let mut cursor = ClipCursor::new(clip);
+        let mut weights = vec![vec![9.0; 2]];
+        sample_weights(clip, t, &mut cursor, &mut weights);
+        weights.pop().unwrap()
+    }
+
+    fn weight_clip(interpolation: Interpolation, times: &[f32], values: Vec<f32>) -> Clip {
+        let tl = timeline(times);
+        let track = Track::new(0, 0, &tl, interpolation, 2, values).unwrap();
+        Clip::new(None, vec![tl], vec![], vec![], vec![], vec![track]).unwrap()
+    }
+
+    #[test]
+    fn weights_step_linear_and_clamp_per_target() {
+        let values = vec![0.0, 1.0, 0.5, 0.0, 1.0, 1.0];
+        let step = weight_clip(Interpolation::Step, &[1.0, 2.0, 3.0], values.clone());
+        assert_eq!(weights_at(&step, 0.0), [0.0, 1.0]);
+        assert_eq!(weights_at(&step, 2.9), [0.5, 0.0]);
+        assert_eq!(weights_at(&step, 9.0), [1.0, 1.0]);
+        let linear = weight_clip(Interpolation::Linear, &[1.0, 2.0, 3.0], values);
+        assert_eq!(weights_at(&linear, 1.5), [0.25, 0.5]);
+        assert_eq!(weights_at(&linear, 2.0), [0.5, 0.0]);
+        assert_eq!(weights_at(&linear, 2.25), [0.625, 0.25]);
+    }
+
+    #[test]
+    fn cubic_weights_read_whole_tangent_vectors() {
+        // Two targets, keys at 0 and 2 s. Per key: in-tangents, values, out-tangents.
+        // Target 0 runs from 0 (out-tangent 1) to 10 (in-tangent 3): 4.5 at 1 s, as for
+        // translations; target 1 holds 1 with flat tangents.
+        let values = vec![
+            7.0, 7.0, 0.0, 1.0, 1.0, 0.0, 3.0, 0.0, 10.0, 1.0, -5.0, -5.0,
+        ];
+        let clip = weight_clip(Interpolation::CubicSpline, &[0.0, 2.0], values);
+        let w = weights_at(&clip, 1.0);
+        assert!(
+            (w[0] - 4.5).abs() < 1e-6 && (w[1] - 1.0).abs() < 1e-6,
+            "{w:?}"
+        );
+        assert_eq!(weights_at(&clip, 2.0), [10.0, 1.0]);
+        assert_eq!(weights_at(&clip, -1.0), [0.0, 1.0]);
     }
 
     #[test]

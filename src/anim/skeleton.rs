@@ -14,6 +14,9 @@ pub struct Skeleton {
     pub parents: Vec<u32>,
     /// Each node's local transform when no clip drives it (one per node, same index).
     pub rest: Vec<Transform>,
+    /// Each node's morph-target weights when no clip drives them (one list per node, same
+    /// index; empty for a node whose mesh has no morph targets, or that has no mesh).
+    pub rest_weights: Vec<Vec<f32>>,
 }
 
 impl Skeleton {
@@ -30,6 +33,7 @@ impl Skeleton {
     /// True when every parent comes before its child and the arrays agree in length.
     pub fn is_ordered(&self) -> bool {
         self.rest.len() == self.parents.len()
+            && self.rest_weights.len() == self.parents.len()
             && self
                 .parents
                 .iter()

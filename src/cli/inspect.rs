@@ -2,7 +2,7 @@
 
 use super::{print_out, ModelArg};
 use crate::anim::{Interpolation, NO_PARENT};
-use crate::model::{ImageSource, Model};
+use crate::model::{ImageSource, Model, MorphTarget, Primitive};
 use anyhow::Result;
 use clap::Args;
 use serde_json::{json, Value};
@@ -67,6 +67,10 @@ fn node_label(model: &Model, i: usize, joints: &[bool]) -> String {
     }
     if let Some(s) = node.skin {
         let _ = write!(label, "  skin {s}");
+    }
+    let weights = &model.skeleton.rest_weights[i];
+    if !weights.is_empty() {
+        let _ = write!(label, "  weights {weights:?}");
     }
     label
 }
@@ -143,11 +147,25 @@ fn to_text(model: &Model) -> String {
                 if prim.uvs.is_some() { ", uv" } else { "" },
                 prim.material
                     .map_or(String::new(), |m| format!(", material {m}")),
-                if prim.morph_targets > 0 {
-                    format!(", {} morph targets", prim.morph_targets)
-                } else {
+                if prim.morph_targets.is_empty() {
                     String::new()
+                } else {
+                    format!(
+                        ", {} morph targets ({})",
+                        prim.morph_targets.len(),
+                        target_streams(prim).join(", ")
+                    )
                 },
+            );
+        }
+        for t in 0..mesh.morph_targets() {
+            let _ = writeln!(
+                out,
+                "    target {t}{}: default weight {}",
+                mesh.target_names
+                    .get(t)
+                    .map_or(String::new(), |n| format!(" {n}")),
+                mesh.weights[t]
             );
         }
     }
@@ -162,6 +180,18 @@ fn to_text(model: &Model) -> String {
             clip.channels().len(),
             modes.join(", ")
         );
+        for track in clip.weights() {
+            let node = &model.nodes[track.node() as usize];
+            let _ = writeln!(
+                out,
+                "    weights of nodes[{}] {}: {} targets, {}, {} keys",
+                node.source,
+                node.name.as_deref().unwrap_or("(unnamed)"),
+                track.width(),
+                track.interpolation(),
+                clip.timelines()[track.timeline()].times().len()
+            );
+        }
     }
     let _ = writeln!(out, "\nmaterials:");
     for (i, m) in model.materials.iter().enumerate() {
@@ -194,6 +224,20 @@ fn to_text(model: &Model) -> String {
     out
 }
 
+/// The streams a primitive's morph targets move (`POSITION`, `NORMAL`, `TANGENT`), each named
+/// once if any target has it.
+fn target_streams(p: &Primitive) -> Vec<&'static str> {
+    let has = |f: fn(&MorphTarget) -> bool| p.morph_targets.iter().any(f);
+    [
+        ("POSITION", has(|t| t.positions.is_some())),
+        ("NORMAL", has(|t| t.normals.is_some())),
+        ("TANGENT", has(|t| t.tangents.is_some())),
+    ]
+    .into_iter()
+    .filter_map(|(name, present)| present.then_some(name))
+    .collect()
+}
+
 fn to_json(model: &Model) -> Value {
     let joints = model.joint_flags();
     let by_source = model.by_source();
@@ -214,6 +258,7 @@ fn to_json(model: &Model) -> Value {
                 "joint": joints[i as usize],
                 "mesh": node.mesh,
                 "skin": node.skin,
+                "weights": model.skeleton.rest_weights[i as usize],
             })
         })
         .collect();
@@ -233,6 +278,8 @@ fn to_json(model: &Model) -> Value {
         .map(|m| {
             json!({
                 "name": m.name,
+                "weights": m.weights,
+                "target_names": m.target_names,
                 "primitives": m.primitives.iter().map(|p| json!({
                     "topology": p.topology.name(),
                     "vertices": p.vertex_count(),
@@ -242,7 +289,8 @@ fn to_json(model: &Model) -> Value {
                     "normals_generated": p.normals_generated,
                     "uv": p.uvs.is_some(),
                     "material": p.material,
-                    "morph_targets": p.morph_targets,
+                    "morph_targets": p.morph_targets.len(),
+                    "morph_streams": target_streams(p),
                     "min": p.min.to_array(),
                     "max": p.max.to_array(),
                 })).collect::<Vec<_>>(),
@@ -258,6 +306,12 @@ fn to_json(model: &Model) -> Value {
                 "duration": c.duration(),
                 "channels": c.channels().len(),
                 "interpolation": interpolations(c).iter().map(|m| m.name()).collect::<Vec<_>>(),
+                "weight_channels": c.weights().iter().map(|t| json!({
+                    "node": model.nodes[t.node() as usize].source,
+                    "targets": t.width(),
+                    "interpolation": t.interpolation().name(),
+                    "keys": c.timelines()[t.timeline()].times().len(),
+                })).collect::<Vec<_>>(),
             })
         })
         .collect();

@@ -1,6 +1,6 @@
-//! The compute skinning path: before the pass, `skin_vertices.comp` skins every draw's vertices
-//! for every instance of a crowd into this frame's vertex buffer of [`SkinnedVertex`], and the
-//! draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
+//! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
+//! draw's vertices for every instance of a crowd into this frame's vertex buffer of
+//! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
 //! and the set that binds it, and the indirect draw commands; records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
@@ -82,11 +82,12 @@ impl ComputeSkinning {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
                 vk::DescriptorType::STORAGE_TEXEL_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ],
             std::mem::size_of::<SkinPush>() as u32,
         )?;
         let in_flight = palettes.in_flight();
-        let pool = DescriptorPool::new(ctx, in_flight as u32, 3)?;
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 4)?;
         let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
         let frames = PerFrame::new(in_flight, |f| {
             let output = Buffer::new(
@@ -106,6 +107,7 @@ impl ComputeSkinning {
                     Binding::Texels(palettes.view(f)),
                     Binding::Texels(vertex_texels.raw),
                     Binding::StorageTexels(view.raw),
+                    Binding::Texels(geometry.morph_deltas.raw),
                 ],
             )?;
             Ok(SkinnedFrame {
@@ -154,6 +156,8 @@ impl ComputeSkinning {
                         first_out: draw.first_out,
                         weight_joint: 0,
                         first_instance: 0,
+                        morph_entry: draw.morph_entry,
+                        morph_origin: draw.morph_origin,
                     },
                     skin: draw.skin,
                 }

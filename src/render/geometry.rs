@@ -1,9 +1,11 @@
 //! A model's geometry on the GPU: every primitive's vertices packed into one vertex buffer of
-//! [`Vertex`] and its triangles into one u32 index buffer, with where each primitive sits in
-//! them. Owns those two buffers; knows nothing of nodes, instances or skinning paths.
+//! [`Vertex`], its triangles into one u32 index buffer and its morph-target deltas into one
+//! texel buffer (laid out by `super::morph`), with where each primitive sits in them. Owns those
+//! three buffers; knows nothing of nodes, instances or skinning paths.
 
 use super::layout::Vertex;
-use crate::gpu::{Buffer, Context, GpuError};
+use super::morph::MorphLayout;
+use crate::gpu::{Buffer, Context, GpuError, TexelView};
 use crate::model::{Model, Primitive, Topology};
 use ash::vk;
 use std::sync::Arc;
@@ -15,6 +17,10 @@ pub struct PrimitiveRange {
     pub first_index: u32,
     /// 0 for primitives that are not triangles (points and lines are not drawn).
     pub index_count: u32,
+    /// Where the shaders find its deltas: the texel of the model's vertex 0, so that vertex v's
+    /// deltas start at `morph_origin + v × texels per vertex` (see `morphing.glsl`); 0 without
+    /// morph targets.
+    pub morph_origin: i32,
 }
 
 /// One vertex and one index buffer holding every primitive of a model.
@@ -24,6 +30,10 @@ pub struct Geometry {
     pub vertices: Buffer,
     pub vertex_count: u32,
     pub indices: Buffer,
+    /// Every morph-target delta (one zero texel where the model has none, so there is always a
+    /// view to bind), seen as RGBA32F texels.
+    pub morph_deltas: TexelView,
+    _morph_buffer: Buffer,
     /// In the order of the model's meshes and their primitives.
     pub primitives: Vec<PrimitiveRange>,
     /// Per mesh, the index in `primitives` of its first primitive.
@@ -37,9 +47,21 @@ impl Geometry {
         let mut first_of_mesh = Vec::new();
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
+        let mut deltas: Vec<glam::Vec4> = Vec::new();
         for mesh in &model.meshes {
             first_of_mesh.push(primitives.len());
+            let morph = MorphLayout::of(&mesh.primitives);
             for prim in &mesh.primitives {
+                let first_vertex = vertices.len() as i64;
+                let morph_origin = match morph {
+                    Some(layout) => {
+                        let origin =
+                            deltas.len() as i64 - first_vertex * layout.per_vertex() as i64;
+                        deltas.extend(layout.deltas(prim));
+                        i32::try_from(origin).map_err(|_| too_many_deltas(model, deltas.len()))?
+                    }
+                    None => 0,
+                };
                 let first_index = indices.len() as u32;
                 match (&prim.indices, prim.topology) {
                     (_, Topology::Points | Topology::Lines) => {}
@@ -51,11 +73,25 @@ impl Geometry {
                     vertex_count: prim.vertex_count() as u32,
                     first_index,
                     index_count: indices.len() as u32 - first_index,
+                    morph_origin,
                 });
                 vertices.extend(vertices_of(prim));
             }
         }
         let vertex_count = vertices.len() as u32;
+        if deltas.len() as u64 > ctx.limits.max_texel_buffer_elements as u64 {
+            return Err(too_many_deltas(model, deltas.len()));
+        }
+        if deltas.is_empty() {
+            deltas.push(glam::Vec4::ZERO);
+        }
+        let morph_buffer = Buffer::upload(
+            ctx,
+            &format!("{} morph deltas", model.name),
+            vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
+            &deltas,
+        )?;
+        let morph_deltas = TexelView::new(ctx, &morph_buffer, vk::Format::R32G32B32A32_SFLOAT)?;
         let vertices = Buffer::upload(
             ctx,
             &format!("{} vertices", model.name),
@@ -72,6 +108,8 @@ impl Geometry {
             vertices,
             vertex_count,
             indices,
+            morph_deltas,
+            _morph_buffer: morph_buffer,
             primitives,
             first_of_mesh,
         })
@@ -81,6 +119,14 @@ impl Geometry {
     pub fn primitive(&self, mesh: u32, p: usize) -> usize {
         self.first_of_mesh[mesh as usize] + p
     }
+}
+
+fn too_many_deltas(model: &Model, texels: usize) -> GpuError {
+    GpuError::Unsupported(format!(
+        "{}: its morph targets need {texels} delta texels or more, more than this device's \
+         texel buffers hold",
+        model.name
+    ))
 }
 
 /// A primitive's vertices as the mesh pass reads them.

@@ -115,6 +115,9 @@ pub struct MeshPush {
     pub instance_joints: u32,
     pub grid_columns: u32,
     pub grid_spacing: f32,
+    /// See [`morph_entry`].
+    pub morph_entry: i32,
+    pub morph_origin: i32,
 }
 
 /// [`MeshPush::flags`]: the file had no normals, so faces are shaded flat.
@@ -134,6 +137,9 @@ pub struct SkinPush {
     /// See [`weight_joint`].
     pub weight_joint: i32,
     pub first_instance: u32,
+    /// See [`morph_entry`].
+    pub morph_entry: i32,
+    pub morph_origin: i32,
 }
 
 /// The push constants of `skin_pose.comp`.
@@ -143,6 +149,8 @@ pub struct SkinPosePush {
     pub vertex_count: u32,
     pub influence_sets: u32,
     pub palette_base: u32,
+    /// See [`morph_entry`].
+    pub morph_entry: i32,
 }
 
 /// `weight_joint` when no heat map is drawn: the shaders shade materials.
@@ -161,6 +169,15 @@ pub fn weight_joint(skin: Option<u32>, heat_map: Option<HeatMap>) -> i32 {
         }) if skin == Some(s) => joint as i32,
         Some(_) => NO_JOINT,
     }
+}
+
+/// `morph_entry` when a draw has no morph targets.
+pub const NO_MORPHS: i32 = -1;
+
+/// The `morph_entry` push constant of a draw whose morph-target list starts at palette entry
+/// `entry` (in instance 0's palette): [`NO_MORPHS`] for `None`.
+pub fn morph_entry(entry: Option<u32>) -> i32 {
+    entry.map_or(NO_MORPHS, |e| e as i32)
 }
 
 /// `VkDrawIndexedIndirectCommand`, as `cmd_draw_indexed_indirect` reads it.
@@ -435,6 +452,8 @@ mod tests {
             instance_joints,
             grid_columns,
             grid_spacing,
+            morph_entry,
+            morph_origin,
         });
         assert_block(MESH_PUSH, "Push", &fields, size_of::<MeshPush>());
         let declared: Vec<String> = block(MESH_PUSH, "Push")
@@ -453,7 +472,9 @@ mod tests {
                 "uint flags",
                 "uint instance_joints",
                 "uint grid_columns",
-                "float grid_spacing"
+                "float grid_spacing",
+                "int morph_entry",
+                "int morph_origin"
             ]
         );
         assert_eq!(offset_of!(MeshPush, camera), 64);
@@ -463,7 +484,8 @@ mod tests {
         assert_eq!(offset_of!(MeshPush, flags), 104);
         assert_eq!(offset_of!(MeshPush, instance_joints), 108);
         assert_eq!(offset_of!(MeshPush, grid_spacing), 116);
-        assert_eq!(size_of::<MeshPush>(), 120);
+        assert_eq!(offset_of!(MeshPush, morph_origin), 124);
+        assert_eq!(size_of::<MeshPush>(), 128);
         // The pipelines' push range; lavapipe, like the Vulkan minimum, offers 128 bytes.
         assert!(size_of::<MeshPush>() <= 128);
         let flag = |name: &str| {
@@ -493,6 +515,8 @@ mod tests {
             first_out,
             weight_joint,
             first_instance,
+            morph_entry,
+            morph_origin,
         });
         assert_block(SKIN_VERTICES, "Push", &fields, size_of::<SkinPush>());
         assert!(code(SKIN_VERTICES).contains(&format!("local_size_x = {SKIN_WORKGROUP})")));
@@ -504,15 +528,17 @@ mod tests {
             vertex_count,
             influence_sets,
             palette_base,
+            morph_entry,
         });
         assert_block(SKIN_POSE, "Push", &fields, size_of::<SkinPosePush>());
         assert!(code(SKIN_POSE).contains(&format!("local_size_x = {SKIN_POSE_WORKGROUP})")));
         // Its storage buffers hold, per element, one palette row, one influence set's four
-        // joints and four weights.
+        // joints and four weights, one morph delta texel.
         for (buffer, element) in [
             ("Palette", "vec4"),
             ("Joints", "uvec4"),
             ("Weights", "vec4"),
+            ("Deltas", "vec4"),
         ] {
             let (members, _) = block(SKIN_POSE, buffer);
             assert_eq!(members[0].0, element, "{buffer}");

@@ -1,7 +1,7 @@
 //! Draws and evaluates scene data with [`crate::gpu`]: the pass helpers, the mesh pass with
-//! its materials, packed geometry and skinning paths (vertex shader or compute), the layouts
-//! the shaders read, crowds, overlays, offscreen and window targets, and the GPU skinning
-//! readbacks that tests check against the CPU reference.
+//! its materials, packed geometry, morph targets and skinning paths (vertex shader or
+//! compute), the layouts the shaders read, crowds, overlays, offscreen and window targets, and
+//! the GPU skinning readbacks that tests check against the CPU reference.
 //!
 //! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
 //! lifetime rule written in [`crate::gpu`]. Parses no files, opens no windows (it draws into
@@ -15,6 +15,7 @@ mod crowd;
 mod geometry;
 mod layout;
 mod material;
+mod morph;
 mod offscreen;
 mod overlay;
 mod palette;

@@ -1,7 +1,8 @@
-//! Joint palettes on the GPU: where each skin's and rigid node's matrices sit, and one
-//! palette buffer per frame in flight, because the CPU writes frame N+1's matrices while the GPU
+//! Joint palettes on the GPU: where each skin's and rigid node's matrices and each morphing
+//! node's list of active targets sit, and one palette buffer per frame in flight, because the CPU writes frame N+1's matrices while the GPU
 //! may still read frame N's.
 
+use super::morph::MorphLayout;
 use crate::anim::Pose;
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, PerFrame, TexelView};
 use crate::model::Model;
@@ -19,11 +20,15 @@ pub fn rows(m: &Mat4) -> JointRows {
     [m.row(0), m.row(1), m.row(2)]
 }
 
-/// Where each skin's and each rigid node's matrices sit in the frame's palette.
+/// Where each skin's and each rigid node's matrices, and each morphing node's target list
+/// (`super::morph`), sit in the frame's palette.
 pub struct PaletteLayout {
     pub(super) skin_base: Vec<u32>,
     /// (node, entry) for mesh nodes drawn without a skin.
     pub(super) rigid: Vec<(usize, u32)>,
+    /// (node, first entry of its list, its mesh's delta layout) for drawn nodes whose mesh has
+    /// morph targets that move something.
+    pub(super) morphs: Vec<(usize, u32, MorphLayout)>,
     pub len: usize,
 }
 
@@ -49,11 +54,35 @@ impl PaletteLayout {
                 (i, len - 1)
             })
             .collect();
+        let morphs = model
+            .nodes
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| drawn[*i])
+            .filter_map(|(i, n)| {
+                let mesh = &model.meshes[n.mesh? as usize];
+                Some((i, MorphLayout::of(&mesh.primitives)?))
+            })
+            .map(|(i, layout)| {
+                let entry = len;
+                len += layout.list_entries();
+                (i, entry, layout)
+            })
+            .collect();
         Self {
             skin_base,
             rigid,
+            morphs,
             len: len as usize,
         }
+    }
+
+    /// The first entry of node `node`'s list of active morph targets, if it has one.
+    pub(super) fn morph_entry(&self, node: usize) -> Option<u32> {
+        self.morphs
+            .iter()
+            .find(|(n, _, _)| *n == node)
+            .map(|&(_, entry, _)| entry)
     }
 
     /// Fills `out` (`len` entries) from an evaluated pose.
@@ -70,12 +99,16 @@ impl PaletteLayout {
         for &(node, entry) in &self.rigid {
             out[entry as usize] = rows(&Mat4::from(pose.worlds()[node]));
         }
+        for &(node, entry, layout) in &self.morphs {
+            let entries = &mut out[entry as usize..(entry + layout.list_entries()) as usize];
+            layout.write_list(pose.weights(node), entries);
+        }
     }
 }
 
 /// The palettes of every instance of a model (instance i's at entries `i × layout.len`), one
 /// buffer per frame in flight, each seen as a uniform texel buffer (one RGBA32F texel per row)
-/// and, with a set layout, bound to its own descriptor set. The shaders read rows through the
+/// and, with a set layout, bound to its own descriptor set beside the model's morph deltas. The shaders read rows through the
 /// texture units, which serve loads whose address differs per vertex better than storage
 /// buffer loads do on CPU devices (see docs/PERFORMANCE.md).
 pub struct PaletteRing {
@@ -92,13 +125,14 @@ struct PaletteFrame {
 }
 
 impl PaletteRing {
-    /// Buffers for `instances` palettes of `entries` each.
+    /// Buffers for `instances` palettes of `entries` each; with `set`, each frame's descriptor
+    /// set of that layout binds the palette (binding 0) and the morph deltas' view (binding 1).
     pub fn new(
         ctx: &Arc<Context>,
         entries: usize,
         instances: u32,
         in_flight: usize,
-        set_layout: Option<vk::DescriptorSetLayout>,
+        set: Option<(vk::DescriptorSetLayout, vk::BufferView)>,
     ) -> Result<Self, GpuError> {
         let len = entries.max(1) * instances.max(1) as usize;
         let texels = 3 * len as u64;
@@ -109,7 +143,7 @@ impl PaletteRing {
                 ctx.limits.max_texel_buffer_elements
             )));
         }
-        let pool = DescriptorPool::new(ctx, in_flight as u32, 1)?;
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 2)?;
         let frames = PerFrame::new(in_flight, |f| {
             let buffer = Buffer::new(
                 ctx,
@@ -119,8 +153,11 @@ impl PaletteRing {
                 MemoryLocation::CpuToGpu,
             )?;
             let view = TexelView::new(ctx, &buffer, vk::Format::R32G32B32A32_SFLOAT)?;
-            let set = match set_layout {
-                Some(layout) => Some(pool.set(layout, &[Binding::Texels(view.raw)])?),
+            let set = match set {
+                Some((layout, deltas)) => Some(pool.set(
+                    layout,
+                    &[Binding::Texels(view.raw), Binding::Texels(deltas)],
+                )?),
                 None => None,
             };
             Ok::<_, GpuError>(PaletteFrame { buffer, view, set })

@@ -7,8 +7,8 @@ use super::compute_skinning::ComputeSkinning;
 use super::crowd::Crowd;
 use super::geometry::Geometry;
 use super::layout::{
-    bind_pose_attributes, skinned_attributes, skinning_attributes, weight_joint, IndirectDraw,
-    MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, PLAIN,
+    bind_pose_attributes, morph_entry, skinned_attributes, skinning_attributes, weight_joint,
+    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
 use super::palette::{PaletteLayout, PaletteRing};
@@ -69,6 +69,9 @@ pub struct Draw {
     pub centre: Vec3,
     /// Where the compute path writes this draw's skinned vertices (instance 0's first).
     pub first_out: u32,
+    /// The `morph_entry` and `morph_origin` of the shaders (`morphing.glsl`).
+    pub morph_entry: i32,
+    pub morph_origin: i32,
 }
 
 /// The bone-weight view of a model: its vertices coloured by one joint's weights instead of
@@ -129,7 +132,8 @@ impl SceneRenderer {
         instances: u32,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
-        let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER];
+        // The palette, then the morph deltas.
+        let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER; 2];
         // mesh_unskinned.vert's constant 0: whether positions carry a heat-map weight.
         let (vertex, stride, attributes, bindings, weight_in_position) = match skinning {
             Skinning::Vertex => (
@@ -214,6 +218,8 @@ impl SceneRenderer {
                     blend: material.is_some_and(|m| m.alpha_mode == AlphaMode::Blend),
                     centre: 0.5 * (prim.min + prim.max),
                     first_out: skinned_vertices as u32,
+                    morph_entry: morph_entry(palette.morph_entry(i)),
+                    morph_origin: range.morph_origin,
                 });
                 skinned_vertices += range.vertex_count as u64 * instances.max(1) as u64;
             }
@@ -226,7 +232,8 @@ impl SceneRenderer {
             palette.len,
             instances,
             in_flight,
-            (skinning == Skinning::Vertex).then_some(pipelines[0].set_layout),
+            (skinning == Skinning::Vertex)
+                .then_some((pipelines[0].set_layout, geometry.morph_deltas.raw)),
         )?;
         let compute = match skinning {
             Skinning::Compute => Some(ComputeSkinning::new(
@@ -396,6 +403,8 @@ impl SceneRenderer {
                 instance_joints: self.palette.len as u32,
                 grid_columns: crowd.columns,
                 grid_spacing: crowd.spacing,
+                morph_entry: draw.morph_entry,
+                morph_origin: draw.morph_origin,
             };
             // SAFETY: the material's set was made with set 1's layout of these pipelines, and
             // `push` is the `Push` block both stages declare, within the layout's push range.

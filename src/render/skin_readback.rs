@@ -7,9 +7,11 @@
 
 use super::crowd::Crowd;
 use super::layout::{
-    skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex, SKIN_POSE_WORKGROUP,
+    morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex,
+    SKIN_POSE_WORKGROUP,
 };
 use super::material::MATERIAL_BINDINGS;
+use super::morph::MorphLayout;
 use super::palette::{rows, JointRows};
 use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use super::scene::{DrawInputs, FrameView, SceneRenderer, Skinning};
@@ -39,31 +41,43 @@ impl SkinReadback {
                 ctx,
                 "skin_pose.comp",
                 crate::shaders::SKIN_POSE_COMP,
-                &[vk::DescriptorType::STORAGE_BUFFER; 5],
+                &[vk::DescriptorType::STORAGE_BUFFER; 6],
                 std::mem::size_of::<SkinPosePush>() as u32,
             )?,
         })
     }
 
-    /// World-space positions of `primitive` placed by `placement`, computed on the GPU.
+    /// World-space positions of `primitive`, morphed by `weights` (one per target of its mesh)
+    /// and placed by `placement`, computed on the GPU.
     pub fn positions(
         &self,
         primitive: &Primitive,
         placement: Placement,
+        weights: &[f32],
     ) -> Result<Vec<Vec3>, GpuError> {
         let n = primitive.vertex_count();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let (palette, sets): (Vec<JointRows>, usize) = match placement {
+        let (mut palette, sets): (Vec<JointRows>, usize) = match placement {
             Placement::Skinned(p) => (p.iter().map(rows).collect(), primitive.influences.len()),
             Placement::Rigid(m) => (vec![rows(&m)], 0),
         };
+        // The target list follows the matrices; the deltas start at texel 0.
+        let morph = MorphLayout::of(std::slice::from_ref(primitive));
+        let morph_entry = morph_entry(morph.map(|_| palette.len() as u32));
+        let mut deltas = vec![Vec4::ZERO];
+        if let Some(layout) = morph {
+            let first = palette.len();
+            palette.resize(first + layout.list_entries() as usize, [Vec4::ZERO; 3]);
+            layout.write_list(weights, &mut palette[first..]);
+            deltas = layout.deltas(primitive);
+        }
         // Per vertex, its sets one after another.
         let mut joints = Vec::with_capacity(n * sets);
-        let mut weights = Vec::with_capacity(n * sets);
+        let mut influence_weights = Vec::with_capacity(n * sets);
         for v in 0..n {
             for set in &primitive.influences[..sets] {
                 joints.push(UVec4::from_array(set.joints[v].map(u32::from)));
-                weights.push(Vec4::from_array(set.weights[v]));
+                influence_weights.push(Vec4::from_array(set.weights[v]));
             }
         }
         let positions: Vec<f32> = primitive
@@ -75,7 +89,9 @@ impl SkinReadback {
         let palette = Buffer::with_data(ctx, "skin readback palette", storage, &palette)?;
         let positions = Buffer::with_data(ctx, "skin readback positions", storage, &positions)?;
         let joints = Buffer::with_data(ctx, "skin readback joints", storage, &joints)?;
-        let weights = Buffer::with_data(ctx, "skin readback weights", storage, &weights)?;
+        let influence_weights =
+            Buffer::with_data(ctx, "skin readback weights", storage, &influence_weights)?;
+        let deltas = Buffer::with_data(ctx, "skin readback morph deltas", storage, &deltas)?;
         let mut out = Buffer::new(
             ctx,
             "skin readback output",
@@ -87,9 +103,17 @@ impl SkinReadback {
             vertex_count: n as u32,
             influence_sets: sets as u32,
             palette_base: 0,
+            morph_entry,
         };
         self.pipeline.run_once(
-            &[&palette, &positions, &joints, &weights, &out],
+            &[
+                &palette,
+                &positions,
+                &joints,
+                &influence_weights,
+                &out,
+                &deltas,
+            ],
             bytemuck::bytes_of(&push),
             (n as u32).div_ceil(SKIN_POSE_WORKGROUP),
         )?;
@@ -107,8 +131,8 @@ pub fn gpu_pose(
     time: f32,
 ) -> Result<PoseReport, GpuError> {
     let readback = SkinReadback::new(ctx)?;
-    let report = report(model, clip, time, |prim, placement| {
-        readback.positions(prim, placement)
+    let report = report(model, clip, time, |prim, placement, weights| {
+        readback.positions(prim, placement, weights)
     })?;
     drop(readback);
     ctx.check_teardown()?;
@@ -228,6 +252,7 @@ impl SceneRenderer {
         let attributes = skinning_attributes();
         let bindings = [
             vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+            vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             vk::DescriptorType::STORAGE_BUFFER,
         ];
         let pipeline = GraphicsPipeline::new(
@@ -250,11 +275,12 @@ impl SceneRenderer {
                 cull_back: false,
             },
         )?;
-        let pool = DescriptorPool::new(ctx, 1, 2)?;
+        let pool = DescriptorPool::new(ctx, 1, 3)?;
         let set = pool.set(
             pipeline.set_layout,
             &[
                 Binding::Texels(self.palettes.view(f)),
+                Binding::Texels(self.geometry.morph_deltas.raw),
                 Binding::Storage(&recorded),
             ],
         )?;

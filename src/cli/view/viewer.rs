@@ -3,7 +3,7 @@
 
 use super::input::{Action, Input, KEYS};
 use super::ViewArgs;
-use crate::anim::{CrossFadeClock, LoopMode, Playback};
+use crate::anim::{CrossFadeClock, LoopMode, Playback, Pose};
 use crate::cli::{choose_clip, warn, CrowdArgs};
 use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
@@ -235,9 +235,10 @@ impl Viewer {
         let overlays = self.overlays();
         self.stage.prepare(f, overlays)?;
         if self.show_keys {
+            let lines = self.key_lines();
             self.keys.update(
                 f,
-                &KEYS.lines().collect::<Vec<_>>(),
+                &lines.iter().map(String::as_str).collect::<Vec<_>>(),
                 frame.extent,
                 key_scale(frame.extent),
             )?;
@@ -298,6 +299,23 @@ impl Viewer {
         });
     }
 
+    /// The key list, then a line per morphing node of each model with its first instance's
+    /// active weights.
+    fn key_lines(&self) -> Vec<String> {
+        let mut lines: Vec<String> = KEYS.lines().map(str::to_string).collect();
+        for actor in &self.stage.actors {
+            for (node, weights) in morph_weights(&actor.model, actor.pose()) {
+                lines.push(format!(
+                    "{} {}: {}",
+                    actor.model.name,
+                    node,
+                    weights.join("  ")
+                ));
+            }
+        }
+        lines
+    }
+
     fn title(&self) -> String {
         let first = &self.clocks[0];
         let mode = match first.clock.mode {
@@ -319,8 +337,14 @@ impl Viewer {
                 .unwrap_or("(unnamed)");
             format!(" — joint {name}")
         });
+        let weights = morph_weights(model, self.stage.actors[0].pose())
+            .into_iter()
+            .next()
+            .map_or(String::new(), |(_, w)| {
+                format!(" — weights {}", w.join(" "))
+            });
         format!(
-            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{}{joint} — {:.0} fps",
+            "marrow — {} — {} {:.2} / {:.2} s ×{:.2} {}{}{joint}{weights} — {:.0} fps",
             names.join(", "),
             clip_name(model, first.clip()),
             first.clock.clip_time(),
@@ -347,9 +371,10 @@ impl Viewer {
         let mut keys = TextOverlay::new(self.context(), OFFSCREEN_FORMAT, 1)?;
         let show_keys = self.show_keys;
         if show_keys {
+            let lines = self.key_lines();
             keys.update(
                 0,
-                &KEYS.lines().collect::<Vec<_>>(),
+                &lines.iter().map(String::as_str).collect::<Vec<_>>(),
                 extent,
                 key_scale(extent),
             )?;
@@ -479,4 +504,35 @@ fn key_scale(extent: vk::Extent2D) -> f32 {
     } else {
         1.0
     }
+}
+
+/// Each drawn node with morph targets, by name, with its current weights as `name=0.42` (or the
+/// target's index where the file names none), in marrow's node order.
+fn morph_weights(model: &Model, pose: &Pose) -> Vec<(String, Vec<String>)> {
+    model
+        .nodes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, node)| {
+            let mesh = &model.meshes[node.mesh? as usize];
+            let weights = pose.weights(i);
+            if weights.is_empty() {
+                return None;
+            }
+            let named = weights
+                .iter()
+                .enumerate()
+                .map(|(t, w)| match mesh.target_names.get(t) {
+                    Some(name) => format!("{name}={w:.2}"),
+                    None => format!("{t}={w:.2}"),
+                })
+                .collect();
+            Some((
+                node.name
+                    .clone()
+                    .unwrap_or_else(|| format!("nodes[{}]", node.source)),
+                named,
+            ))
+        })
+        .collect()
 }

@@ -64,6 +64,8 @@ pub(super) fn mesh<'a, 'i>(
             .or(geometry.attribute("id"))
             .map(str::to_string),
         primitives,
+        weights: Vec::new(),
+        target_names: Vec::new(),
     })
 }
 
@@ -179,7 +181,7 @@ fn primitive<'a, 'i>(
         material: list
             .attribute("material")
             .and_then(|s| materials.get(s).copied()),
-        morph_targets: 0,
+        morph_targets: Vec::new(),
         min: if n > 0 { min } else { Vec3::ZERO },
         max: if n > 0 { max } else { Vec3::ZERO },
     })

@@ -54,7 +54,11 @@ impl<'a, 'i> Scene<'a, 'i> {
         }
         Ok(Self {
             nodes,
-            skeleton: Skeleton { parents, rest },
+            skeleton: Skeleton {
+                rest_weights: vec![Vec::new(); parents.len()],
+                parents,
+                rest,
+            },
             root_name,
         })
     }

@@ -4,7 +4,7 @@ use super::accessor::{accessor_place, Accept, Data};
 use crate::import::geometry::face_normals;
 use crate::import::influences::{influence_sets, keep_strongest, Weights, MAX_INFLUENCES};
 use crate::import::{Fault, Result};
-use crate::model::{InfluenceSet, Mesh, Primitive, Topology};
+use crate::model::{InfluenceSet, Mesh, MorphTarget, Primitive, Topology};
 use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::Dimensions;
 use gltf::mesh::{Mode, Semantic};
@@ -22,22 +22,112 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh, notes: &mut Vec<String>) -> 
             )
         })
         .collect::<Result<Vec<_>>>()?;
+    let place = format!("meshes[{}]", mesh.index());
+    let targets = primitives.first().map_or(0, |p| p.morph_targets.len());
     if let Some(p) = primitives
         .iter()
-        .position(|p| p.morph_targets != primitives[0].morph_targets)
+        .position(|p| p.morph_targets.len() != targets)
     {
         return Err(Fault::new(
-            format!("meshes[{}].primitives[{p}]", mesh.index()),
+            format!("{place}.primitives[{p}]"),
             format!(
-                "{} morph targets, but primitive 0 has {} (all primitives of a mesh need the same number)",
-                primitives[p].morph_targets, primitives[0].morph_targets
+                "{} morph targets, but primitive 0 has {targets} (all primitives of a mesh need the same number)",
+                primitives[p].morph_targets.len()
             ),
         ));
     }
+    let weights = match mesh.weights() {
+        None => vec![0.0; targets],
+        Some(w) if w.len() != targets => {
+            return Err(Fault::new(
+                format!("{place}.weights"),
+                format!(
+                    "{} weights, but the mesh has {targets} morph targets",
+                    w.len()
+                ),
+            ))
+        }
+        Some(w) => match w.iter().position(|x| !x.is_finite()) {
+            Some(i) => {
+                return Err(Fault::new(
+                    format!("{place}.weights[{i}]"),
+                    format!("is {} (weights must be finite)", w[i]),
+                ))
+            }
+            None => w.to_vec(),
+        },
+    };
     Ok(Mesh {
         name: mesh.name().map(str::to_string),
         primitives,
+        target_names: target_names(mesh, targets, &place, notes),
+        weights,
     })
+}
+
+/// The targets' names from `extras.targetNames` (the convention Blender and three.js share),
+/// or none; a list that does not fit is left out with a note, since names only label.
+fn target_names(
+    mesh: &gltf::Mesh,
+    targets: usize,
+    place: &str,
+    notes: &mut Vec<String>,
+) -> Vec<String> {
+    let Some(extras) = mesh.extras() else {
+        return Vec::new();
+    };
+    let names = serde_json::from_str::<serde_json::Value>(extras.get())
+        .ok()
+        .and_then(|v| v.get("targetNames").cloned());
+    let Some(names) = names else {
+        return Vec::new();
+    };
+    let list: Option<Vec<String>> = names
+        .as_array()
+        .and_then(|a| a.iter().map(|n| n.as_str().map(str::to_string)).collect());
+    match list {
+        Some(list) if list.len() == targets => list,
+        _ => {
+            notes.push(format!(
+                "{place}.extras.targetNames: ignored (not a list of {targets} strings)"
+            ));
+            Vec::new()
+        }
+    }
+}
+
+/// The primitive's morph targets, each stream checked to have one finite delta per vertex.
+fn morph_targets(
+    data: &Data,
+    primitive: &gltf::Primitive,
+    vertices: usize,
+    place: &str,
+) -> Result<Vec<MorphTarget>> {
+    primitive
+        .morph_targets()
+        .enumerate()
+        .map(|(t, target)| {
+            let stream = |accessor: Option<gltf::Accessor>, name: &str| {
+                let Some(a) = accessor else {
+                    return Ok(None);
+                };
+                let at = format!("{place}.targets[{t}].{name}");
+                let deltas = data.floats::<3>(&a, &at, Dimensions::Vec3, Accept::Float)?;
+                if deltas.len() != vertices {
+                    return Err(Fault::new(
+                        accessor_place(&at, &a),
+                        format!("{} elements, but POSITION has {vertices}", deltas.len()),
+                    ));
+                }
+                Ok(Some(deltas.into_iter().map(Vec3::from).collect()))
+            };
+            Ok(MorphTarget {
+                positions: stream(target.positions(), "POSITION")?,
+                normals: stream(target.normals(), "NORMAL")?,
+                tangents: stream(target.tangents(), "TANGENT")?,
+            })
+        })
+        .collect()
 }
 
 fn primitive(
@@ -210,7 +300,7 @@ fn primitive(
         influences,
         indices,
         material,
-        morph_targets: primitive.morph_targets().len(),
+        morph_targets: morph_targets(data, primitive, vertices, place)?,
         min,
         max,
     })

@@ -11,6 +11,7 @@ mod mesh;
 mod nodes;
 mod source;
 
+use crate::anim::Skeleton;
 use crate::import::{Fault, Result};
 use crate::model::Model;
 use gltf::json::validation::Validate;
@@ -53,6 +54,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         .collect::<Result<Vec<_>>>()?;
     let skins = nodes::skins(&document, &data, &hierarchy)?;
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
+    let rest_weights = nodes::rest_weights(&document, &hierarchy, &meshes)?;
     let clips = document
         .animations()
         .map(|a| animation::build(&data, &document, &a, &hierarchy))
@@ -61,7 +63,10 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     Ok(Model {
         name: file.to_string(),
         nodes: node_list,
-        skeleton: hierarchy.skeleton,
+        skeleton: Skeleton {
+            rest_weights,
+            ..hierarchy.skeleton
+        },
         scene_roots: hierarchy.scene_roots,
         meshes,
         skins,

@@ -123,7 +123,7 @@ pub(super) fn build(document: &gltf::Document) -> Result<Hierarchy> {
         .iter()
         .map(|&n| rest_transform(&nodes[n as usize]))
         .collect::<Result<Vec<_>>>()?;
-    let parents = order
+    let parents: Vec<u32> = order
         .iter()
         .map(|&n| match parent[n as usize] {
             NO_PARENT => NO_PARENT,
@@ -156,7 +156,11 @@ pub(super) fn build(document: &gltf::Document) -> Result<Hierarchy> {
             .collect(),
     };
     Ok(Hierarchy {
-        skeleton: Skeleton { parents, rest },
+        skeleton: Skeleton {
+            rest_weights: vec![Vec::new(); parents.len()],
+            parents,
+            rest,
+        },
         order,
         index_of,
         scene_roots,
@@ -280,6 +284,43 @@ pub(super) fn assign(
                 mesh,
                 skin,
             })
+        })
+        .collect()
+}
+
+/// Each node's morph-target weights at rest, marrow's order: the node's own `weights` where it
+/// gives them, else its mesh's; empty without a mesh or without targets. A node's `weights` must
+/// name a mesh with as many targets.
+pub(super) fn rest_weights(
+    document: &gltf::Document,
+    hierarchy: &Hierarchy,
+    meshes: &[Mesh],
+) -> Result<Vec<Vec<f32>>> {
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    hierarchy
+        .order
+        .iter()
+        .map(|&source| {
+            let node = &nodes[source as usize];
+            let mesh = node.mesh().map(|m| &meshes[m.index()]);
+            let targets = mesh.map_or(0, Mesh::morph_targets);
+            match node.weights() {
+                Some(w) if w.len() != targets => Err(Fault::new(
+                    format!("nodes[{source}].weights"),
+                    format!(
+                        "{} weights, but its mesh has {targets} morph targets",
+                        w.len()
+                    ),
+                )),
+                Some(w) => match w.iter().position(|x| !x.is_finite()) {
+                    Some(i) => Err(Fault::new(
+                        format!("nodes[{source}].weights[{i}]"),
+                        format!("is {} (weights must be finite)", w[i]),
+                    )),
+                    None => Ok(w.to_vec()),
+                },
+                None => Ok(mesh.map_or_else(Vec::new, |m| m.weights.clone())),
+            }
         })
         .collect()
 }
