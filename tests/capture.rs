@@ -1,5 +1,5 @@
 //! `marrow capture` on lavapipe with validation on: frames written whole, in order, beside other
-//! files; the bad-input paths; and golden images of Fox and CesiumMan.
+//! files; the bad-input paths; and golden images of Fox, CesiumMan, materials and morph targets.
 //!
 //! Golden images live in `tests/golden/`; `MARROW_BLESS=1 cargo test --test capture golden`
 //! rewrites them (look at them before committing).
@@ -213,6 +213,14 @@ fn golden_images() {
         ),
         // MASK, BLEND (sorted far to near), emissive strength, NEAREST + REPEAT, an image file.
         ("materials", "tests/assets/Materials.gltf", "", "0"),
+        // Twelve morph targets under a skin, and sparse, cubic and overridden weights unskinned.
+        ("morph_skin_0.6", "tests/assets/MorphSkin.gltf", "0", "0.6"),
+        (
+            "morph_sparse_0.875",
+            "tests/assets/MorphSparse.gltf",
+            "0",
+            "0.875",
+        ),
     ] {
         let out = dir.join(name);
         let path = PathBuf::from(model);

@@ -251,3 +251,72 @@ fn readme_quick_start_matches_ci() {
         blocks[1]
     );
 }
+
+#[test]
+fn morph_targets_are_listed_and_posed() {
+    let file = "tests/assets/MorphSparse.gltf";
+    let out = marrow(&["inspect", file]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("targets (default weights): 0 lift 0.25, 1 twist 0, 2 bulge 0.5"),
+        "{text}"
+    );
+    assert!(
+        text.contains("petal_override  mesh 0  weights [1.0, 0.5, 0.0]"),
+        "{text}"
+    );
+    assert!(
+        text.contains("weights of nodes[2] petal_cubic: 3 targets, CUBICSPLINE, 3 keys"),
+        "{text}"
+    );
+    let json: Value = serde_json::from_str(&stdout(&marrow(&["inspect", file, "--json"]))).unwrap();
+    assert_eq!(
+        json["meshes"][0]["target_names"],
+        serde_json::json!(["lift", "twist", "bulge"])
+    );
+    assert_eq!(
+        json["meshes"][0]["weights"],
+        serde_json::json!([0.25, 0.0, 0.5])
+    );
+    assert_eq!(
+        json["meshes"][0]["primitives"][0]["morph_streams"],
+        serde_json::json!(["POSITION", "NORMAL", "TANGENT"])
+    );
+    assert_eq!(
+        json["clips"][0]["weight_channels"][0]["interpolation"],
+        "CUBICSPLINE"
+    );
+    // At 0.875 s the cubic weights are [0.6125, 0.15625, 0.05] (worked by hand from the keys in
+    // tools/make_morph_targets.py); the override and the default hold.
+    let v = pose(&["pose", file, "--clip", "0", "--time", "0.875", "--json"]);
+    let weights = |n: usize| -> Vec<f64> {
+        v["nodes"][n]["weights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w.as_f64().unwrap())
+            .collect()
+    };
+    for (got, want) in weights(2).iter().zip([0.6125, 0.15625, 0.05]) {
+        assert!((got - want).abs() < 1e-6, "{:?}", weights(2));
+    }
+    assert_eq!(weights(1), [1.0, 0.5, 0.0]);
+    assert_eq!(weights(0), [0.25, 0.0, 0.5]);
+    // petal_cubic's vertex 7 moves to (0, 0.515625, 0.3675).
+    let cubic = v["meshes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["node"] == 2)
+        .unwrap();
+    let p: Vec<f64> = cubic["positions"][7]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (got, want) in p.iter().zip([0.0, 0.515625, 0.3675]) {
+        assert!((got - want).abs() < 1e-6, "{p:?}");
+    }
+}

@@ -158,15 +158,14 @@ fn to_text(model: &Model) -> String {
                 },
             );
         }
-        for t in 0..mesh.morph_targets() {
-            let _ = writeln!(
-                out,
-                "    target {t}{}: default weight {}",
-                mesh.target_names
-                    .get(t)
-                    .map_or(String::new(), |n| format!(" {n}")),
-                mesh.weights[t]
-            );
+        if mesh.morph_targets() > 0 {
+            let targets: Vec<String> = (0..mesh.morph_targets())
+                .map(|t| match mesh.target_names.get(t) {
+                    Some(name) => format!("{t} {name} {}", mesh.weights[t]),
+                    None => format!("{t} {}", mesh.weights[t]),
+                })
+                .collect();
+            let _ = writeln!(out, "    targets (default weights): {}", targets.join(", "));
         }
     }
     let _ = writeln!(out, "\nclips:");
