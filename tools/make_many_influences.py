@@ -2,13 +2,17 @@
 """Writes ManyInfluences.gltf: a skinned ribbon whose every vertex has sixteen influences.
 
 Run: python3 tools/make_many_influences.py   (writes tests/assets/ManyInfluences.gltf; no third-party packages)
+     python3 tools/make_many_influences.py --columns 625 --sets 2 -o ribbon_8.gltf
+         (10,000 vertices with eight influences each: what docs/PERFORMANCE.md times)
 
 - sixteen joints in a chain up +Y, 0.25 apart, with inverse bind matrices;
-- a ribbon of 16 rows of 2 vertices, each vertex weighted to all sixteen joints (falling off
-  with distance from its row), in four JOINTS_n/WEIGHTS_n sets of float weights, so an
-  importer must read every set and keep the strongest eight;
+- a ribbon of 16 rows of 2 vertices (--columns), each vertex weighted to all sixteen joints
+  (falling off with distance from its row), in four JOINTS_n/WEIGHTS_n sets of float weights,
+  so an importer must read every set and keep the strongest eight (--sets S weights each vertex
+  to the 4 S joints nearest its row instead);
 - one LINEAR clip bending every joint about +Z, so the skinned pose is not the bind pose.
 """
+import argparse
 import base64
 import json
 import math
@@ -21,7 +25,14 @@ SETS = 4
 
 
 def main():
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "assets", "ManyInfluences.gltf")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--columns", type=int, default=2, help="vertices across each of the 16 rows (default 2)")
+    ap.add_argument("--sets", type=int, default=SETS, choices=range(1, SETS + 1), help="JOINTS_n/WEIGHTS_n sets (default 4)")
+    ap.add_argument("-o", "--output", help="output .gltf (default tests/assets/ManyInfluences.gltf)")
+    args = ap.parse_args()
+    out = args.output or os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "assets", "ManyInfluences.gltf")
+    columns, sets = args.columns, args.sets
+    xs = (-0.1, 0.1) if columns == 2 else [-0.1 + 0.2 * c / (columns - 1) for c in range(columns)]
     data = bytearray()
     views, accessors = [], []
 
@@ -33,28 +44,33 @@ def main():
         accessors.append(dict({"bufferView": len(views) - 1, "componentType": component, "count": count, "type": type_}, **extra))
         return len(accessors) - 1
 
-    positions, joint_sets, weight_sets = [], [[] for _ in range(SETS)], [[] for _ in range(SETS)]
+    positions, joint_sets, weight_sets = [], [[] for _ in range(sets)], [[] for _ in range(sets)]
     for row in range(JOINTS):
-        for x in (-0.1, 0.1):
+        # The 4 × sets consecutive joints nearest the row (all sixteen for four sets).
+        first = min(max(row - 2 * sets, 0), JOINTS - 4 * sets)
+        for x in xs:
             y = row * SPACING
             positions.append((x, y, 0.0))
-            raw = [math.exp(-0.5 * (abs(j - row) / 2.0) ** 2) for j in range(JOINTS)]
+            raw = [math.exp(-0.5 * (abs(j - row) / 2.0) ** 2) for j in range(first, first + 4 * sets)]
             total = sum(raw)
-            for s in range(SETS):
-                joint_sets[s].append([4 * s + k for k in range(4)])
+            for s in range(sets):
+                joint_sets[s].append([first + 4 * s + k for k in range(4)])
                 weight_sets[s].append([raw[4 * s + k] / total for k in range(4)])
     count = len(positions)
     lo = [min(p[i] for p in positions) for i in range(3)]
     hi = [max(p[i] for p in positions) for i in range(3)]
     attributes = {"POSITION": add(b"".join(struct.pack("<3f", *p) for p in positions), count, "VEC3", 5126, min=lo, max=hi)}
-    for s in range(SETS):
+    for s in range(sets):
         attributes[f"JOINTS_{s}"] = add(b"".join(struct.pack("<4B", *j) for j in joint_sets[s]), count, "VEC4", 5121)
         attributes[f"WEIGHTS_{s}"] = add(b"".join(struct.pack("<4f", *w) for w in weight_sets[s]), count, "VEC4", 5126)
     indices = []
     for row in range(JOINTS - 1):
-        a, b, c, d = 2 * row, 2 * row + 1, 2 * row + 2, 2 * row + 3
-        indices += [a, b, c, c, b, d]
-    index_accessor = add(b"".join(struct.pack("<H", i) for i in indices), len(indices), "SCALAR", 5123)
+        for col in range(columns - 1):
+            a = row * columns + col
+            b, c, d = a + 1, a + columns, a + columns + 1
+            indices += [a, b, c, c, b, d]
+    wide = count > 65535
+    index_accessor = add(b"".join(struct.pack("<I" if wide else "<H", i) for i in indices), len(indices), "SCALAR", 5125 if wide else 5123)
     # Joint j sits at y = j * SPACING in the bind pose: its inverse bind is a translation down.
     ibm = b"".join(struct.pack("<16f", 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -j * SPACING, 0, 1) for j in range(JOINTS))
     ibm_accessor = add(ibm, JOINTS, "MAT4", 5126)
