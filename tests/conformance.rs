@@ -1,10 +1,10 @@
 //! `pose` against an independent evaluation: three.js (GLTFLoader and its keyframe
 //! interpolants) sampled the models in `tests/assets/` and the bundled Fox at times before,
 //! at and between keys and past the end; `tools/reference/make_references.sh` wrote the data in
-//! `tests/reference/`. Every node world matrix, morph weight and sampled morphed and skinned
-//! position must agree within 1e-4 of the model's size at key times and 1e-3 between keys
-//! (where three.js, unlike marrow, leaves slightly non-unit interpolated rotations
-//! unnormalised).
+//! `tests/reference/`, normalising rotation keys as marrow does (three.js itself uses them as
+//! stored). Every node world matrix, morph weight and sampled morphed and skinned position must
+//! agree within 1e-6 of the model's size at key times and 1e-5 between keys (where the two
+//! slerps round differently).
 
 use marrow::evaluate::cpu_pose;
 use serde_json::Value;
@@ -88,7 +88,7 @@ fn check(reference: &Path) -> Worst {
         let pose = cpu_pose(&model, clip, time);
         let at = format!("{name} clip {clip:?} t {time}");
         let keyed = at_key(&model, clip, time);
-        let allowed = if keyed { 1e-4 } else { 1e-3 };
+        let allowed = if keyed { 1e-6 } else { 1e-5 };
         let worst = if keyed {
             &mut worst.at_keys
         } else {
@@ -180,4 +180,24 @@ fn poses_match_three_js_on_every_reference_model() {
             worst.between_keys
         );
     }
+}
+
+/// SimpleSkin stores keys up to 2.3e-4 off unit length; sampled at every one of its keys, it
+/// matches the evaluation that normalises them.
+#[test]
+fn simple_skin_matches_at_every_key() {
+    let reference = Path::new("tests/reference/SimpleSkin.json");
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(reference).unwrap()).unwrap();
+    let sampled: Vec<f32> = data["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["time"].as_f64().unwrap() as f32)
+        .collect();
+    let model = marrow::import::load(&model_path("SimpleSkin.gltf")).unwrap();
+    for &key in model.clips[0].timelines()[0].times() {
+        assert!(sampled.contains(&key), "no reference sample at key {key}");
+    }
+    let worst = check(reference);
+    assert!(worst.at_keys <= 1e-6, "{:e} at keys", worst.at_keys);
 }

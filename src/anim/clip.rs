@@ -175,8 +175,8 @@ fn explain(interpolation: Interpolation, keys: usize, width: usize) -> String {
 ///
 /// `values` run key after key, `width` values per key (one vector per key for node transforms,
 /// one weight per morph target for weights); CUBICSPLINE stores `width` in-tangents, `width`
-/// values and `width` out-tangents per key. Rotation key values from the importers are within
-/// 1e-3 of unit length (those further off are normalised on import); tangents are as stored.
+/// values and `width` out-tangents per key. Rotation key values from the importers are unit
+/// quaternions (normalised on import); tangents are as stored.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track<T> {
     node: u32,

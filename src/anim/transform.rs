@@ -8,9 +8,9 @@ use glam::{Affine3A, Mat4, Quat, Vec3, Vec3A, Vec4, Vec4Swizzles};
 pub struct Transform {
     /// Offset in the parent's space, in the file's units (glTF's are metres).
     pub translation: Vec3,
-    /// A unit quaternion: rest rotations are normalised at import, stored rotation keys are
-    /// within 1e-3 of unit length and interpolated ones are normalised. [`Transform::to_mat4`]
-    /// and [`Transform::to_affine`] use it as it is.
+    /// A unit quaternion: rest rotations and stored rotation keys are normalised at import,
+    /// interpolated ones when sampled. [`Transform::to_mat4`] and [`Transform::to_affine`] use
+    /// it as it is.
     pub rotation: Quat,
     /// Per-axis scale; may be zero, or negative where the file mirrors (a mirror decomposed
     /// from a matrix is a negative x scale).

@@ -4,14 +4,16 @@
 //   cd tools/reference && npm install && node three_pose.mjs MODEL OUT.json [MAX_VERTICES]
 //
 // For every clip it samples a few times (before the first key, at keys, between keys, at and
-// after the end) and writes every node's world matrix and the world positions of up to
-// MAX_VERTICES (default 64) evenly spaced vertices of every mesh primitive. Positions are morphed
-// first (three's Mesh.getVertexPosition: base + Σ influence × relative delta, the influences
-// from three's interpolants of the clip's `weights` tracks, else the mesh's or node's default
-// weights as GLTFLoader set them), then placed. Skinned positions follow glTF §3.7.3: sum of
-// weight × joint world × inverse bind matrix, the mesh node's own transform ignored (three.js
-// itself applies it, so skinning is done here from three's bones). In a model with morph targets
-// every mesh entry also carries `weights`, its primitive's current influences.
+// after the end; every key of short clips) and writes every node's world matrix and the world
+// positions of up to MAX_VERTICES (default 64) evenly spaced vertices of every mesh primitive.
+// Positions are morphed first (three's Mesh.getVertexPosition: base + Σ influence × relative
+// delta, the influences from three's interpolants of the clip's `weights` tracks, else the
+// mesh's or node's default weights as GLTFLoader set them), then placed. Skinned positions
+// follow glTF §3.7.3: sum of weight × joint world × inverse bind matrix, the mesh node's own
+// transform ignored (three.js itself applies it, so skinning is done here from three's bones).
+// In a model with morph targets every mesh entry also carries `weights`, its primitive's current
+// influences. Rotation keys are normalised before sampling (three.js uses them as stored): a
+// rotation is a unit quaternion, and glTF files store keys rounded off unit length.
 import { readFileSync, writeFileSync } from 'node:fs';
 import { basename } from 'node:path';
 import * as THREE from 'three';
@@ -79,6 +81,19 @@ const json = selfContained(model);
 const gltf = await new Promise((resolve, reject) =>
   new GLTFLoader().parse(JSON.stringify(json), '', resolve, reject));
 const scene = gltf.scene;
+
+// Key values only: CUBICSPLINE tracks store [in-tangent, value, out-tangent] per key, and the
+// tangents are not rotations.
+for (const clip of gltf.animations) {
+  for (const track of clip.tracks) {
+    if (!(track instanceof THREE.QuaternionKeyframeTrack)) continue;
+    const perKey = track.values.length / track.times.length;
+    const q = new THREE.Quaternion();
+    for (let at = perKey === 12 ? 4 : 0; at < track.values.length; at += perKey) {
+      q.fromArray(track.values, at).normalize().toArray(track.values, at);
+    }
+  }
+}
 
 // glTF node index -> Object3D, and (node, primitive) -> Mesh.
 const nodeObject = new Map();
@@ -176,6 +191,7 @@ function sampleTimes(clip) {
       }
     }
   }
+  if (keys.length <= 16) times.push(...keys);
   return [...new Set(times.map((t) => Math.fround(t)))].sort((a, b) => a - b);
 }
 

@@ -17,11 +17,8 @@ fn interpolation(i: gltf::animation::Interpolation) -> Interpolation {
     }
 }
 
-/// Keys whose length is this close to 1 differ from unit only by rounding in the file; they are
-/// kept as stored, so exact key times return the file's values.
-const UNIT_TOLERANCE: f32 = 1e-3;
-
-/// Makes the key values (not the tangents) of a rotation track unit quaternions.
+/// Makes every key value (not the tangents) of a rotation track a unit quaternion: files store
+/// keys rounded off unit length, and a rotation scaled by its length would scale the mesh.
 fn normalise_rotation_keys(
     values: &mut [Quat],
     interpolation: Interpolation,
@@ -37,9 +34,7 @@ fn normalise_rotation_keys(
                 format!("rotation key {k} is a zero quaternion"),
             ));
         }
-        if (length - 1.0).abs() > UNIT_TOLERANCE {
-            *q /= length;
-        }
+        *q /= length;
     }
     Ok(())
 }
