@@ -45,6 +45,12 @@ pub struct Model {
     pub images: Vec<Image>,
     /// What the importer changed on the way in (e.g. influences it dropped), for `inspect`.
     pub notes: Vec<String>,
+    /// The format's extensions the file uses that the importer read (glTF: those of
+    /// `extensionsUsed` in [`SUPPORTED_EXTENSIONS`](crate::import::SUPPORTED_EXTENSIONS)).
+    pub extensions_read: Vec<String>,
+    /// The optional extensions the file uses that the importer does not read: the model is
+    /// drawn without them. (A file that requires one is refused.)
+    pub extensions_ignored: Vec<String>,
 }
 
 /// One node of the hierarchy; its parent and rest transform are in [`Model::skeleton`] at the

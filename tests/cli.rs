@@ -2,7 +2,7 @@
 
 mod common;
 use common::*;
-use serde_json::Value;
+use serde_json::{json, Value};
 use std::path::PathBuf;
 
 #[test]
@@ -63,6 +63,60 @@ fn inspect_reports_what_the_files_hold() {
             .unwrap(),
     ]);
     assert!(stdout(&out).contains("160 vertices"));
+}
+
+/// Optional extensions marrow does not read are listed and ignored, beside those it reads; the
+/// same extension required is refused by name, in one line.
+#[test]
+fn inspect_lists_the_extensions_read_and_ignored() {
+    let original = asset("SimpleSkin/glTF-Embedded/SimpleSkin.gltf");
+    let text = stdout(&marrow(&["inspect", original.to_str().unwrap()]));
+    assert!(!text.contains("extensions:"), "{text}");
+    let v: Value = serde_json::from_str(&stdout(&marrow(&[
+        "inspect",
+        original.to_str().unwrap(),
+        "--json",
+    ])))
+    .unwrap();
+    assert_eq!(v["extensions"], json!({"read": [], "ignored": []}));
+
+    let dir = scratch("extensions");
+    let mut g: Value = serde_json::from_slice(&std::fs::read(&original).unwrap()).unwrap();
+    g["extensionsUsed"] = json!([
+        "KHR_lights_punctual",
+        "KHR_materials_emissive_strength",
+        "EXT_frobnicate"
+    ]);
+    g["extensions"] = json!({"KHR_lights_punctual": {"lights": [{"type": "directional"}]}});
+    g["nodes"][1]["extensions"] = json!({"KHR_lights_punctual": {"light": 0}});
+    let optional = dir.join("optional.gltf");
+    std::fs::write(&optional, serde_json::to_vec(&g).unwrap()).unwrap();
+    let path = optional.to_str().unwrap();
+    let out = marrow(&["inspect", path]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("\nextensions:\n  read: KHR_materials_emissive_strength\n  ignored (optional, not read): KHR_lights_punctual, EXT_frobnicate\n"),
+        "{text}"
+    );
+    let v: Value = serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
+    assert_eq!(
+        v["extensions"],
+        json!({"read": ["KHR_materials_emissive_strength"], "ignored": ["KHR_lights_punctual", "EXT_frobnicate"]})
+    );
+
+    g["extensionsRequired"] = json!(["EXT_frobnicate"]);
+    let required = dir.join("required.gltf");
+    std::fs::write(&required, serde_json::to_vec(&g).unwrap()).unwrap();
+    let path = required.to_str().unwrap();
+    for args in [&["inspect", path][..], &["pose", path, "--time", "0"]] {
+        assert_one_line_error(
+            &marrow(args),
+            1,
+            path,
+            "extensionsRequired[0]: required extension EXT_frobnicate is not supported",
+        );
+    }
 }
 
 #[test]

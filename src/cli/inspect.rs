@@ -214,6 +214,19 @@ fn to_text(model: &Model) -> String {
             let _ = writeln!(out, "    ambient ({:.3}, {:.3}, {:.3})", a.x, a.y, a.z);
         }
     }
+    if !model.extensions_read.is_empty() || !model.extensions_ignored.is_empty() {
+        let _ = writeln!(out, "\nextensions:");
+        let list = |names: &[String]| match names {
+            [] => "none".to_string(),
+            names => names.join(", "),
+        };
+        let _ = writeln!(out, "  read: {}", list(&model.extensions_read));
+        let _ = writeln!(
+            out,
+            "  ignored (optional, not read): {}",
+            list(&model.extensions_ignored)
+        );
+    }
     if !model.notes.is_empty() {
         let _ = writeln!(out, "\nnotes:");
         for note in &model.notes {
@@ -357,6 +370,10 @@ fn to_json(model: &Model) -> Value {
         "materials": materials,
         "textures": model.textures.iter().map(|t| json!({"image": t.image})).collect::<Vec<_>>(),
         "images": images,
+        "extensions": {
+            "read": model.extensions_read,
+            "ignored": model.extensions_ignored,
+        },
         "notes": model.notes,
     })
 }

@@ -13,7 +13,7 @@ mod gltf;
 mod image;
 mod influences;
 
-/// Required glTF extensions marrow implements.
+/// The glTF extensions marrow reads.
 pub use self::gltf::SUPPORTED_EXTENSIONS;
 
 use crate::model::Model;

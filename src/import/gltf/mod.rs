@@ -17,7 +17,8 @@ use crate::model::Model;
 use gltf::json::validation::Validate;
 use std::path::Path;
 
-/// Required extensions marrow implements.
+/// The glTF extensions marrow reads. A file that requires any other is refused; other optional
+/// ones are ignored, and the model lists them ([`Model::extensions_ignored`]).
 pub const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_materials_emissive_strength"];
 
 /// Parses a glTF JSON file or a GLB container: the header, gltf-json's validation, then the
@@ -32,6 +33,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     let root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
         .map_err(|e| Fault::whole(format!("not a glTF 2.0 file: {e}")))?;
     check_header(&root)?;
+    let (extensions_read, extensions_ignored) = used_extensions(&root);
     let mut faults = Vec::new();
     root.validate(&root, gltf::json::Path::new, &mut |path, error| {
         faults.push((path(), error))
@@ -75,7 +77,22 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         textures,
         images,
         notes,
+        extensions_read,
+        extensions_ignored,
     })
+}
+
+/// The extensions the file uses (`extensionsUsed`, and any `extensionsRequired` left out of
+/// it), in the file's order: those marrow reads, then those it ignores.
+fn used_extensions(root: &gltf::json::Root) -> (Vec<String>, Vec<String>) {
+    let mut used: Vec<String> = Vec::new();
+    for name in root.extensions_used.iter().chain(&root.extensions_required) {
+        if !used.contains(name) {
+            used.push(name.clone());
+        }
+    }
+    used.into_iter()
+        .partition(|name| SUPPORTED_EXTENSIONS.contains(&name.as_str()))
 }
 
 fn check_header(root: &gltf::json::Root) -> Result<()> {
@@ -91,7 +108,7 @@ fn check_header(root: &gltf::json::Root) -> Result<()> {
             return Err(Fault::new(
                 format!("extensionsRequired[{i}]"),
                 format!(
-                    "required extension {ext} is not supported (marrow supports {})",
+                    "required extension {ext} is not supported (marrow reads {})",
                     SUPPORTED_EXTENSIONS.join(", ")
                 ),
             ));
