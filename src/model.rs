@@ -266,6 +266,10 @@ pub struct Material {
     pub alpha_cutoff: f32,
     /// True where back faces are drawn too (glTF `doubleSided`).
     pub double_sided: bool,
+    /// Drawn without light (`KHR_materials_unlit`): the surface's colour is the base colour
+    /// (`base_color` × `base_color_texture`); alpha and sidedness still apply, every other
+    /// property is only a fallback for renderers without the extension.
+    pub unlit: bool,
 }
 
 impl Default for Material {
@@ -287,6 +291,7 @@ impl Default for Material {
             alpha_mode: AlphaMode::Opaque,
             alpha_cutoff: 0.5,
             double_sided: false,
+            unlit: false,
         }
     }
 }

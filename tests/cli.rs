@@ -119,6 +119,40 @@ fn inspect_lists_the_extensions_read_and_ignored() {
     }
 }
 
+/// Unlit materials are marked, and the extension is among those read.
+#[test]
+fn inspect_shows_unlit_materials() {
+    let path = asset("Unlit.gltf");
+    let path = path.to_str().unwrap();
+    let text = stdout(&marrow(&["inspect", path]));
+    let unlit: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains("materials[") && l.ends_with(", unlit (base colour alone)"))
+        .collect();
+    assert_eq!(unlit.len(), 2, "{text}");
+    assert!(
+        unlit[0].starts_with("  materials[0] unlit orange:"),
+        "{text}"
+    );
+    assert!(
+        unlit[1].starts_with("  materials[2] unlit texture:"),
+        "{text}"
+    );
+    assert!(text.contains("  read: KHR_materials_unlit\n"), "{text}");
+    let v: Value = serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
+    let flags: Vec<&Value> = v["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| &m["unlit"])
+        .collect();
+    assert_eq!(flags, [true, false, true, false]);
+    assert_eq!(
+        v["extensions"],
+        json!({"read": ["KHR_materials_unlit"], "ignored": []})
+    );
+}
+
 #[test]
 fn inspect_without_a_model_shows_the_bundled_fox() {
     let out = marrow(&["inspect"]);

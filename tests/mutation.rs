@@ -89,6 +89,7 @@ fn mutated_models_never_panic() {
         "tests/assets/SimpleMorph/glTF/SimpleMorph.gltf",
         "tests/assets/MorphSparse.gltf",
         "tests/assets/MorphSkin.gltf",
+        "tests/assets/Unlit.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

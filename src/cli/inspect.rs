@@ -198,7 +198,7 @@ fn to_text(model: &Model) -> String {
         let e = m.emissive * m.emissive_strength;
         let _ = writeln!(
             out,
-            "  materials[{i}] {}: base colour ({:.3}, {:.3}, {:.3}, {:.3}){}, emissive ({:.3}, {:.3}, {:.3}){}",
+            "  materials[{i}] {}: base colour ({:.3}, {:.3}, {:.3}, {:.3}){}, emissive ({:.3}, {:.3}, {:.3}){}{}",
             m.name.as_deref().unwrap_or("(unnamed)"),
             c.x,
             c.y,
@@ -209,6 +209,7 @@ fn to_text(model: &Model) -> String {
             e.y,
             e.z,
             m.emissive_texture.map_or(String::new(), |t| format!(" × texture {}", t.texture)),
+            if m.unlit { ", unlit (base colour alone)" } else { "" },
         );
         if let Some(a) = m.ambient {
             let _ = writeln!(out, "    ambient ({:.3}, {:.3}, {:.3})", a.x, a.y, a.z);
@@ -339,6 +340,7 @@ fn to_json(model: &Model) -> Value {
                 "emissive_strength": m.emissive_strength,
                 "emissive_texture": m.emissive_texture.map(|t| t.texture),
                 "ambient": m.ambient.map(|a| a.to_array()),
+                "unlit": m.unlit,
             })
         })
         .collect();

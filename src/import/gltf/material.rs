@@ -10,7 +10,8 @@ fn reference(info: Option<gltf::texture::Info>) -> Option<TextureRef> {
     })
 }
 
-/// Every material of `document`: factors, texture references, alpha mode and sidedness.
+/// Every material of `document`: factors, texture references, alpha mode, sidedness and
+/// whether it is unlit.
 pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
     document
         .materials()
@@ -39,6 +40,7 @@ pub(super) fn materials(document: &gltf::Document) -> Vec<Material> {
                 },
                 alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
                 double_sided: m.double_sided(),
+                unlit: m.unlit(),
             }
         })
         .collect()

@@ -19,7 +19,8 @@ use std::path::Path;
 
 /// The glTF extensions marrow reads. A file that requires any other is refused; other optional
 /// ones are ignored, and the model lists them ([`Model::extensions_ignored`]).
-pub const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_materials_emissive_strength"];
+pub const SUPPORTED_EXTENSIONS: &[&str] =
+    &["KHR_materials_emissive_strength", "KHR_materials_unlit"];
 
 /// Parses a glTF JSON file or a GLB container: the header, gltf-json's validation, then the
 /// scene data built from the document.
