@@ -2,8 +2,9 @@
 // The material of the mesh pass: glTF metallic-roughness under one directional light plus an
 // ambient share, base colour and emissive textures (sRGB, decoded by the sampler),
 // metallic-roughness texture, alpha MASK and BLEND. Lit on both sides: a back face turns its
-// normal towards the eye. In the bone-weight view the base colour is a heat map of the selected
-// joint's weight.
+// normal towards the eye. An unlit material (KHR_materials_unlit) is its base colour alone, no
+// light and no emission. In the bone-weight view the base colour is a heat map of the selected
+// joint's weight, lit whatever the material.
 
 layout(location = 0) in vec3 in_normal;
 layout(location = 1) in float in_weight;
@@ -20,6 +21,7 @@ layout(std140, set = 1, binding = 0) uniform Material {
     vec4 emissive;    // rgb: factor × strength; w: normal map scale (0: none)
     vec4 params;      // metallic, roughness, alpha cutoff (< 0: not MASK), 1 for BLEND
     vec4 ambient;     // rgb: the file's ambient colour; w: 1 when it has one
+    float unlit;      // 1: KHR_materials_unlit
 } material;
 layout(set = 1, binding = 1) uniform sampler2D base_color_texture;
 layout(set = 1, binding = 2) uniform sampler2D emissive_texture;
@@ -102,7 +104,10 @@ void main() {
     // Ambient light takes the base colour, unless the file gives the surface its own (COLLADA).
     vec3 ambient_color = material.ambient.w > 0.5 && push.weight_joint < 0 ? material.ambient.rgb
                                                                           : base.rgb;
-    vec3 color = ambient_color * ambient + lit + emissive;
+    // Unlit (KHR_materials_unlit): the base colour alone, chosen here rather than by returning
+    // early, which makes lavapipe's memory grow with every frame.
+    bool unlit = material.unlit > 0.5 && push.weight_joint < 0;
+    vec3 color = unlit ? base.rgb : ambient_color * ambient + lit + emissive;
     float alpha = material.params.w > 0.5 ? base.a : 1.0;
     out_color = vec4(color, alpha);
 }

@@ -1,5 +1,6 @@
 //! `marrow capture` on lavapipe with validation on: frames written whole, in order, beside other
-//! files; the bad-input paths; and golden images of Fox, CesiumMan, materials and morph targets.
+//! files; the bad-input paths; golden images of Fox, CesiumMan, materials and morph targets;
+//! unlit materials drawn as their base colour.
 //!
 //! Golden images live in `tests/golden/`; `MARROW_BLESS=1 cargo test --test capture golden`
 //! rewrites them (look at them before committing).
@@ -530,4 +531,133 @@ fn broken_images_are_warnings_and_the_model_still_renders() {
         .filter(|p| p.iter().take(3).all(|&c| c > 200))
         .count();
     assert!(white > 5000, "the floor is drawn white: {white} pixels");
+}
+
+/// The sRGB encoding of a linear value, as a byte.
+fn srgb(linear: f32) -> f32 {
+    let c = if linear <= 0.003_130_8 {
+        12.92 * linear
+    } else {
+        1.055 * linear.powf(1.0 / 2.4) - 0.055
+    };
+    (c * 255.0).round()
+}
+
+/// The linear value of an sRGB byte.
+fn linear(byte: u8) -> f32 {
+    let c = byte as f32 / 255.0;
+    if c <= 0.040_45 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// KHR_materials_unlit (`tests/assets/Unlit.gltf`): an unlit surface's pixels are its base
+/// colour (factor × texture), sRGB-encoded, whatever its angle to the light and from wherever
+/// the camera (and with it the light) looks; the same surfaces lit are not, and change with the
+/// light.
+#[test]
+fn unlit_surfaces_are_their_base_colour_whatever_the_light() {
+    use glam::{Mat4, Vec3, Vec4};
+    use marrow::render::{animated_bounds, Framing};
+    let path = asset("Unlit.gltf");
+    let model = marrow::import::load(&path).unwrap();
+    let worlds: Vec<Mat4> = marrow::evaluate::cpu_pose(&model, None, 0.0)
+        .nodes
+        .iter()
+        .map(|n| Mat4::from_cols_array(&n.world))
+        .collect();
+    const ORANGE: [f32; 3] = [0.8, 0.3, 0.1];
+    const TINT: [f32; 3] = [1.0, 0.8, 0.6];
+    // Texels from the top left, row by row, and the quadrant (local x, y) each covers.
+    const TEXELS: [([u8; 3], [f32; 2]); 4] = [
+        ([200, 40, 40], [-0.4, 0.4]),
+        ([40, 200, 40], [0.4, 0.4]),
+        ([40, 40, 200], [-0.4, -0.4]),
+        ([180, 180, 180], [0.4, -0.4]),
+    ];
+    // (node, point on its quad, expected colour): nodes 0 to 3 unlit, 4 to 7 the same lit.
+    let mut points = Vec::new();
+    for column in 0..4 {
+        if column == 3 {
+            for (texel, [x, y]) in TEXELS {
+                let expected = [0, 1, 2].map(|c| srgb(TINT[c] * linear(texel[c])));
+                points.push((column, Vec3::new(x, y, 0.0), expected));
+            }
+        } else {
+            for (x, y) in (0..9).map(|i| ((i % 3) as f32 * 0.5 - 0.5, (i / 3) as f32 * 0.5 - 0.5)) {
+                points.push((column, Vec3::new(x, y, 0.0), ORANGE.map(srgb)));
+            }
+        }
+    }
+    let (w, h) = (480u32, 240u32);
+    let aspect = w as f32 / h as f32;
+    let dir = scratch("unlit");
+    let (mut unlit_worst, mut lit_least) = (0f32, f32::MAX);
+    let mut lit_by_view = Vec::new();
+    for (view, (yaw, pitch)) in [(0.0f32, 0.0f32), (35.0, 10.0)].into_iter().enumerate() {
+        let out = dir.join(format!("view{view}"));
+        succeeded(&capture(&[
+            path.to_str().unwrap(),
+            "--yaw",
+            &yaw.to_string(),
+            "--pitch",
+            &pitch.to_string(),
+            "--size",
+            &format!("{w}x{h}"),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let (_, _, pixels) = decode(&out.join("frame_0000.png"));
+        // The camera capture frames on the model's bounds.
+        let view_proj = Framing {
+            yaw,
+            pitch,
+            distance: None,
+        }
+        .camera(animated_bounds(&model, None, 2), aspect)
+        .view_projection(aspect);
+        let pixel = |node: usize, local: Vec3| {
+            let clip = view_proj * worlds[node] * local.extend(1.0);
+            let ndc = clip / clip.w;
+            let (x, y) = (
+                (ndc.x + 1.0) * 0.5 * w as f32,
+                (ndc.y + 1.0) * 0.5 * h as f32,
+            );
+            let at = ((y as u32 * w + x as u32) * 4) as usize;
+            [0, 1, 2].map(|c| pixels[at + c] as f32)
+        };
+        let mut lit = Vec::new();
+        for &(column, local, expected) in &points {
+            let got = pixel(column, local);
+            let off = (0..3)
+                .map(|c| (got[c] - expected[c]).abs())
+                .fold(0.0, f32::max);
+            assert!(
+                off <= 1.0,
+                "view {view}: unlit nodes[{column}] at {local} is {got:?}, not {expected:?}"
+            );
+            unlit_worst = unlit_worst.max(off);
+            let got = pixel(column + 4, local);
+            let off = (0..3)
+                .map(|c| (got[c] - expected[c]).abs())
+                .fold(0.0, f32::max);
+            lit_least = lit_least.min(off);
+            lit.push(Vec4::new(got[0], got[1], got[2], 0.0));
+        }
+        lit_by_view.push(lit);
+    }
+    println!("unlit: at most {unlit_worst} levels off; lit: at least {lit_least} levels off");
+    assert!(lit_least >= 4.0, "a lit surface looks unlit");
+    let moved = lit_by_view[0]
+        .iter()
+        .zip(&lit_by_view[1])
+        .filter(|(a, b)| (**a - **b).abs().max_element() >= 4.0)
+        .count();
+    assert!(
+        moved * 2 > points.len(),
+        "the lit surfaces hardly change with the light: {moved} of {} points",
+        points.len()
+    );
 }

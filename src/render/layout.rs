@@ -202,6 +202,8 @@ pub struct MaterialBlock {
     pub params: [f32; 4],
     /// rgb: the ambient colour; w: 1 when the material has one (else ambient takes the base).
     pub ambient: [f32; 4],
+    /// 1 for an unlit material: the base colour is drawn as it is.
+    pub unlit: f32,
 }
 
 /// A coloured vertex of the overlays (`overlay.vert`), in world or clip space.
@@ -557,6 +559,7 @@ mod tests {
             emissive,
             params,
             ambient,
+            unlit,
         });
         assert_block(MESH_FRAG, "Material", &fields, size_of::<MaterialBlock>());
     }

@@ -1,6 +1,7 @@
 //! A model's materials on the GPU: its decoded images uploaded with mipmaps (colour as sRGB,
 //! data as linear), one sampler per texture, and one descriptor set per material (set 1 of the
-//! mesh pass: factors; base colour, emissive, metallic-roughness and normal textures). An image
+//! mesh pass: factors and whether the material is unlit; base colour, emissive,
+//! metallic-roughness and normal textures). An image
 //! the importer could not read or decode, or one larger than the device takes, becomes a
 //! warning, and its materials use their factors alone.
 
@@ -191,6 +192,7 @@ impl Materials {
                     (m.alpha_mode == AlphaMode::Blend) as u32 as f32,
                 ],
                 ambient: m.ambient.map_or([0.0; 4], |a| a.extend(1.0).to_array()),
+                unlit: m.unlit as u32 as f32,
             };
             bytes[k * stride as usize..][..std::mem::size_of::<MaterialBlock>()]
                 .copy_from_slice(bytemuck::bytes_of(&block));
