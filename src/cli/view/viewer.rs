@@ -536,3 +536,21 @@ fn morph_weights(model: &Model, pose: &Pose) -> Vec<(String, Vec<String>)> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morph_weights_name_nodes_and_targets() {
+        let model = crate::import::load(Path::new("tests/assets/MorphSparse.gltf")).unwrap();
+        let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+        pose.evaluate(&model.skeleton, &model.skins, &model.clips, Some(0), 0.875);
+        let listed = morph_weights(&model, &pose);
+        let (node, weights) = &listed[2];
+        assert_eq!(node, "petal_cubic");
+        assert_eq!(weights, &["lift=0.61", "twist=0.16", "bulge=0.05"]);
+        assert_eq!(listed[1].1, ["lift=1.00", "twist=0.50", "bulge=0.00"]);
+        assert_eq!(listed.len(), 4);
+    }
+}
