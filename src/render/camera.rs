@@ -1,7 +1,8 @@
 //! The camera: an orbit around a target, framed on a model's animated bounds, and turned,
 //! panned and zoomed by pointer drags and the wheel.
 
-use crate::anim::{skin_vertices, Pose};
+use crate::anim::Pose;
+use crate::evaluate::{cpu_positions, Placement};
 use crate::model::Model;
 use glam::{Mat4, Vec2, Vec3};
 
@@ -111,15 +112,14 @@ impl Camera {
     }
 }
 
-/// Bounds of every drawn vertex over the whole clip (`samples` evenly spaced times), so a camera
-/// framed on them keeps the model in view all through. Without a clip, the rest pose.
+/// Bounds of every drawn vertex, morphed and skinned as the CPU reference places it
+/// ([`cpu_positions`]), over the whole clip (`samples` evenly spaced times), so a camera framed
+/// on them keeps the model in view all through. Without a clip, the rest pose.
 pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (Vec3, Vec3) {
     let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
     let duration = clip.map_or(0.0, |c| model.clips[c].duration());
     let steps = if duration > 0.0 { samples.max(2) } else { 1 };
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-    let mut skinned = Vec::new();
-    let mut normals = Vec::new();
     let drawn = super::drawn_nodes(model);
     for s in 0..steps {
         let t = duration * s as f32 / (steps - 1).max(1) as f32;
@@ -129,33 +129,13 @@ pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (V
                 continue;
             };
             for prim in &model.meshes[mesh as usize].primitives {
-                let n = prim.vertex_count();
-                match node.skin {
-                    Some(skin) => {
-                        let sets = prim.influence_views();
-                        skinned.resize(n, Vec3::ZERO);
-                        normals.resize(n, Vec3::ZERO);
-                        skin_vertices(
-                            pose.palette(skin as usize),
-                            &sets,
-                            &prim.positions,
-                            &prim.normals,
-                            &mut skinned,
-                            &mut normals,
-                        );
-                        for &p in &skinned {
-                            lo = lo.min(p);
-                            hi = hi.max(p);
-                        }
-                    }
-                    None => {
-                        let world = pose.worlds()[i];
-                        for &p in &prim.positions {
-                            let p = world.transform_point3(p);
-                            lo = lo.min(p);
-                            hi = hi.max(p);
-                        }
-                    }
+                let placement = match node.skin {
+                    Some(skin) => Placement::Skinned(pose.palette(skin as usize)),
+                    None => Placement::Rigid(Mat4::from(pose.worlds()[i])),
+                };
+                for p in cpu_positions(prim, placement, pose.weights(i)) {
+                    lo = lo.min(p);
+                    hi = hi.max(p);
                 }
             }
         }
