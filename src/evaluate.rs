@@ -7,7 +7,10 @@
 //! [`report`] with positions skinned on the device.
 #![warn(missing_docs)]
 
-use crate::anim::{morph_vertices, skin_vertices, Pose, NO_PARENT};
+use crate::anim::{
+    dual_quat_palette, morph_vertices, skin_vertices, skin_vertices_dual_quat, JointDualQuat, Pose,
+    SkinningMethod, NO_PARENT,
+};
 use crate::model::{Model, Primitive};
 use glam::{Mat4, Vec3};
 use serde::Serialize;
@@ -135,11 +138,21 @@ pub fn report<E>(
     })
 }
 
-/// [`report`] with positions from the CPU reference morphing ([`morph_vertices`]) and skinning
-/// ([`skin_vertices`]) or, for rigid meshes, the node's world matrix.
+/// [`report`] with positions from the CPU reference morphing ([`morph_vertices`]) and linear
+/// blend skinning ([`skin_vertices`]) or, for rigid meshes, the node's world matrix.
 pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
+    cpu_pose_by(model, clip, time, SkinningMethod::Linear)
+}
+
+/// [`cpu_pose`] with skinned meshes blended by `method`.
+pub fn cpu_pose_by(
+    model: &Model,
+    clip: Option<usize>,
+    time: f32,
+    method: SkinningMethod,
+) -> PoseReport {
     let placed = report(model, clip, time, |prim, placement, weights| {
-        Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement, weights))
+        Ok::<_, std::convert::Infallible>(cpu_positions(prim, placement, weights, method))
     });
     match placed {
         Ok(r) => r,
@@ -148,9 +161,15 @@ pub fn cpu_pose(model: &Model, clip: Option<usize>, time: f32) -> PoseReport {
 }
 
 /// World-space positions of `primitive`, morphed by `weights` (one per morph target; empty for
-/// none) and placed by `placement`, on the CPU, one per vertex. Allocates the result (and
-/// scratch: morphed positions, and when skinned normals that are discarded).
-pub fn cpu_positions(primitive: &Primitive, placement: Placement, weights: &[f32]) -> Vec<Vec3> {
+/// none) and placed by `placement` (skinned by `method`), on the CPU, one per vertex. Allocates
+/// the result (and scratch: morphed positions, and when skinned dual quaternions and normals
+/// that are discarded).
+pub fn cpu_positions(
+    primitive: &Primitive,
+    placement: Placement,
+    weights: &[f32],
+    method: SkinningMethod,
+) -> Vec<Vec3> {
     let morphed = morphed_positions(primitive, weights);
     let positions = morphed.as_deref().unwrap_or(&primitive.positions);
     match placement {
@@ -158,14 +177,28 @@ pub fn cpu_positions(primitive: &Primitive, placement: Placement, weights: &[f32
             let sets = primitive.influence_views();
             let mut out = vec![Vec3::ZERO; primitive.vertex_count()];
             let mut normals = vec![Vec3::ZERO; primitive.vertex_count()];
-            skin_vertices(
-                palette,
-                &sets,
-                positions,
-                &primitive.normals,
-                &mut out,
-                &mut normals,
-            );
+            match method {
+                SkinningMethod::Linear => skin_vertices(
+                    palette,
+                    &sets,
+                    positions,
+                    &primitive.normals,
+                    &mut out,
+                    &mut normals,
+                ),
+                SkinningMethod::DualQuaternion => {
+                    let mut joints = vec![JointDualQuat::IDENTITY; palette.len()];
+                    dual_quat_palette(palette, &mut joints);
+                    skin_vertices_dual_quat(
+                        &joints,
+                        &sets,
+                        positions,
+                        &primitive.normals,
+                        &mut out,
+                        &mut normals,
+                    )
+                }
+            }
             out
         }
         Placement::Rigid(world) => positions

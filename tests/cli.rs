@@ -408,3 +408,44 @@ fn morph_targets_are_listed_and_posed() {
         assert!((got - want).abs() < 1e-6, "{p:?}");
     }
 }
+
+#[test]
+fn pose_takes_a_skinning_method() {
+    let file = "tests/assets/CandyWrapper.gltf";
+    let at = |method: &str| -> Value {
+        pose(&[
+            "pose",
+            file,
+            "--clip",
+            "Twist",
+            "--time",
+            "1",
+            "--skinning-method",
+            method,
+            "--json",
+        ])
+    };
+    // Vertex 96 is on the middle ring, both joints weighing half: linear blending pulls it
+    // to the axis, dual quaternions keep it at the radius.
+    let radius = |v: &Value| {
+        let p = &v["meshes"][0]["positions"][96];
+        (p[0].as_f64().unwrap().powi(2) + p[2].as_f64().unwrap().powi(2)).sqrt()
+    };
+    assert!(radius(&at("linear")) < 0.01);
+    assert!((radius(&at("dual-quaternion")) - 0.1).abs() < 1e-6);
+    let out = marrow(&[
+        "pose",
+        "--gpu",
+        "--skinning-method",
+        "dual-quaternion",
+        "--time",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out).trim(),
+        "marrow: --gpu skins with linear blending only; --skinning-method dual-quaternion is evaluated on the CPU"
+    );
+    let bad = marrow(&["pose", "--skinning-method", "quadratic", "--time", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -16,6 +16,7 @@ fn models() -> Vec<PathBuf> {
     m.push("tests/assets/ManyInfluences.gltf".into());
     m.push("tests/assets/MorphSparse.gltf".into());
     m.push("tests/assets/MorphSkin.gltf".into());
+    m.push("tests/assets/CandyWrapper.gltf".into());
     m
 }
 

@@ -90,6 +90,7 @@ fn mutated_models_never_panic() {
         "tests/assets/MorphSparse.gltf",
         "tests/assets/MorphSkin.gltf",
         "tests/assets/Unlit.gltf",
+        "tests/assets/CandyWrapper.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

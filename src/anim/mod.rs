@@ -2,9 +2,9 @@
 //!
 //! Owns clips and their sampling (node transforms and morph-target weights), node hierarchies,
 //! joint palettes, playback clocks (with the cross-fade between clips) and the CPU reference
-//! morphing and skinning. Must not touch Vulkan, file formats or I/O, and must not allocate
-//! inside the per-frame calls: callers own every buffer (see [`Pose`]) and reuse it frame after
-//! frame.
+//! morphing and skinning (linear blending and dual quaternions). Must not touch Vulkan, file
+//! formats or I/O, and must not allocate inside the per-frame calls: callers own every buffer
+//! (see [`Pose`]) and reuse it frame after frame.
 //!
 //! Per frame, one character runs three stages over slices:
 //! [`sample`] (clip → local TRS), [`local_to_world`] (one forward pass over parent-before-child
@@ -14,6 +14,7 @@
 mod blend;
 mod clip;
 mod crossfade;
+mod dual_quat;
 mod hierarchy;
 mod morph;
 mod palette;
@@ -30,6 +31,7 @@ pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
 };
 pub use crossfade::{CrossFadeClock, FadeSample};
+pub use dual_quat::{dual_quat_palette, skin_vertices_dual_quat, JointDualQuat};
 pub use hierarchy::{local_to_world, NO_PARENT};
 pub use morph::morph_vertices;
 pub use palette::palette;
@@ -37,6 +39,6 @@ pub use playback::{LoopMode, Playback};
 pub use pose::Pose;
 pub use sample::{sample, sample_weights, ClipCursor};
 pub use skeleton::{Skeleton, Skin};
-pub use skin_cpu::{skin_vertices, Influences};
+pub use skin_cpu::{skin_vertices, Influences, SkinningMethod};
 pub use slerp::{slerp, slerp4};
 pub use transform::Transform;

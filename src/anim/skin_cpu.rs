@@ -1,10 +1,31 @@
-//! Reference linear-blend skinning on the CPU, the oracle the GPU path is tested against.
+//! Reference linear-blend skinning on the CPU, the oracle the GPU path is tested against, and
+//! the choice between it and dual quaternions.
 //!
 //! Each vertex blends its palette matrices by weight (up to two sets of four influences);
 //! positions take the blended matrix, normals its cofactor matrix (the inverse transpose up to a
 //! positive scale, so non-uniform scale and mirroring shade correctly), renormalised.
 
 use glam::{Mat3, Mat4, Vec3};
+
+/// How a vertex blends the matrices of its joints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SkinningMethod {
+    /// Linear blending of the matrices ([`skin_vertices`]): glTF's own definition.
+    #[default]
+    Linear,
+    /// Dual quaternions ([`super::skin_vertices_dual_quat`]): no volume lost where joints twist.
+    DualQuaternion,
+}
+
+impl SkinningMethod {
+    /// The method's name on the command line and in reports (`linear`, `dual-quaternion`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SkinningMethod::Linear => "linear",
+            SkinningMethod::DualQuaternion => "dual-quaternion",
+        }
+    }
+}
 
 /// One set of four joint influences per vertex (glTF `JOINTS_n` / `WEIGHTS_n`), borrowed; a
 /// model's sets come from [`Primitive::influence_views`](crate::model::Primitive::influence_views).

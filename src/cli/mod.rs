@@ -8,6 +8,7 @@ mod plot;
 mod pose;
 mod view;
 
+use crate::anim::SkinningMethod;
 use crate::import;
 use crate::model::Model;
 use crate::render::Skinning;
@@ -100,6 +101,25 @@ enum SkinningArg {
     /// No skinning: every instance drawn in bind pose (the baseline skinning is measured
     /// against).
     None,
+}
+
+/// `--skinning-method`: the command line's names for [`SkinningMethod`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum SkinningMethodArg {
+    /// Linear blending of the joint matrices (glTF's definition).
+    #[default]
+    Linear,
+    /// Dual quaternions (Kavan et al. 2008): no volume lost where joints twist.
+    DualQuaternion,
+}
+
+impl From<SkinningMethodArg> for SkinningMethod {
+    fn from(m: SkinningMethodArg) -> Self {
+        match m {
+            SkinningMethodArg::Linear => SkinningMethod::Linear,
+            SkinningMethodArg::DualQuaternion => SkinningMethod::DualQuaternion,
+        }
+    }
 }
 
 /// A model on the command line, optionally placed: `PATH@X,Y,Z[,YAW[,SCALE]]` puts it at

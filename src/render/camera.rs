@@ -1,7 +1,7 @@
 //! The camera: an orbit around a target, framed on a model's animated bounds, and turned,
 //! panned and zoomed by pointer drags and the wheel.
 
-use crate::anim::Pose;
+use crate::anim::{Pose, SkinningMethod};
 use crate::evaluate::{cpu_positions, Placement};
 use crate::model::Model;
 use glam::{Mat4, Vec2, Vec3};
@@ -133,7 +133,7 @@ pub fn animated_bounds(model: &Model, clip: Option<usize>, samples: usize) -> (V
                     Some(skin) => Placement::Skinned(pose.palette(skin as usize)),
                     None => Placement::Rigid(Mat4::from(pose.worlds()[i])),
                 };
-                for p in cpu_positions(prim, placement, pose.weights(i)) {
+                for p in cpu_positions(prim, placement, pose.weights(i), SkinningMethod::Linear) {
                     lo = lo.min(p);
                     hi = hi.max(p);
                 }

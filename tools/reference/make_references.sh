@@ -5,7 +5,7 @@ cd "$(dirname "$0")"
 npm install --no-audit --no-fund --silent
 out=../../tests/reference
 mkdir -p "$out"
-for model in ../../assets/Fox.glb ../../tests/assets/*/glTF*/*.gl* ../../tests/assets/Tentacle.gltf ../../tests/assets/Morph*.gltf ../../tests/assets/millipede_64.glb; do
+for model in ../../assets/Fox.glb ../../tests/assets/*/glTF*/*.gl* ../../tests/assets/Tentacle.gltf ../../tests/assets/Morph*.gltf ../../tests/assets/CandyWrapper.gltf ../../tests/assets/millipede_64.glb; do
     name=$(basename "$model")
     vertices=48
     [ "$name" = InterpolationTest.glb ] && vertices=8
