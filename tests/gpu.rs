@@ -17,6 +17,7 @@ fn models() -> Vec<PathBuf> {
     m.push("tests/assets/MorphSparse.gltf".into());
     m.push("tests/assets/MorphSkin.gltf".into());
     m.push("tests/assets/CandyWrapper.gltf".into());
+    m.push("tests/assets/Quantized.gltf".into());
     m
 }
 

@@ -91,6 +91,7 @@ fn mutated_models_never_panic() {
         "tests/assets/MorphSkin.gltf",
         "tests/assets/Unlit.gltf",
         "tests/assets/CandyWrapper.gltf",
+        "tests/assets/Quantized.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

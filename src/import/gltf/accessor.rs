@@ -1,6 +1,7 @@
 //! Reading accessors: every offset, stride and count is checked against the real buffer before
-//! anything is allocated from it, normalised integers are decoded, sparse substitutions applied,
-//! and floats are required to be finite.
+//! anything is allocated from it, each use accepts only its encodings (wider for mesh
+//! attributes under `KHR_mesh_quantization`), normalised integers are decoded, sparse
+//! substitutions applied, and floats are required to be finite.
 
 use crate::import::{Fault, Result};
 use gltf::accessor::{DataType, Dimensions};
@@ -15,8 +16,10 @@ pub(super) fn accessor_place(place: &str, accessor: &Accessor) -> String {
 /// Elements an accessor without a buffer view (all zeros, maybe sparse) may claim.
 const MAX_ZERO_FILLED: usize = 1 << 24;
 
-/// Which component encodings a use of an accessor accepts.
-#[derive(Clone, Copy, Debug)]
+/// Which component encodings a use of an accessor accepts. The mesh attributes widen with
+/// `KHR_mesh_quantization` (its tables for mesh and morph target attributes); without it they
+/// accept what core glTF 2.0 does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Accept {
     /// 32-bit floats only.
     Float,
@@ -28,24 +31,56 @@ pub(super) enum Accept {
     SmallUint,
     /// Unsigned bytes, shorts or ints, not normalised.
     Uint,
+    /// `POSITION`: floats; quantized, also bytes and shorts, signed or not, normalised or not.
+    Position,
+    /// `NORMAL` and `TANGENT`, and their morph target deltas: floats; quantized, also
+    /// normalised signed bytes and shorts.
+    Direction,
+    /// `TEXCOORD_n`: floats or unsigned normalised bytes and shorts; quantized, also bytes and
+    /// shorts, signed or not, normalised or not.
+    TexCoord,
+    /// Morph target `POSITION` deltas: floats; quantized, also signed bytes and shorts,
+    /// normalised or not.
+    #[cfg_attr(
+        not(test),
+        expect(dead_code, reason = "read by the morph target import of issue 13")
+    )]
+    PositionDelta,
 }
 
 impl Accept {
-    fn allows(self, ty: DataType, normalized: bool) -> bool {
+    /// Whether an accessor of `ty` (`normalized` or not) is accepted, `quantized` saying
+    /// whether the document uses `KHR_mesh_quantization`.
+    fn allows(self, ty: DataType, normalized: bool, quantized: bool) -> bool {
         use DataType::*;
+        let small = matches!(ty, I8 | U8 | I16 | U16);
+        let signed_small = matches!(ty, I8 | I16);
         match self {
             Accept::Float => ty == F32,
             Accept::FloatOrUnorm => ty == F32 || (normalized && matches!(ty, U8 | U16)),
-            Accept::FloatOrNorm => ty == F32 || (normalized && matches!(ty, U8 | U16 | I8 | I16)),
+            Accept::FloatOrNorm => ty == F32 || (normalized && small),
             Accept::SmallUint => !normalized && matches!(ty, U8 | U16),
             Accept::Uint => !normalized && matches!(ty, U8 | U16 | U32),
+            Accept::Position => ty == F32 || (quantized && small),
+            Accept::Direction => ty == F32 || (quantized && normalized && signed_small),
+            Accept::TexCoord => {
+                Accept::FloatOrUnorm.allows(ty, normalized, quantized) || (quantized && small)
+            }
+            Accept::PositionDelta => ty == F32 || (quantized && signed_small),
         }
     }
 
-    fn describe(self) -> &'static str {
+    fn describe(self, quantized: bool) -> &'static str {
         match self {
-            Accept::Float => "FLOAT",
-            Accept::FloatOrUnorm => "FLOAT or normalized UNSIGNED_BYTE/UNSIGNED_SHORT",
+            Accept::Position | Accept::TexCoord if quantized => {
+                "FLOAT, or BYTE/UNSIGNED_BYTE/SHORT/UNSIGNED_SHORT normalized or not"
+            }
+            Accept::Direction if quantized => "FLOAT or normalized BYTE/SHORT",
+            Accept::PositionDelta if quantized => "FLOAT, or BYTE/SHORT normalized or not",
+            Accept::Float | Accept::Position | Accept::Direction | Accept::PositionDelta => "FLOAT",
+            Accept::FloatOrUnorm | Accept::TexCoord => {
+                "FLOAT or normalized UNSIGNED_BYTE/UNSIGNED_SHORT"
+            }
             Accept::FloatOrNorm => "FLOAT or normalized BYTE/UNSIGNED_BYTE/SHORT/UNSIGNED_SHORT",
             Accept::SmallUint => "UNSIGNED_BYTE or UNSIGNED_SHORT",
             Accept::Uint => "UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
@@ -103,20 +138,25 @@ fn component(bytes: &[u8], ty: DataType, normalized: bool) -> f64 {
     }
 }
 
-/// The buffers of one document, and a running total of decoded bytes so that a file cannot make
-/// the importer allocate without bound by referring to the same data again and again.
+/// The buffers of one document, whether it uses `KHR_mesh_quantization`, and a running total
+/// of decoded bytes so that a file cannot make the importer allocate without bound by referring
+/// to the same data again and again.
 pub(super) struct Data<'a> {
     buffers: &'a [Vec<u8>],
+    quantized: bool,
     decoded: Cell<u64>,
     budget: u64,
 }
 
 impl<'a> Data<'a> {
-    /// Reads from `buffers`, decoding at most 64 times their size (plus 256 MiB) in all.
-    pub(super) fn new(buffers: &'a [Vec<u8>]) -> Self {
+    /// Reads from `buffers`, decoding at most 64 times their size (plus 256 MiB) in all;
+    /// `quantized`: the document uses `KHR_mesh_quantization`, which widens what the mesh
+    /// attributes accept ([`Accept`]).
+    pub(super) fn new(buffers: &'a [Vec<u8>], quantized: bool) -> Self {
         let total: u64 = buffers.iter().map(|b| b.len() as u64).sum();
         Self {
             buffers,
+            quantized,
             decoded: Cell::new(0),
             budget: total.saturating_mul(64).saturating_add(256 << 20),
         }
@@ -172,14 +212,22 @@ impl<'a> Data<'a> {
         let fail = |problem: String| Fault::new(place.clone(), problem);
         let ty = accessor.data_type();
         let normalized = accessor.normalized();
-        if accessor.dimensions() != dims || !accept.allows(ty, normalized) {
+        if accessor.dimensions() != dims || !accept.allows(ty, normalized, self.quantized) {
+            let widened = !self.quantized
+                && !accept.allows(ty, normalized, false)
+                && accept.allows(ty, normalized, true);
+            let hint = if widened {
+                " (KHR_mesh_quantization allows it, but the file does not use that extension)"
+            } else {
+                ""
+            };
             return Err(fail(format!(
-                "is {} of {}{}, need {} of {}",
+                "is {} of {}{}, need {} of {}{hint}",
                 dimensions_name(accessor.dimensions()),
                 if normalized { "normalized " } else { "" },
                 type_name(ty),
                 dimensions_name(dims),
-                accept.describe()
+                accept.describe(self.quantized)
             )));
         }
         let count = accessor.count();
@@ -313,5 +361,91 @@ impl<'a> Data<'a> {
         accept: Accept,
     ) -> Result<Vec<[u32; N]>> {
         self.read::<N, u32>(accessor, place, dims, accept, |x| x as u32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every encoding `accept` allows, written as the KHR_mesh_quantization tables write them.
+    fn allowed(accept: Accept, quantized: bool) -> Vec<String> {
+        use DataType::*;
+        let mut out = Vec::new();
+        for ty in [F32, I8, U8, I16, U16, U32] {
+            for normalized in [false, true] {
+                if ty == F32 && normalized {
+                    continue;
+                }
+                if accept.allows(ty, normalized, quantized) {
+                    let n = if normalized { " normalized" } else { "" };
+                    out.push(format!("{}{n}", type_name(ty)));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn mesh_attributes_accept_the_quantization_tables_only_when_the_extension_is_used() {
+        let every_small = [
+            "FLOAT",
+            "BYTE",
+            "BYTE normalized",
+            "UNSIGNED_BYTE",
+            "UNSIGNED_BYTE normalized",
+            "SHORT",
+            "SHORT normalized",
+            "UNSIGNED_SHORT",
+            "UNSIGNED_SHORT normalized",
+        ];
+        let direction = ["FLOAT", "BYTE normalized", "SHORT normalized"];
+        let delta = [
+            "FLOAT",
+            "BYTE",
+            "BYTE normalized",
+            "SHORT",
+            "SHORT normalized",
+        ];
+        assert_eq!(allowed(Accept::Position, true), every_small);
+        assert_eq!(allowed(Accept::TexCoord, true), every_small);
+        assert_eq!(allowed(Accept::Direction, true), direction);
+        assert_eq!(allowed(Accept::PositionDelta, true), delta);
+
+        for core_float in [Accept::Position, Accept::Direction, Accept::PositionDelta] {
+            assert_eq!(allowed(core_float, false), ["FLOAT"]);
+        }
+        assert_eq!(
+            allowed(Accept::TexCoord, false),
+            [
+                "FLOAT",
+                "UNSIGNED_BYTE normalized",
+                "UNSIGNED_SHORT normalized"
+            ]
+        );
+        // The extension widens mesh attributes only.
+        for other in [
+            Accept::Float,
+            Accept::FloatOrUnorm,
+            Accept::FloatOrNorm,
+            Accept::SmallUint,
+            Accept::Uint,
+        ] {
+            assert_eq!(allowed(other, true), allowed(other, false), "{other:?}");
+        }
+    }
+
+    #[test]
+    fn integers_decode_as_the_quantization_equations_say() {
+        assert_eq!(component(&[0x81], DataType::I8, true), -1.0);
+        assert_eq!(component(&[0x80], DataType::I8, true), -1.0);
+        assert_eq!(component(&[0x7f], DataType::I8, true), 1.0);
+        assert_eq!(component(&[0x80], DataType::I8, false), -128.0);
+        assert_eq!(component(&[0x00, 0x80], DataType::I16, true), -1.0);
+        assert_eq!(component(&[0xff, 0x7f], DataType::I16, true), 1.0);
+        assert_eq!(component(&[0x00, 0x80], DataType::I16, false), -32768.0);
+        assert_eq!(component(&[0xff, 0xff], DataType::U16, true), 1.0);
+        assert_eq!(component(&[0xff, 0xff], DataType::U16, false), 65535.0);
+        assert_eq!(component(&[51], DataType::U8, true), 0.2);
     }
 }

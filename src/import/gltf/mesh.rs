@@ -145,7 +145,7 @@ fn primitive(
             &position_accessor,
             &attribute("POSITION"),
             Dimensions::Vec3,
-            Accept::Float,
+            Accept::Position,
         )?
         .into_iter()
         .map(Vec3::from)
@@ -164,7 +164,12 @@ fn primitive(
 
     let normals = match primitive.get(&Semantic::Normals) {
         Some(a) => {
-            let n = data.floats::<3>(&a, &attribute("NORMAL"), Dimensions::Vec3, Accept::Float)?;
+            let n = data.floats::<3>(
+                &a,
+                &attribute("NORMAL"),
+                Dimensions::Vec3,
+                Accept::Direction,
+            )?;
             same_count("NORMAL", n.len())?;
             Some(n.into_iter().map(Vec3::from).collect::<Vec<_>>())
         }
@@ -176,7 +181,7 @@ fn primitive(
                 &a,
                 &attribute("TEXCOORD_0"),
                 Dimensions::Vec2,
-                Accept::FloatOrUnorm,
+                Accept::TexCoord,
             )?;
             same_count("TEXCOORD_0", uv.len())?;
             Some(uv.into_iter().map(Vec2::from).collect::<Vec<_>>())
@@ -186,7 +191,12 @@ fn primitive(
 
     let tangents = match primitive.get(&Semantic::Tangents) {
         Some(a) => {
-            let t = data.floats::<4>(&a, &attribute("TANGENT"), Dimensions::Vec4, Accept::Float)?;
+            let t = data.floats::<4>(
+                &a,
+                &attribute("TANGENT"),
+                Dimensions::Vec4,
+                Accept::Direction,
+            )?;
             same_count("TANGENT", t.len())?;
             Some(t.into_iter().map(Vec4::from).collect::<Vec<_>>())
         }

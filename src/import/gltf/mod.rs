@@ -19,8 +19,11 @@ use std::path::Path;
 
 /// The glTF extensions marrow reads. A file that requires any other is refused; other optional
 /// ones are ignored, and the model lists them ([`Model::extensions_ignored`]).
-pub const SUPPORTED_EXTENSIONS: &[&str] =
-    &["KHR_materials_emissive_strength", "KHR_materials_unlit"];
+pub const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_unlit",
+    "KHR_mesh_quantization",
+];
 
 /// Parses a glTF JSON file or a GLB container: the header, gltf-json's validation, then the
 /// scene data built from the document.
@@ -31,10 +34,13 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     } else {
         (bytes, None)
     };
-    let root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
+    let mut root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
         .map_err(|e| Fault::whole(format!("not a glTF 2.0 file: {e}")))?;
     check_header(&root)?;
     let (extensions_read, extensions_ignored) = used_extensions(&root);
+    // gltf-json refuses every required extension it has no feature of its own for;
+    // check_header has already decided which ones marrow reads.
+    let required = std::mem::take(&mut root.extensions_required);
     let mut faults = Vec::new();
     root.validate(&root, gltf::json::Path::new, &mut |path, error| {
         faults.push((path(), error))
@@ -42,9 +48,13 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     if let Some((path, error)) = faults.into_iter().next() {
         return Err(Fault::new(path.to_string(), describe_validation(error)));
     }
+    root.extensions_required = required;
     let document = gltf::Document::from_json_without_validation(root);
     let buffers = source::load_buffers(&document, bin, base)?;
-    let data = accessor::Data::new(&buffers);
+    let quantized = document
+        .extensions_used()
+        .any(|e| e == "KHR_mesh_quantization");
+    let data = accessor::Data::new(&buffers, quantized);
 
     let hierarchy = nodes::build(&document)?;
     let materials = material::materials(&document);
