@@ -25,7 +25,7 @@ pub const OVERLAY_FRAG: &[u8] = spirv!("overlay.frag");
 /// SPIR-V bytes as words; `None` when the length is not a multiple of four or the magic number
 /// is missing.
 pub fn words(spirv: &[u8]) -> Option<Vec<u32>> {
-    if spirv.len() % 4 != 0 {
+    if !spirv.len().is_multiple_of(4) {
         return None;
     }
     let words: Vec<u32> = spirv

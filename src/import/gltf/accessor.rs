@@ -3,6 +3,7 @@
 //! attributes under `KHR_mesh_quantization`), normalised integers are decoded, sparse
 //! substitutions applied, and floats are required to be finite.
 
+use super::source::Buffers;
 use crate::import::{Fault, Result};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
@@ -142,7 +143,7 @@ fn component(bytes: &[u8], ty: DataType, normalized: bool) -> f64 {
 /// of decoded bytes so that a file cannot make the importer allocate without bound by referring
 /// to the same data again and again.
 pub(super) struct Data<'a> {
-    buffers: &'a [Vec<u8>],
+    buffers: &'a Buffers,
     quantized: bool,
     decoded: Cell<u64>,
     budget: u64,
@@ -152,8 +153,8 @@ impl<'a> Data<'a> {
     /// Reads from `buffers`, decoding at most 64 times their size (plus 256 MiB) in all;
     /// `quantized`: the document uses `KHR_mesh_quantization`, which widens what the mesh
     /// attributes accept ([`Accept`]).
-    pub(super) fn new(buffers: &'a [Vec<u8>], quantized: bool) -> Self {
-        let total: u64 = buffers.iter().map(|b| b.len() as u64).sum();
+    pub(super) fn new(buffers: &'a Buffers, quantized: bool) -> Self {
+        let total = buffers.total_len();
         Self {
             buffers,
             quantized,
@@ -162,14 +163,14 @@ impl<'a> Data<'a> {
         }
     }
 
-    /// The bytes of a buffer view, checked against its buffer's real data.
+    /// The bytes of a buffer view (decoded, if it is compressed), checked against its
+    /// buffer's real data.
     fn view_bytes(&self, view: &gltf::buffer::View, place: &str) -> Result<&'a [u8]> {
         let buffer = view.buffer();
         let declared = buffer.length();
-        let data = &self.buffers[buffer.index()];
         let end = view.offset().checked_add(view.length());
-        match end {
-            Some(end) if end <= declared && end <= data.len() => Ok(&data[view.offset()..end]),
+        match self.buffers.view(view) {
+            Some(bytes) if end.is_some_and(|end| end <= declared) => Ok(bytes),
             _ => Err(Fault::new(
                 place,
                 format!(

@@ -86,7 +86,7 @@ mod tests {
             out.extend((data.len() as u32).to_le_bytes());
             out.extend(kind.to_le_bytes());
             out.extend(data);
-            while out.len() % 4 != 0 {
+            while !out.len().is_multiple_of(4) {
                 out.push(0x20);
             }
         };

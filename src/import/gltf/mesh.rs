@@ -436,7 +436,7 @@ fn expand(
     let element = |i: usize| indices.as_ref().map_or(i as u32, |x| x[i]);
     let n = indices.as_ref().map_or(vertices, Vec::len);
     let list = |topology, per: usize, name: &str| {
-        if n % per != 0 {
+        if !n.is_multiple_of(per) {
             return Err(Fault::new(
                 place,
                 format!("{n} {name} indices is not a multiple of {per}"),

@@ -5,6 +5,7 @@
 
 mod accessor;
 mod animation;
+mod compression;
 mod glb;
 mod material;
 mod mesh;
@@ -23,6 +24,8 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_materials_unlit",
     "KHR_mesh_quantization",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
 ];
 
 /// Parses a glTF JSON file or a GLB container: the header, gltf-json's validation, then the

@@ -1,5 +1,7 @@
-//! Where bytes come from: the GLB binary chunk, data URIs and files beside the model.
+//! Where bytes come from: the GLB binary chunk, data URIs and files beside the model, and
+//! (through [`super::compression`]) meshopt-compressed views decoded from them.
 
+use super::compression;
 use crate::import::{io_problem, Fault, Result};
 use crate::model::{Image, ImageSource};
 use base64::Engine;
@@ -62,15 +64,50 @@ fn percent_decode(uri: &str) -> std::result::Result<String, String> {
     String::from_utf8(out).map_err(|_| format!("URI '{uri}' is not UTF-8 after decoding"))
 }
 
-/// Loads every buffer, checking that each holds at least the bytes it declares.
+/// A document's binary data: what each buffer holds, and each compressed view decoded.
+pub(super) struct Buffers {
+    /// Each buffer's bytes; empty for a buffer that is never read (a meshopt fallback).
+    pub data: Vec<Vec<u8>>,
+    /// Each buffer view's decoded bytes, `None` for a view that is not compressed.
+    pub decoded: Vec<Option<Vec<u8>>>,
+}
+
+impl Buffers {
+    /// The bytes of `view`: decoded if it is compressed, else its range of its buffer;
+    /// `None` where that range lies outside the buffer's data.
+    pub(super) fn view(&self, view: &gltf::buffer::View) -> Option<&[u8]> {
+        if let Some(decoded) = &self.decoded[view.index()] {
+            return Some(decoded);
+        }
+        self.data
+            .get(view.buffer().index())?
+            .get(view.offset()..view.offset().checked_add(view.length())?)
+    }
+
+    /// Bytes held in all, read and decoded.
+    pub(super) fn total_len(&self) -> u64 {
+        let views = self.decoded.iter().flatten();
+        (self.data.iter().chain(views))
+            .map(|b| b.len() as u64)
+            .sum()
+    }
+}
+
+/// Loads every buffer, checking that each holds at least the bytes it declares, except
+/// meshopt fallback buffers, which are not read; then decodes the compressed views.
 pub(super) fn load_buffers(
     document: &gltf::Document,
     bin: Option<&[u8]>,
     base: Option<&Path>,
-) -> Result<Vec<Vec<u8>>> {
-    document
+) -> Result<Buffers> {
+    let compressed = compression::Views::read(document)?;
+    let unread = compressed.unread_buffers(document, bin.is_some())?;
+    let data = document
         .buffers()
         .map(|buffer| {
+            if unread[buffer.index()] {
+                return Ok(Vec::new());
+            }
             let place = format!("buffers[{}]", buffer.index());
             let fail = |problem: String| Fault::new(place.clone(), problem);
             let declared = buffer.length();
@@ -111,7 +148,9 @@ pub(super) fn load_buffers(
             }
             Ok(data)
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    let decoded = compressed.decode(document, &data)?;
+    Ok(Buffers { data, decoded })
 }
 
 /// Image references; an image that cannot be found is kept as such for the renderer to report.
@@ -119,7 +158,7 @@ pub(super) fn load_buffers(
 /// missing source.
 pub(super) fn images(
     document: &gltf::Document,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers,
     base: Option<&Path>,
 ) -> Vec<Image> {
     let views: Vec<gltf::buffer::View> = document.views().collect();
@@ -131,10 +170,7 @@ pub(super) fn images(
             let source = match (&image.buffer_view, &image.uri) {
                 (Some(view), _) => {
                     let view = &views[view.value()];
-                    let bytes = buffers.get(view.buffer().index()).and_then(|b| {
-                        b.get(view.offset()..view.offset().checked_add(view.length())?)
-                    });
-                    match bytes {
+                    match buffers.view(view) {
                         Some(b) => ImageSource::Embedded(Arc::from(b)),
                         None => ImageSource::Unreadable(format!(
                             "bufferViews[{}] lies outside its buffer",
