@@ -92,6 +92,10 @@ fn mutated_models_never_panic() {
         "tests/assets/Unlit.gltf",
         "tests/assets/CandyWrapper.gltf",
         "tests/assets/Quantized.gltf",
+        "tests/assets/CesiumMan/glTF-Packed/CesiumMan_Meshopt.glb",
+        "tests/assets/CesiumMan/glTF-Packed/CesiumMan_MeshoptKHR.glb",
+        "tests/assets/BoxAnimated/glTF-Packed/BoxAnimated_Meshopt.glb",
+        "tests/assets/SimpleMorph/glTF-Packed/SimpleMorph_Meshopt.glb",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()

@@ -1,5 +1,7 @@
 //! Import, then sample and CPU-skin every clip at times before, inside and after its keys:
-//! any input must give a model or an error, never a panic, a hang or unbounded memory.
+//! any input must give a model or an error, never a panic, a hang or unbounded memory. The
+//! seeds (fuzz/run.sh) are every model in the repository, quantized and meshopt-compressed
+//! ones included, so the mutations reach every reader.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;

@@ -23,7 +23,7 @@ pub fn stderr(o: &Output) -> String {
 pub const FOX: &str = "assets/Fox.glb";
 
 /// Every third-party sample model (glTF and COLLADA): the bundled Fox and each
-/// `tests/assets/<Name>/<variant>/<file>`. The models made by `tools/` scripts sit directly in
+/// `tests/assets/<Name>/<variant>/<file>`, gltfpack's quantized and compressed copies included. The models made by `tools/` scripts sit directly in
 /// `tests/assets/` and are not among them.
 pub fn sample_models() -> Vec<PathBuf> {
     let mut out = vec![PathBuf::from(FOX)];
