@@ -150,7 +150,7 @@ fn worst(a: &[Vec3], b: &[Vec3], matched: &[usize]) -> f32 {
 /// Half a step along each axis, for the base positions and each morph target's deltas
 /// (weights of at most 1, quantized on the same grid), plus f32 rounding of the model's size.
 fn vertex_bound(step: f32, primitive: &Primitive, size: f32) -> f32 {
-    0.5 * 3f32.sqrt() * step * (1 + primitive.morph_targets) as f32 + 1e-6 * size
+    0.5 * 3f32.sqrt() * step * (1 + primitive.morph_targets.len()) as f32 + 1e-6 * size
 }
 
 #[test]

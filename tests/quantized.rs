@@ -3,7 +3,8 @@
 //! reference surface within half a quantization step, at rest and along the clip.
 
 use glam::{Vec2, Vec3};
-use marrow::evaluate::cpu_pose;
+use marrow::anim::SkinningMethod;
+use marrow::evaluate::{cpu_pose, cpu_positions, Placement};
 use serde_json::Value;
 use std::path::Path;
 
@@ -53,13 +54,29 @@ fn every_quantized_encoding_places_the_reference_surface() {
             continue;
         };
         let p = &mesh.primitives[0];
-        let placed_ref = &report.meshes[by_name("reference")].positions;
+        // Copies without the morph targets are compared with the reference's base shape.
+        let reference_pose = &report.meshes[by_name("reference")];
+        let placed_ref: Vec<[f32; 3]> = if p.morph_targets.is_empty() {
+            let node = &report.nodes[reference_pose.node as usize];
+            let world = glam::Mat4::from_cols_array(&node.world);
+            cpu_positions(
+                reference,
+                Placement::Rigid(world),
+                &[],
+                SkinningMethod::Linear,
+            )
+            .iter()
+            .map(|v| v.to_array())
+            .collect()
+        } else {
+            reference_pose.positions.clone()
+        };
         let placed = &report.meshes[by_name(name)].positions;
         let step = extent / levels(encoding);
-        let bound = 0.5 * 3f32.sqrt() * step * (1 + p.morph_targets) as f32 + 1e-6;
+        let bound = 0.5 * 3f32.sqrt() * step * (1 + p.morph_targets.len()) as f32 + 1e-6;
         let error = placed
             .iter()
-            .zip(placed_ref)
+            .zip(&placed_ref)
             .map(|(a, b)| Vec3::from(*a).distance(Vec3::from(*b)))
             .fold(0.0, f32::max);
         assert!(error <= bound, "{name}: {error} > {bound}");

@@ -42,10 +42,6 @@ pub(super) enum Accept {
     TexCoord,
     /// Morph target `POSITION` deltas: floats; quantized, also signed bytes and shorts,
     /// normalised or not.
-    #[cfg_attr(
-        not(test),
-        expect(dead_code, reason = "read by the morph target import of issue 13")
-    )]
     PositionDelta,
 }
 

@@ -107,12 +107,12 @@ fn morph_targets(
         .morph_targets()
         .enumerate()
         .map(|(t, target)| {
-            let stream = |accessor: Option<gltf::Accessor>, name: &str| {
+            let stream = |accessor: Option<gltf::Accessor>, name: &str, accept| {
                 let Some(a) = accessor else {
                     return Ok(None);
                 };
                 let at = format!("{place}.targets[{t}].{name}");
-                let deltas = data.floats::<3>(&a, &at, Dimensions::Vec3, Accept::Float)?;
+                let deltas = data.floats::<3>(&a, &at, Dimensions::Vec3, accept)?;
                 if deltas.len() != vertices {
                     return Err(Fault::new(
                         accessor_place(&at, &a),
@@ -122,9 +122,9 @@ fn morph_targets(
                 Ok(Some(deltas.into_iter().map(Vec3::from).collect()))
             };
             Ok(MorphTarget {
-                positions: stream(target.positions(), "POSITION")?,
-                normals: stream(target.normals(), "NORMAL")?,
-                tangents: stream(target.tangents(), "TANGENT")?,
+                positions: stream(target.positions(), "POSITION", Accept::PositionDelta)?,
+                normals: stream(target.normals(), "NORMAL", Accept::Direction)?,
+                tangents: stream(target.tangents(), "TANGENT", Accept::Direction)?,
             })
         })
         .collect()
