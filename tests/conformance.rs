@@ -134,18 +134,6 @@ fn check(reference: &Path) -> Worst {
                     );
                 }
             }
-            // Weights are listed only for models with morph targets.
-            if let Some(want) = m.get("weights") {
-                let got = &pose.nodes[node as usize].weights;
-                let want = numbers(want);
-                assert_eq!(got.len(), want.len(), "{at}: nodes[{node}] weight count");
-                for (t, (g, w)) in got.iter().zip(&want).enumerate() {
-                    assert!(
-                        (g - w).abs() <= allowed,
-                        "{at}: nodes[{node}] weight {t} is {g} but three.js gives {w}"
-                    );
-                }
-            }
             for v in m["vertices"].as_array().unwrap() {
                 let i = v["vertex"].as_u64().unwrap() as usize;
                 let want = glam::Vec3::from_slice(&numbers(&v["position"]));

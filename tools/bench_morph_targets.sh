@@ -13,11 +13,12 @@
 # Meshes (made in a scratch folder by tools/make_morph_grid.py and make_many_influences.py): a
 # grid with no targets, the same grid with 64 targets of which 0, 8 or 64 are animated (the rest
 # weigh 0), and a skinned ribbon with 4 and with 8 influences per vertex. Needs a release build
-# (`cargo build --release`).
+# (`cargo build --release`), or the binary in $MARROW.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds=${1:-3}
 instances=${2:-10}
+marrow=${MARROW:-target/release/marrow}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 python3 tools/make_morph_grid.py --vertices 10000 --targets 0 -o "$work/grid_0_targets.glb" >/dev/null
@@ -29,16 +30,16 @@ for sets in 1 2; do
     python3 tools/make_many_influences.py --columns 625 --sets "$sets" \
         -o "$work/ribbon_$((4 * sets))_influences.gltf" >/dev/null
 done
-python3 - "$work" "$rounds" "$instances" <<'PY'
+python3 - "$work" "$rounds" "$instances" "$marrow" <<'PY'
 import resource, statistics, subprocess, sys
-work, rounds, instances = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+work, rounds, instances, marrow = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
 models = ["grid_0_targets.glb", "grid_64_targets_0_active.glb", "grid_64_targets_8_active.glb",
           "grid_64_targets_64_active.glb", "ribbon_4_influences.gltf", "ribbon_8_influences.gltf"]
 paths = ["vertex", "compute", "none"]
 
 def cpu_seconds(model, path, frames):
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(["target/release/marrow", "bench", f"{work}/{model}", "--instances", instances,
+    subprocess.run([marrow, "bench", f"{work}/{model}", "--instances", instances,
                     "--skinning", path, "--frames", str(frames), "--warmup", "5",
                     "--size", "256x256"], check=True, stdout=subprocess.DEVNULL)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)

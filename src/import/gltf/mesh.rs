@@ -38,24 +38,7 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh, notes: &mut Vec<String>) -> 
     }
     let weights = match mesh.weights() {
         None => vec![0.0; targets],
-        Some(w) if w.len() != targets => {
-            return Err(Fault::new(
-                format!("{place}.weights"),
-                format!(
-                    "{} weights, but the mesh has {targets} morph targets",
-                    w.len()
-                ),
-            ))
-        }
-        Some(w) => match w.iter().position(|x| !x.is_finite()) {
-            Some(i) => {
-                return Err(Fault::new(
-                    format!("{place}.weights[{i}]"),
-                    format!("is {} (weights must be finite)", w[i]),
-                ))
-            }
-            None => w.to_vec(),
-        },
+        Some(w) => checked_weights(w, targets, &format!("{place}.weights"), "the mesh has")?,
     };
     Ok(Mesh {
         name: mesh.name().map(str::to_string),
@@ -63,6 +46,32 @@ pub(super) fn build(data: &Data, mesh: &gltf::Mesh, notes: &mut Vec<String>) -> 
         target_names: target_names(mesh, targets, &place, notes),
         weights,
     })
+}
+
+/// Morph-target weights given at `place` (a mesh's or a node's `weights`), checked to be
+/// finite and one per target (`owner` says whose targets, for the message).
+pub(super) fn checked_weights(
+    weights: &[f32],
+    targets: usize,
+    place: &str,
+    owner: &str,
+) -> Result<Vec<f32>> {
+    if weights.len() != targets {
+        return Err(Fault::new(
+            place,
+            format!(
+                "{} weights, but {owner} {targets} morph targets",
+                weights.len()
+            ),
+        ));
+    }
+    match weights.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(Fault::new(
+            format!("{place}[{i}]"),
+            format!("is {} (weights must be finite)", weights[i]),
+        )),
+        None => Ok(weights.to_vec()),
+    }
 }
 
 /// The targets' names from `extras.targetNames` (the convention Blender and three.js share),

@@ -1,6 +1,7 @@
 //! The node hierarchy (reordered parent before child), rest transforms, scenes and skins.
 
 use super::accessor::{accessor_place, Accept, Data};
+use super::mesh::checked_weights;
 use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
 use crate::import::geometry::decompose;
 use crate::import::{Fault, Result};
@@ -305,20 +306,12 @@ pub(super) fn rest_weights(
             let mesh = node.mesh().map(|m| &meshes[m.index()]);
             let targets = mesh.map_or(0, Mesh::morph_targets);
             match node.weights() {
-                Some(w) if w.len() != targets => Err(Fault::new(
-                    format!("nodes[{source}].weights"),
-                    format!(
-                        "{} weights, but its mesh has {targets} morph targets",
-                        w.len()
-                    ),
-                )),
-                Some(w) => match w.iter().position(|x| !x.is_finite()) {
-                    Some(i) => Err(Fault::new(
-                        format!("nodes[{source}].weights[{i}]"),
-                        format!("is {} (weights must be finite)", w[i]),
-                    )),
-                    None => Ok(w.to_vec()),
-                },
+                Some(w) => checked_weights(
+                    w,
+                    targets,
+                    &format!("nodes[{source}].weights"),
+                    "its mesh has",
+                ),
                 None => Ok(mesh.map_or_else(Vec::new, |m| m.weights.clone())),
             }
         })
