@@ -8,7 +8,7 @@
 //! hemisphere as its first influence's (the antipodality fix), then normalises: rotations
 //! twist and bend without the volume loss of linear blending.
 
-use super::skin_cpu::Influences;
+use super::skin_cpu::{one_per_vertex, Influences};
 use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
 
 /// One joint's skinning matrix as a unit dual quaternion after a linear part.
@@ -88,11 +88,7 @@ pub fn skin_vertices_dual_quat(
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
 ) {
-    let n = positions.len();
-    assert!(normals.len() == n && out_positions.len() == n && out_normals.len() == n);
-    assert!(sets
-        .iter()
-        .all(|s| s.joints.len() == n && s.weights.len() == n));
+    let n = one_per_vertex(sets, positions, normals, out_positions, out_normals);
     for v in 0..n {
         let (mut real, mut dual, mut linear) = (Vec4::ZERO, Vec4::ZERO, Mat3::ZERO);
         let mut pivot = None;

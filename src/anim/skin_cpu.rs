@@ -53,6 +53,23 @@ fn normal_matrix(m: &Mat4) -> Mat3 {
     }
 }
 
+/// The vertex count, after checking that every stream and influence set has one entry per
+/// vertex (a mismatch panics).
+pub(super) fn one_per_vertex(
+    sets: &[Influences],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &[Vec3],
+    out_normals: &[Vec3],
+) -> usize {
+    let n = positions.len();
+    assert!(normals.len() == n && out_positions.len() == n && out_normals.len() == n);
+    assert!(sets
+        .iter()
+        .all(|s| s.joints.len() == n && s.weights.len() == n));
+    n
+}
+
 /// Skins `positions` and `normals` with `palette` into `out_positions` and `out_normals`;
 /// every slice has one entry per vertex (a mismatch panics).
 ///
@@ -70,11 +87,7 @@ pub fn skin_vertices(
     out_positions: &mut [Vec3],
     out_normals: &mut [Vec3],
 ) {
-    let n = positions.len();
-    assert!(normals.len() == n && out_positions.len() == n && out_normals.len() == n);
-    assert!(sets
-        .iter()
-        .all(|s| s.joints.len() == n && s.weights.len() == n));
+    let n = one_per_vertex(sets, positions, normals, out_positions, out_normals);
     for v in 0..n {
         let mut blended = Mat4::ZERO;
         for set in sets {
