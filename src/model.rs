@@ -16,8 +16,8 @@ use std::sync::Arc;
 /// back to the file's order.
 ///
 /// Every index the model holds (node, mesh, skin, material, texture, image) is in range, and
-/// the world space its nodes build is metres with Y up: glTF's own convention, and COLLADA's
-/// `unit` and `up_axis` are converted by a synthetic root node. The importers guarantee all
+/// the world space its nodes build is metres with Y up: glTF's own convention, COLLADA's
+/// `unit` and `up_axis` are converted by a synthetic root node, FBX's by ufbx on loading. The importers guarantee all
 /// of this; a hand-built model must keep it.
 #[derive(Clone, Debug, Default)]
 pub struct Model {
@@ -28,14 +28,14 @@ pub struct Model {
     /// The node hierarchy and rest transforms, one entry per node of `nodes`.
     pub skeleton: Skeleton,
     /// Nodes the default scene draws, as roots of their subtrees (glTF: the default scene, else
-    /// the first, else every root node; COLLADA: the synthetic root).
+    /// the first, else every root node; COLLADA: the synthetic root; FBX: the implicit root).
     pub scene_roots: Vec<u32>,
     /// Meshes, as [`Node::mesh`] indexes them.
     pub meshes: Vec<Mesh>,
     /// Skins, as [`Node::skin`] indexes them.
     pub skins: Vec<Skin>,
     /// Animations, in the file's order (COLLADA: one per `animation_clip`, else one for all
-    /// its animations).
+    /// its animations; FBX: one per animation stack).
     pub clips: Vec<Clip>,
     /// Materials, as [`Primitive::material`] indexes them.
     pub materials: Vec<Material>,
@@ -60,8 +60,9 @@ pub struct Node {
     /// The node's name in the file, if any.
     pub name: Option<String>,
     /// The node's index in the source file: glTF's `nodes[source]`; for COLLADA, 0 is the
-    /// synthetic root and the file's nodes follow depth first in document order. The sources
-    /// of a model's nodes are `0..nodes.len()`, each once.
+    /// synthetic root and the file's nodes follow depth first in document order; for FBX, ufbx's
+    /// node index (0 is the scene's implicit root). The sources of a model's nodes are
+    /// `0..nodes.len()`, each once.
     pub source: u32,
     /// The mesh it draws, an index into [`Model::meshes`].
     pub mesh: Option<u32>,

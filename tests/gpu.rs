@@ -18,6 +18,7 @@ fn models() -> Vec<PathBuf> {
     m.push("tests/assets/MorphSkin.gltf".into());
     m.push("tests/assets/CandyWrapper.gltf".into());
     m.push("tests/assets/Quantized.gltf".into());
+    m.push("tests/assets/MorphSkin.fbx".into());
     m
 }
 

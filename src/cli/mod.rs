@@ -51,7 +51,7 @@ enum Command {
 /// A model argument: a file, or the bundled default when absent.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArg {
-    /// glTF 2.0 (.gltf, .glb) or COLLADA (.dae) model; without it, the bundled Fox.glb
+    /// glTF 2.0 (.gltf, .glb), COLLADA (.dae) or FBX (.fbx) model; without it, the bundled Fox.glb
     #[arg(value_name = "MODEL")]
     pub model: Option<PathBuf>,
 }

@@ -1,13 +1,15 @@
-//! Model import: glTF 2.0 (`.gltf`, `.glb`) and COLLADA (`.dae`) files into [`crate::model`]
-//! data, validated once for everything downstream code relies on.
+//! Model import: glTF 2.0 (`.gltf`, `.glb`), COLLADA (`.dae`) and FBX (`.fbx`) files into
+//! [`crate::model`] data, validated once for everything downstream code relies on.
 //!
-//! This module only dispatches by content (XML to `collada`, anything else to `gltf`) and owns
-//! the one error type: one-line errors that name the file, the place and the problem. Each
-//! format's folder owns its parsing and its checks; `image` decodes the images both formats
-//! find. No `gltf` or XML type leaves `import`; nothing here knows about rendering.
+//! This module only dispatches by content (FBX's magic bytes or header, or a `.fbx` name, to
+//! `fbx`; XML to `collada`; anything else to `gltf`) and owns the one error type: one-line
+//! errors that name the file, the place and the problem. Each format's folder owns its parsing
+//! and its checks; `image` decodes the images every format finds. No `gltf`, XML or ufbx type
+//! leaves `import`; nothing here knows about rendering.
 #![warn(missing_docs)]
 
 mod collada;
+mod fbx;
 mod geometry;
 mod gltf;
 mod image;
@@ -131,12 +133,15 @@ pub(crate) fn io_problem(e: &std::io::Error) -> String {
     }
 }
 
-/// Dispatches by content: XML is COLLADA, anything else glTF or GLB.
+/// Dispatches by content: FBX by its magic bytes or header (or a `.fbx` name), XML is COLLADA,
+/// anything else glTF or GLB.
 fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     if bytes.is_empty() {
         return Err(Fault::whole("empty file"));
     }
-    if looks_like_xml(bytes) {
+    if fbx::looks_like_fbx(file, bytes) {
+        fbx::parse(file, bytes, base)
+    } else if looks_like_xml(bytes) {
         collada::parse(file, bytes, base)
     } else {
         gltf::parse(file, bytes, base)

@@ -22,8 +22,9 @@ pub fn stderr(o: &Output) -> String {
 /// The bundled default model.
 pub const FOX: &str = "assets/Fox.glb";
 
-/// Every third-party sample model (glTF and COLLADA): the bundled Fox and each
-/// `tests/assets/<Name>/<variant>/<file>`, gltfpack's quantized and compressed copies included. The models made by `tools/` scripts sit directly in
+/// Every third-party sample model (glTF, COLLADA, and FBX exported from the glTF ones): the
+/// bundled Fox and each `tests/assets/<Name>/<variant>/<file>`, gltfpack's quantized and
+/// compressed copies included. The models made by `tools/` scripts sit directly in
 /// `tests/assets/` and are not among them.
 pub fn sample_models() -> Vec<PathBuf> {
     let mut out = vec![PathBuf::from(FOX)];
@@ -41,7 +42,7 @@ pub fn sample_models() -> Vec<PathBuf> {
                 let file = file.unwrap().path();
                 if matches!(
                     file.extension().and_then(|e| e.to_str()),
-                    Some("gltf" | "glb" | "dae")
+                    Some("gltf" | "glb" | "dae" | "fbx")
                 ) {
                     out.push(file);
                 }

@@ -22,7 +22,7 @@ use winit::window::{Window, WindowId};
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
-    /// glTF 2.0 (.gltf, .glb) or COLLADA (.dae) models, side by side unless placed with MODEL@X,Y,Z[,YAW[,SCALE]]; without
+    /// glTF 2.0 (.gltf, .glb), COLLADA (.dae) or FBX (.fbx) models, side by side unless placed with MODEL@X,Y,Z[,YAW[,SCALE]]; without
     /// any, the bundled Fox.glb
     #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
     models: Vec<ModelSpec>,
