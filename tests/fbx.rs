@@ -417,6 +417,25 @@ fn materials_targets_and_textures_come_through() {
 }
 
 #[test]
+fn the_content_decides_and_a_name_only_breaks_ties() {
+    let dir = scratch("fbx-names");
+    // A GLB named .fbx is still glTF; an FBX named .glb is still FBX.
+    let glb = dir.join("fox.fbx");
+    std::fs::copy(FOX, &glb).unwrap();
+    assert_eq!(marrow::import::load(&glb).unwrap().nodes.len(), 26);
+    let fbx = dir.join("simple.glb");
+    std::fs::copy(asset("RiggedSimple/FBX/RiggedSimple.fbx"), &fbx).unwrap();
+    assert_eq!(marrow::import::load(&fbx).unwrap().skins.len(), 1);
+    // ASCII FBX without its opening comment is known by its name alone.
+    let ascii = std::fs::read_to_string(asset("RiggedSimple/FBX/RiggedSimple_ascii.fbx")).unwrap();
+    let body = &ascii[ascii.find("FBXHeaderExtension").unwrap()..];
+    let bare = format!("\n\nCreator: \"marrow\"\n{body}");
+    let named = dir.join("bare.fbx");
+    std::fs::write(&named, &bare).unwrap();
+    assert_eq!(marrow::import::load(&named).unwrap().skins.len(), 1);
+}
+
+#[test]
 fn every_command_takes_an_fbx() {
     let fbx = asset("Fox/FBX/Fox.fbx");
     let path = fbx.to_str().unwrap();
@@ -437,4 +456,38 @@ fn every_command_takes_an_fbx() {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(dir.join("frame_0000.png").exists());
+}
+
+/// Import time of each FBX file against its glTF source, alternating the two, medians of 21
+/// loads each (docs/PERFORMANCE.md): `cargo test --release --test fbx -- --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement, not a check"]
+fn import_time_against_the_gltf_twins() {
+    let path = |p: &str| -> std::path::PathBuf {
+        if p.starts_with("assets/") {
+            p.into()
+        } else {
+            asset(p)
+        }
+    };
+    for (fbx, gltf) in TWINS {
+        let (f, g) = (path(fbx), path(gltf));
+        let (mut tf, mut tg) = (Vec::new(), Vec::new());
+        for _ in 0..21 {
+            let t = std::time::Instant::now();
+            marrow::import::load(&f).unwrap();
+            tf.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = std::time::Instant::now();
+            marrow::import::load(&g).unwrap();
+            tg.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        tf.sort_by(f64::total_cmp);
+        tg.sort_by(f64::total_cmp);
+        println!(
+            "| {fbx} | {:.1} ms | {gltf} | {:.1} ms | {:.1}× |",
+            tf[10],
+            tg[10],
+            tf[10] / tg[10]
+        );
+    }
 }

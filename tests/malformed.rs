@@ -2,7 +2,8 @@
 //! the importer and by `inspect`, `pose`, `capture` and `view`, and never with a panic.
 //!
 //! The corpus is generated here from one small valid skinned, animated glTF whose byte layout
-//! is known, each case breaking one thing, plus GLB cases cut from the bundled Fox.
+//! is known, each case breaking one thing, plus GLB cases cut from the bundled Fox and FBX
+//! cases cut from or edited into the FBX test files.
 
 mod common;
 use base64::Engine;
@@ -375,4 +376,136 @@ fn external_buffers_are_checked_against_their_real_size() {
         &ok,
         "buffers[0]: tri%20data.bin has 100 bytes, but byteLength is 392",
     );
+}
+
+/// `text` with the first match of `from` after `marker` replaced by `to`.
+fn edit_after(text: &str, marker: &str, from: &str, to: &str) -> String {
+    let start = text.find(marker).expect(marker);
+    let at = start + text[start..].find(from).expect(from);
+    format!("{}{to}{}", &text[..at], &text[at + from.len()..])
+}
+
+#[test]
+fn malformed_fbx_files_are_refused_in_one_line() {
+    let dir = scratch("fbx");
+    let binary = std::fs::read(asset("RiggedSimple/FBX/RiggedSimple.fbx")).unwrap();
+    let ascii = std::fs::read_to_string(asset("RiggedSimple/FBX/RiggedSimple_ascii.fbx")).unwrap();
+    let morph = std::fs::read_to_string(asset("SimpleMorph/FBX/SimpleMorph_ascii.fbx")).unwrap();
+    let mut cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "truncated.fbx",
+            binary[..binary.len() / 2].to_vec(),
+            "not a readable FBX file: Bad DEFLATE data",
+        ),
+        (
+            "header_only.fbx",
+            binary[..30].to_vec(),
+            "not a readable FBX file: Truncated file",
+        ),
+        (
+            "not_fbx.fbx",
+            (0..4096u32)
+                .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+                .collect(),
+            "not a readable FBX file: Not an FBX file",
+        ),
+        (
+            "truncated_ascii.fbx",
+            ascii.as_bytes()[..ascii.len() / 2].to_vec(),
+            "not a readable FBX file: Failed to load",
+        ),
+    ];
+    // An array that claims 2^28 doubles: refused before it is allocated.
+    let mut huge = binary.clone();
+    let at = huge.windows(8).position(|w| w == b"Vertices").unwrap() + 9;
+    huge[at..at + 4].copy_from_slice(&0x1000_0000u32.to_le_bytes());
+    cases.push((
+        "huge_array.fbx",
+        huge,
+        "not a readable FBX file: Memory limit exceeded",
+    ));
+    let edits: [(&str, String, &str); 5] = [
+        (
+            "cycle.fbx",
+            // The armature's parent becomes its own grandchild.
+            ascii.replacen(
+                "C: \"OO\", 905621649, 542343780",
+                "C: \"OO\", 905621649, 303175550",
+                1,
+            ),
+            "not a readable FBX file: Cyclic node hierarchy",
+        ),
+        (
+            "no_vertices.fbx",
+            {
+                let start = ascii.find("Vertices: *480 {").unwrap();
+                let end = start + ascii[start..].find('}').unwrap();
+                format!(
+                    "{}Vertices: *0 {{\n\t\t\ta: \n\t\t{}",
+                    &ascii[..start],
+                    &ascii[end..]
+                )
+            },
+            "not a readable FBX file: Failed to load",
+        ),
+        (
+            "negative_weight.fbx",
+            edit_after(
+                &ascii,
+                "\"SubDeformer::Bone\", \"Cluster\"",
+                "Weights: *96 {\n\t\t\ta: 1,",
+                "Weights: *96 {\n\t\t\ta: -0.5,",
+            ),
+            "skin 'Armature': weight -0.5 (weights are 0 or more)",
+        ),
+        (
+            "dual_quaternion.fbx",
+            ascii.replacen(
+                "\"Deformer::Armature\", \"Skin\" {",
+                "\"Deformer::Armature\", \"Skin\" {\n\t\tSkinningType: \"DualQuaternion\"",
+                1,
+            ),
+            "skin 'Armature': DualQuaternion skinning is not supported (linear is)",
+        ),
+        (
+            "in_between.fbx",
+            {
+                // A second shape on channel target_0, reached at 50 % before the first at 100 %.
+                let start = morph.find("\tGeometry: 511268800").unwrap();
+                let end = start + morph[start..].find("\n\t}\n").unwrap() + 4;
+                let half = morph[start..end]
+                    .replace("511268800", "511268801")
+                    .replace("Geometry::target_0", "Geometry::target_0_half");
+                let text = format!("{}{half}{}", &morph[..end], &morph[end..]);
+                let text = edit_after(
+                    &text,
+                    "\"SubDeformer::target_0\", \"BlendShapeChannel\"",
+                    "FullWeights: *1 {\n\t\t\ta: 100",
+                    "FullWeights: *2 {\n\t\t\ta: 50,100",
+                );
+                text.replacen(
+                    "C: \"OO\", 511268800, 671170374",
+                    "C: \"OO\", 511268801, 671170374\n\tC: \"OO\", 511268800, 671170374",
+                    1,
+                )
+            },
+            "blend channel 'target_0': has 1 in-between shape (they are not supported)",
+        ),
+    ];
+    for (name, text, problem) in edits {
+        cases.push((name, text.into_bytes(), problem));
+    }
+    for (name, bytes, problem) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        refused(&path, problem);
+    }
+    // ASCII array counts are hints: a count that lies about values that are all there loads.
+    let lying = dir.join("lying_count.fbx");
+    std::fs::write(
+        &lying,
+        ascii.replacen("Vertices: *480 {", "Vertices: *9999999 {", 1),
+    )
+    .unwrap();
+    assert!(marrow::import::load(&lying).is_ok());
 }

@@ -96,6 +96,10 @@ fn mutated_models_never_panic() {
         "tests/assets/CesiumMan/glTF-Packed/CesiumMan_MeshoptKHR.glb",
         "tests/assets/BoxAnimated/glTF-Packed/BoxAnimated_Meshopt.glb",
         "tests/assets/SimpleMorph/glTF-Packed/SimpleMorph_Meshopt.glb",
+        "tests/assets/RiggedSimple/FBX/RiggedSimple.fbx",
+        "tests/assets/RiggedSimple/FBX/RiggedSimple_ascii.fbx",
+        "tests/assets/SimpleMorph/FBX/SimpleMorph_ascii.fbx",
+        "tests/assets/MorphSkin.fbx",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()
@@ -107,7 +111,9 @@ fn mutated_models_never_panic() {
         .unwrap_or(0x9E37_79B9_7F4A_7C15);
     let mut rng = Rng(seed);
     let (mut loaded, mut refused) = (0, 0);
+    let (mut fbx_loaded, mut fbx_refused) = (0, 0);
     for name in models {
+        let fbx = name.ends_with(".fbx");
         let original = std::fs::read(name).unwrap();
         for i in 0..per_model {
             let bytes = mutate(&mut rng, &original);
@@ -132,6 +138,8 @@ fn mutated_models_never_panic() {
                 }
             }));
             match outcome {
+                Ok(true) if fbx => fbx_loaded += 1,
+                Ok(false) if fbx => fbx_refused += 1,
                 Ok(true) => loaded += 1,
                 Ok(false) => refused += 1,
                 Err(_) => {
@@ -146,6 +154,6 @@ fn mutated_models_never_panic() {
             }
         }
     }
-    println!("{loaded} mutants loaded and posed, {refused} refused");
-    assert!(loaded > 0 && refused > 0);
+    println!("{loaded} mutants loaded and posed, {refused} refused (FBX: {fbx_loaded} and {fbx_refused})");
+    assert!(loaded > 0 && refused > 0 && fbx_loaded > 0 && fbx_refused > 0);
 }

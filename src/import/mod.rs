@@ -1,8 +1,8 @@
 //! Model import: glTF 2.0 (`.gltf`, `.glb`), COLLADA (`.dae`) and FBX (`.fbx`) files into
 //! [`crate::model`] data, validated once for everything downstream code relies on.
 //!
-//! This module only dispatches by content (FBX's magic bytes or header, or a `.fbx` name, to
-//! `fbx`; XML to `collada`; anything else to `gltf`) and owns the one error type: one-line
+//! This module only dispatches by content (FBX's magic bytes or header to `fbx`, XML to
+//! `collada`, JSON or GLB to `gltf`, anything else by a `.fbx` name to `fbx`, else `gltf`) and owns the one error type: one-line
 //! errors that name the file, the place and the problem. Each format's folder owns its parsing
 //! and its checks; `image` decodes the images every format finds. No `gltf`, XML or ufbx type
 //! leaves `import`; nothing here knows about rendering.
@@ -133,19 +133,28 @@ pub(crate) fn io_problem(e: &std::io::Error) -> String {
     }
 }
 
-/// Dispatches by content: FBX by its magic bytes or header (or a `.fbx` name), XML is COLLADA,
-/// anything else glTF or GLB.
+/// Dispatches by content: FBX by its magic bytes or header, XML is COLLADA, JSON or GLB is
+/// glTF; anything else is FBX when it is named `.fbx` (ASCII FBX need not open with its header
+/// comment), else glTF.
 fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     if bytes.is_empty() {
         return Err(Fault::whole("empty file"));
     }
-    if fbx::looks_like_fbx(file, bytes) {
+    if fbx::looks_like_fbx(bytes) {
         fbx::parse(file, bytes, base)
     } else if looks_like_xml(bytes) {
         collada::parse(file, bytes, base)
+    } else if fbx::named_fbx(file) && !looks_like_gltf(bytes) {
+        fbx::parse(file, bytes, base)
     } else {
         gltf::parse(file, bytes, base)
     }
+}
+
+/// GLB starts with its magic, glTF JSON with `{` (after a byte-order mark and whitespace).
+fn looks_like_gltf(bytes: &[u8]) -> bool {
+    let text = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+    bytes.starts_with(b"glTF") || text.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
 }
 
 /// COLLADA is XML: a byte-order mark, whitespace, then `<`. glTF JSON starts with `{`.

@@ -210,10 +210,11 @@ fn channels(mesh: &ufbx::Mesh) -> Result<Vec<Channel>> {
                 0 => continue,
                 1 => &channel.keyframes[0],
                 k => {
+                    let shapes = if k == 2 { "shape" } else { "shapes" };
                     return Err(Fault::new(
                         place(),
-                        format!("has {} in-between shapes (they are not supported)", k - 1),
-                    ))
+                        format!("has {} in-between {shapes} (they are not supported)", k - 1),
+                    ));
                 }
             };
             let full = shape.target_weight as f32;

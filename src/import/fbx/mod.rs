@@ -21,20 +21,23 @@ use std::path::Path;
 /// Bytes that start a binary FBX file.
 const BINARY_MAGIC: &[u8] = b"Kaydara FBX Binary  \0";
 
-/// True for a binary FBX file, an ASCII one (its `; FBX` comment or its header node first), or a
-/// file named `.fbx`.
-pub(super) fn looks_like_fbx(file: &str, bytes: &[u8]) -> bool {
+/// True for a binary FBX file or an ASCII one that opens with its `; FBX` comment or its header
+/// node.
+pub(super) fn looks_like_fbx(bytes: &[u8]) -> bool {
     if bytes.starts_with(BINARY_MAGIC) {
         return true;
     }
     let text = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let start = text.iter().position(|b| !b.is_ascii_whitespace());
     let text = start.map_or(&[][..], |s| &text[s..]);
-    text.starts_with(b"; FBX")
-        || text.starts_with(b"FBXHeaderExtension")
-        || Path::new(file)
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("fbx"))
+    text.starts_with(b"; FBX") || text.starts_with(b"FBXHeaderExtension")
+}
+
+/// True for a file named `.fbx`.
+pub(super) fn named_fbx(file: &str) -> bool {
+    Path::new(file)
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("fbx"))
 }
 
 /// Parses an FBX file; images it names rather than embeds are relative to `base` (`None`
