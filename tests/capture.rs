@@ -139,6 +139,10 @@ fn every_sample_model_captures_cleanly() {
         ]);
         succeeded(&out);
         let (_, _, pixels) = decode(&out_dir.join("frame_0000.png"));
+        // An animation file without a mesh (RiggedSimple_anim.fbx) captures, but draws nothing.
+        if marrow::import::load(model).unwrap().meshes.is_empty() {
+            continue;
+        }
         // Something is drawn: not every pixel is the background.
         let background = &pixels[..4];
         let drawn = pixels.chunks(4).filter(|p| p != &background).count();

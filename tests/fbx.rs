@@ -491,3 +491,87 @@ fn import_time_against_the_gltf_twins() {
         );
     }
 }
+
+#[test]
+fn clips_from_an_animation_file_join_the_character_by_name() {
+    // RiggedSimple_anim.fbx is the armature alone, its bones renamed mixamorig:Bone, … as
+    // Mixamo names them.
+    let anim = load("RiggedSimple/FBX/RiggedSimple_anim.fbx");
+    assert!(anim.meshes.is_empty());
+    let mut character = load("RiggedSimple/FBX/RiggedSimple.fbx");
+    let warnings = marrow::import::add_clips(&mut character, &anim, "anim.fbx").unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(character.clips.len(), 2);
+    for t in [0.0, 0.5, 1.3, 2.0] {
+        let (a, b) = (
+            cpu_pose(&character, Some(1), t),
+            cpu_pose(&character, Some(0), t),
+        );
+        assert_eq!(positions(&a), positions(&b), "t {t}");
+    }
+
+    // Nodes the clip animates that the character lacks are left out, named in one warning…
+    let mut renamed = load("RiggedSimple/FBX/RiggedSimple.fbx");
+    let bone = |m: &Model, name: &str| {
+        m.nodes
+            .iter()
+            .position(|n| n.name.as_deref() == Some(name))
+            .unwrap()
+    };
+    let i = bone(&renamed, "Bone.001");
+    renamed.nodes[i].name = Some("Tip".into());
+    let warnings = marrow::import::add_clips(&mut renamed, &anim, "anim.fbx").unwrap();
+    assert_eq!(warnings.len(), 1);
+    assert!(
+        warnings[0].starts_with("anim.fbx: clip 'Anim_0': 1 animated nodes match nothing")
+            && warnings[0].ends_with(": mixamorig:Bone.001"),
+        "{}",
+        warnings[0]
+    );
+    assert_eq!(renamed.clips[1].channels().len(), 9);
+    // …and a clip most of whose nodes match nothing is refused, the model unchanged.
+    for name in ["Bone", "Armature"] {
+        let i = bone(&renamed, name);
+        renamed.nodes[i].name = Some(format!("Other{name}"));
+    }
+    let before = renamed.clips.len();
+    let e = marrow::import::add_clips(&mut renamed, &anim, "anim.fbx").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "anim.fbx: clip 'Anim_0': only 1 of its 4 animated nodes match RiggedSimple.fbx's nodes \
+         by name; its skeleton does not fit"
+    );
+    assert_eq!(renamed.clips.len(), before);
+}
+
+#[test]
+fn clips_joins_pose_capture_and_bench() {
+    let character = asset("RiggedSimple/FBX/RiggedSimple.fbx");
+    let anim = asset("RiggedSimple/FBX/RiggedSimple_anim.fbx");
+    let (c, a) = (character.to_str().unwrap(), anim.to_str().unwrap());
+    let out = marrow(&["pose", c, "--clips", a, "--clip", "1", "--time", "0.5"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("clip Anim_0"));
+    let dir = scratch("clips-capture");
+    let out = marrow(&[
+        "capture",
+        c,
+        "--clips",
+        a,
+        "--clip",
+        "1",
+        "--time",
+        "0.5",
+        "--size",
+        "32x24",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // A clip whose skeleton does not fit is refused in one line naming the file as typed.
+    let fox = asset("Fox/FBX/Fox.fbx");
+    let out = marrow(&["pose", fox.to_str().unwrap(), "--clips", a, "--time", "0"]);
+    assert_one_line_error(&out, 1, a, "its skeleton does not fit");
+    let help = stdout(&marrow(&["bench", "--help"]));
+    assert!(help.contains("--clips <FILE>"));
+}

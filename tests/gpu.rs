@@ -243,14 +243,15 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
     let mut checked = 0;
     for path in models() {
         let model = marrow::import::load(&path).unwrap();
-        // The readback keys positions by vertex, so each mesh must be drawn once.
+        // The readback keys positions by vertex, so each mesh must be drawn once; an
+        // animation file without a mesh has nothing to read back.
         let mut drawn = vec![0; model.meshes.len()];
         for n in &model.nodes {
             if let Some(m) = n.mesh {
                 drawn[m as usize] += 1;
             }
         }
-        if drawn.iter().any(|&d| d > 1) {
+        if drawn.iter().any(|&d| d > 1) || model.meshes.is_empty() {
             continue;
         }
         // Where each mesh's primitives start in the renderer's shared vertex buffer.

@@ -1,6 +1,9 @@
 """Exports a glTF model to binary FBX through Blender, for the FBX import tests.
 
-    blender -b --factory-startup --python tools/make_fbx.py -- INPUT.gltf|.glb OUTPUT.fbx
+    blender -b --factory-startup --python tools/make_fbx.py -- INPUT.gltf|.glb OUTPUT.fbx [PREFIX]
+
+With PREFIX, the file is an animation file "without skin", as Mixamo ships them: the armature
+alone (with the empties above it), every bone renamed PREFIX + its name (e.g. `mixamorig:`).
 
 Blender (Debian's 3.4; never needed by CI) imports the glTF file and its FBX exporter writes
 it out. Every glTF animation becomes one FBX animation stack of the same name, and FBX time 0
@@ -64,9 +67,10 @@ def fixed_time_header(write_header):
 
 def main():
     args = sys.argv[sys.argv.index("--") + 1 :]
-    if len(args) != 2:
-        sys.exit("usage: blender -b --python tools/make_fbx.py -- INPUT OUTPUT.fbx")
-    source, output = args
+    if len(args) not in (2, 3):
+        sys.exit("usage: blender -b --python tools/make_fbx.py -- INPUT OUTPUT.fbx [PREFIX]")
+    source, output = args[:2]
+    prefix = args[2] if len(args) == 3 else None
     # Blender's importer names an unnamed animation Anim_<index> (FBX stacks need a name).
     animations = gltf_json(source).get("animations", [])
     names = [a.get("name") or f"Anim_{i}" for i, a in enumerate(animations)]
@@ -153,10 +157,22 @@ def main():
             image.reload()
 
     export_fbx_bin.fbx_header_elements = fixed_time_header(export_fbx_bin.fbx_header_elements)
+    if prefix is not None:
+        renamed = {}
+        for ob in bpy.data.objects:
+            if ob.type == "ARMATURE":
+                for bone in ob.data.bones:
+                    renamed[bone.name] = prefix + bone.name
+                    bone.name = prefix + bone.name
+        # Renaming a bone from Python leaves the actions in NLA strips aimed at the old name.
+        for action in bpy.data.actions:
+            for fc in action.fcurves:
+                for old, new in renamed.items():
+                    fc.data_path = fc.data_path.replace(f'pose.bones["{old}"]', f'pose.bones["{new}"]')
     bpy.ops.export_scene.fbx(
         filepath=output,
         use_selection=False,
-        object_types={"ARMATURE", "MESH", "EMPTY"},
+        object_types={"ARMATURE", "EMPTY"} if prefix is not None else {"ARMATURE", "MESH", "EMPTY"},
         add_leaf_bones=False,
         primary_bone_axis="Y",
         secondary_bone_axis="X",

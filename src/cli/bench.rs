@@ -3,7 +3,7 @@
 //! CSV and an SVG plot.
 
 use super::capture::parse_size;
-use super::{choose_clip, ModelArg};
+use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob};
@@ -19,6 +19,8 @@ use std::time::Instant;
 pub struct BenchArgs {
     #[command(flatten)]
     model: ModelArg,
+    #[command(flatten)]
+    clips: ClipsArg,
     /// One crowd size (default: the sweep 1,10,100)
     #[arg(long, value_name = "N", conflicts_with = "sweep",
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
@@ -184,7 +186,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         (None, true) => vec![1, 10, 100],
         (None, false) => args.sweep.clone(),
     };
-    let model = args.model.load()?;
+    let mut model = args.model.load()?;
+    args.clips.add_to(&mut model)?;
     let clip = choose_clip(&model, args.clip.as_deref())?;
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
     // Output files are checked before minutes of measuring, not after.

@@ -2,7 +2,7 @@
 //! flags onto a [`CaptureJob`], shows progress, stops on Ctrl-C and prints the summary; the
 //! capture itself is [`crate::capture`].
 
-use super::{choose_clip, load_models, parse_model_spec, CrowdArgs, ModelSpec};
+use super::{choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
 use crate::capture::{Capture, CaptureJob, CaptureModel, PngSequence, Progress};
 use crate::gpu::{Context, ContextOptions};
 use crate::render::Framing;
@@ -20,6 +20,8 @@ pub struct CaptureArgs {
     /// any, the bundled Fox.glb
     #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
     models: Vec<ModelSpec>,
+    #[command(flatten)]
+    clips: ClipsArg,
     /// Clip name or index, in every model that has it (default: each model's first clip)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -141,7 +143,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let models = load_models(&args.models, false)?;
+    let models = load_models(&args.models, false, &args.clips)?;
     let clips = clips_for(&models, args.clip.as_deref())?;
     let models: Vec<CaptureModel> = models
         .into_iter()

@@ -65,6 +65,26 @@ impl ModelArg {
     }
 }
 
+/// `--clips FILE…`, shared by `pose`, `view`, `capture` and `bench`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ClipsArg {
+    /// Animation files (FBX, glTF or COLLADA) whose clips join each model, their tracks matched to its nodes by name ('mixamorig:' and other namespaces ignored)
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    pub clips: Vec<PathBuf>,
+}
+
+impl ClipsArg {
+    /// Adds the clips of every file to `model`, warning about nodes they animate that it lacks.
+    pub fn add_to(&self, model: &mut Model) -> Result<()> {
+        for path in &self.clips {
+            let source = import::load(path)?;
+            let typed = path.display().to_string();
+            warn(&import::add_clips(model, &source, &typed)?);
+        }
+        Ok(())
+    }
+}
+
 /// Crowds and the skinning path, shared by `view`, `capture` and `bench`.
 #[derive(Args, Debug, Clone)]
 pub struct CrowdArgs {
@@ -165,12 +185,22 @@ pub fn parse_model_spec(s: &str) -> std::result::Result<ModelSpec, String> {
     }
 }
 
-/// Loads `specs` (the bundled Fox when empty); a model that fails is reported on stderr and
-/// skipped when `keep_going`, else the whole load fails.
+/// Loads `specs` (the bundled Fox when empty) and adds the clips of `clips` to each; a model
+/// that fails is reported on stderr and skipped when `keep_going`, else the whole load fails.
 pub fn load_models(
     specs: &[ModelSpec],
     keep_going: bool,
+    clips: &ClipsArg,
 ) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
+    let mut models = load_specs(specs, keep_going)?;
+    for (model, _) in &mut models {
+        clips.add_to(model)?;
+    }
+    Ok(models)
+}
+
+/// [`load_models`] without `--clips`.
+fn load_specs(specs: &[ModelSpec], keep_going: bool) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
     if specs.is_empty() {
         return Ok(vec![(
             import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)?,

@@ -1,6 +1,6 @@
 //! `marrow pose`: the pose of every node and the skinned positions of every mesh at one time.
 
-use super::{choose_clip, print_out, ModelArg, SkinningMethodArg};
+use super::{choose_clip, print_out, ClipsArg, ModelArg, SkinningMethodArg};
 use crate::anim::SkinningMethod;
 use crate::evaluate::{cpu_pose_by, PoseReport};
 use crate::gpu::{Context, ContextOptions};
@@ -13,6 +13,8 @@ use std::fmt::Write;
 pub struct PoseArgs {
     #[command(flatten)]
     model: ModelArg,
+    #[command(flatten)]
+    clips: ClipsArg,
     /// Clip name or index (default: the first clip; a model without clips gives its rest pose)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -47,7 +49,8 @@ pub fn run(args: &PoseArgs) -> Result<()> {
             method.name()
         );
     }
-    let model = args.model.load()?;
+    let mut model = args.model.load()?;
+    args.clips.add_to(&mut model)?;
     let clip = choose_clip(&model, args.clip.as_deref())?;
     let report = if args.gpu {
         let ctx = Context::new(&ContextOptions::from_env(args.device))?;

@@ -4,7 +4,8 @@
 //! This module only dispatches by content (FBX's magic bytes or header to `fbx`, XML to
 //! `collada`, JSON or GLB to `gltf`, anything else by a `.fbx` name to `fbx`, else `gltf`) and owns the one error type: one-line
 //! errors that name the file, the place and the problem. Each format's folder owns its parsing
-//! and its checks; `image` decodes the images every format finds. No `gltf`, XML or ufbx type
+//! and its checks; `image` decodes the images every format finds; `retarget` moves the clips of
+//! animation files onto a character by node name. No `gltf`, XML or ufbx type
 //! leaves `import`; nothing here knows about rendering.
 #![warn(missing_docs)]
 
@@ -14,9 +15,11 @@ mod geometry;
 mod gltf;
 mod image;
 mod influences;
+mod retarget;
 
 /// The glTF extensions marrow reads.
 pub use self::gltf::SUPPORTED_EXTENSIONS;
+pub use self::retarget::{add_clips, base_name};
 
 use crate::model::Model;
 use std::fmt;

@@ -6,7 +6,7 @@ mod input;
 mod viewer;
 
 use super::capture::{parse_color, parse_size};
-use super::{load_models, parse_model_spec, ModelSpec};
+use super::{load_models, parse_model_spec, ClipsArg, ModelSpec};
 use crate::gpu::PresentMode;
 use crate::model::Model;
 use anyhow::{anyhow, Result};
@@ -26,6 +26,8 @@ pub struct ViewArgs {
     /// any, the bundled Fox.glb
     #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
     models: Vec<ModelSpec>,
+    #[command(flatten)]
+    clips: ClipsArg,
     /// Clip name or index to start with, in every model that has it
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -206,7 +208,7 @@ fn event_loop() -> Result<EventLoop<()>> {
 }
 
 pub fn run(args: ViewArgs) -> Result<()> {
-    let models = load_models(&args.models, true)?;
+    let models = load_models(&args.models, true, &args.clips)?;
     let event_loop = event_loop()?;
     let mut app = App {
         args,
