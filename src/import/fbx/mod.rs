@@ -66,6 +66,8 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         textures,
         images,
         notes: meshes.notes,
+        extensions_read: Vec::new(),
+        extensions_ignored: Vec::new(),
     })
 }
 
