@@ -100,6 +100,7 @@ fn mutated_models_never_panic() {
         "tests/assets/RiggedSimple/FBX/RiggedSimple_ascii.fbx",
         "tests/assets/SimpleMorph/FBX/SimpleMorph_ascii.fbx",
         "tests/assets/MorphSkin.fbx",
+        "tests/assets/TextureTransform.gltf",
     ];
     let per_model = std::env::var("MARROW_MUTATIONS")
         .ok()
