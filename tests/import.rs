@@ -1,5 +1,6 @@
 //! Import paths the sample models do not reach: eight influences from two sets with UNSIGNED_BYTE
-//! joints and normalized UNSIGNED_SHORT weights, and a model whose nodes are listed children first.
+//! joints and normalized UNSIGNED_SHORT weights, a model whose nodes are listed children first,
+//! texture transforms and a second texture coordinate set.
 
 use base64::Engine;
 use marrow::evaluate::cpu_pose;
@@ -200,4 +201,111 @@ fn more_than_two_influence_sets_keep_the_strongest_eight() {
     assert!((p[0][0] - every_influence).abs() <= 0.04 * 15.0);
     // Vertex 1's one influence is in the fourth set: nothing dropped, exactly joint 15.
     assert!((p[1][0] - 15.0).abs() < 1e-5, "{p:?}");
+}
+
+/// `TextureTransform.gltf`: TEXCOORD_1 is read where a primitive has it; each texture use keeps
+/// its set (the extension's `texCoord` over the reference's, on `textureInfo` and on the normal
+/// texture alike) and its offset, rotation and scale; a texture on set 2 is noted; tangents for
+/// a normal map on set 1 follow set 1.
+#[test]
+fn texture_transforms_and_the_second_set_are_imported() {
+    use glam::{Vec2, Vec3};
+    use marrow::model::TextureTransform;
+    let model =
+        marrow::import::load(std::path::Path::new("tests/assets/TextureTransform.gltf")).unwrap();
+    let prim = |m: usize| &model.meshes[m].primitives[0];
+    assert!(prim(0).uvs1.is_none());
+    // Corners from the bottom left, anticlockwise: set 1 runs u up the quad and v across it.
+    let uv1: Vec<Vec2> = [[0.1, 0.3], [0.1, 0.9], [0.9, 0.9], [0.9, 0.3]]
+        .map(Vec2::from)
+        .to_vec();
+    for (got, want) in prim(5).uvs1.as_ref().unwrap().iter().zip(&uv1) {
+        assert!((*got - *want).length() < 1e-6, "{got} {want}");
+    }
+    let material = |m: usize| &model.materials[m];
+    let identity = TextureTransform::default();
+    let base = material(5).base_color_texture.unwrap();
+    assert_eq!((base.tex_coord, base.transform), (1, identity));
+    let overridden = material(6).base_color_texture.unwrap();
+    assert_eq!(overridden.tex_coord, 1);
+    assert_eq!(
+        overridden.transform,
+        TextureTransform {
+            offset: Vec2::new(0.2, 0.0),
+            rotation: -0.4,
+            scale: Vec2::ONE,
+        }
+    );
+    let normal = material(10).normal_texture.unwrap();
+    assert_eq!(normal.tex_coord, 1);
+    assert_eq!(
+        normal.transform,
+        TextureTransform {
+            offset: Vec2::new(0.1, 0.2),
+            rotation: 1.0,
+            scale: Vec2::new(2.5, 1.0),
+        }
+    );
+    let emissive = material(8).emissive_texture.unwrap();
+    assert_eq!(emissive.tex_coord, 1);
+    assert_eq!(emissive.transform.rotation, 0.8);
+    let mr = material(9).metallic_roughness_texture.unwrap();
+    assert_eq!((mr.tex_coord, mr.transform.scale), (0, Vec2::new(3.0, 1.5)));
+    assert_eq!(material(7).base_color_texture.unwrap().tex_coord, 2);
+    assert_eq!(
+        model.notes,
+        [
+            "materials[7].pbrMetallicRoughness.baseColorTexture reads TEXCOORD_2, but only \
+          TEXCOORD_0 and TEXCOORD_1 are imported: drawn with its factor alone"
+        ]
+    );
+    // Set 1's u grows up the quad (+y), its v across it: MikkTSpace's tangent is +y, and the
+    // bitangent, cross(normal, tangent) × w, is +x.
+    let normal_mapped = prim(10);
+    assert!(normal_mapped.tangents_generated);
+    for t in normal_mapped.tangents.as_ref().unwrap() {
+        assert!((t.truncate() - Vec3::Y).length() < 1e-5, "{t}");
+        assert!(
+            (Vec3::Z.cross(t.truncate()) * t.w - Vec3::X).length() < 1e-5,
+            "{t}"
+        );
+    }
+}
+
+/// A texture on TEXCOORD_1 of a primitive without that set is one note per primitive, and a
+/// normal map there gets no tangents (the renderer draws those textures' factors alone).
+#[test]
+fn textures_on_a_missing_second_set_are_noted() {
+    let bytes = std::fs::read("tests/assets/TextureTransform.gltf").unwrap();
+    let mut gltf: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+    gltf["materials"][8]["pbrMetallicRoughness"]["baseColorTexture"] =
+        serde_json::json!({"index": 0, "texCoord": 1});
+    for mesh in [5, 8, 10] {
+        let attributes = gltf["meshes"][mesh]["primitives"][0]["attributes"]
+            .as_object_mut()
+            .unwrap();
+        assert!(attributes.remove("TEXCOORD_1").is_some());
+    }
+    let bytes = serde_json::to_vec(&gltf).unwrap();
+    let model = marrow::import::from_bytes("Without.gltf", &bytes, None).unwrap();
+    let missing: Vec<&String> = model
+        .notes
+        .iter()
+        .filter(|n| n.contains("no TEXCOORD_1"))
+        .collect();
+    assert_eq!(
+        missing,
+        [
+            "meshes[5].primitives[0] has no TEXCOORD_1, which the base colour texture of \
+             materials[5] reads: drawn with its factor alone",
+            "meshes[8].primitives[0] has no TEXCOORD_1, which the base colour and emissive \
+             textures of materials[8] read: drawn with their factors alone",
+            "meshes[10].primitives[0] has no TEXCOORD_1, which the normal texture of \
+             materials[10] reads: drawn with its factor alone",
+        ]
+    );
+    assert!(model.meshes[10].primitives[0].tangents.is_none());
+    let full =
+        marrow::import::load(std::path::Path::new("tests/assets/TextureTransform.gltf")).unwrap();
+    assert!(!full.notes.iter().any(|n| n.contains("no TEXCOORD_1")));
 }

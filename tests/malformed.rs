@@ -136,6 +136,15 @@ fn encode(mut gltf: Value, buffer: &[u8]) -> Vec<u8> {
 
 type Mutation = fn(&mut Value, &mut Vec<u8>);
 
+/// Gives the triangle `material`, whose texture 0 is an image file that is not there (which
+/// import keeps as a warning for the renderer).
+fn with_material(g: &mut Value, material: Value) {
+    g["materials"] = json!([material]);
+    g["textures"] = json!([{"source": 0}]);
+    g["images"] = json!([{"uri": "missing.png"}]);
+    g["meshes"][0]["primitives"][0]["material"] = json!(0);
+}
+
 /// (file name, what to break, what the error must say)
 fn json_cases() -> Vec<(&'static str, Mutation, &'static str)> {
     vec![
@@ -201,6 +210,10 @@ fn json_cases() -> Vec<(&'static str, Mutation, &'static str)> {
         ("morph_target_count.gltf", |g, _| { g["accessors"].as_array_mut().unwrap().push(json!({"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"})); g["meshes"][0]["primitives"][0]["targets"] = json!([{"NORMAL": 1}, {"POSITION": 9}]); }, "meshes[0].primitives[0].targets[1].POSITION (accessors[9]): 2 elements, but POSITION has 3"),
         ("morph_nan_delta.gltf", |g, b| { put(b, CUBIC + 16, &[f32::NAN]); g["accessors"].as_array_mut().unwrap().push(json!({"bufferView": 8, "componentType": 5126, "count": 3, "type": "VEC3"})); g["meshes"][0]["primitives"][0]["targets"] = json!([{"POSITION": 9}]); }, "meshes[0].primitives[0].targets[0].POSITION (accessors[9]): element 1 is not finite"),
         ("morph_track_width.gltf", |g, _| { g["meshes"][0]["primitives"][0]["targets"] = json!([{"POSITION": 1}, {"POSITION": 1}]); g["animations"][0]["channels"][0]["target"] = json!({"node": 0, "path": "weights"}); g["animations"][0]["samplers"][0]["output"] = json!(9); g["accessors"].as_array_mut().unwrap().push(json!({"bufferView": 6, "componentType": 5126, "count": 2, "type": "SCALAR"})); }, "animations[0].samplers[0]: 2 outputs for 2 LINEAR keys (need 4 = 2 targets × 2)"),
+        ("texcoord1_count.gltf", |g, _| { g["accessors"].as_array_mut().unwrap().push(json!({"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC2"})); g["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(9); }, "meshes[0].primitives[0].attributes.TEXCOORD_1: 2 elements, but POSITION has 3"),
+        ("transform_inf.gltf", |g, _| with_material(g, json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "extensions": {"KHR_texture_transform": {"rotation": 1e39}}}}})), "materials[0].pbrMetallicRoughness.baseColorTexture.extensions.KHR_texture_transform.rotation: is inf (it must be finite)"),
+        ("normal_transform_inf.gltf", |g, _| with_material(g, json!({"normalTexture": {"index": 0, "extensions": {"KHR_texture_transform": {"scale": [1e39, 1.0]}}}})), "materials[0].normalTexture.extensions.KHR_texture_transform.scale: is inf"),
+        ("normal_transform_offset.gltf", |g, _| with_material(g, json!({"normalTexture": {"index": 0, "extensions": {"KHR_texture_transform": {"offset": [0.5]}}}})), "materials[0].normalTexture.extensions.KHR_texture_transform: invalid length 1"),
         ("json_array.gltf", |g, _| *g = json!([1, 2, 3]), "not a glTF 2.0 file"),
     ]
 }

@@ -152,6 +152,7 @@ mod tests {
             normals: vec![Vec3::Z; 2],
             normals_generated: false,
             uvs: None,
+            uvs1: None,
             tangents: None,
             tangents_generated: false,
             influences: Vec::new(),

@@ -174,6 +174,7 @@ fn primitive<'a, 'i>(
         normals,
         normals_generated,
         uvs: (uvs.len() == n && n > 0).then_some(uvs),
+        uvs1: None,
         tangents: None,
         tangents_generated: false,
         influences: influence_sets,

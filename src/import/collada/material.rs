@@ -5,7 +5,7 @@
 
 use super::xml::{attribute, child, children, fault, floats, need, Collada};
 use crate::import::Result;
-use crate::model::{Image, ImageSource, Material, Sampler, Texture, TextureRef};
+use crate::model::{Image, ImageSource, Material, Sampler, Texture, TextureRef, TextureTransform};
 use glam::Vec4;
 use roxmltree::Node as X;
 use std::collections::HashMap;
@@ -127,6 +127,7 @@ fn effect_material(
                 m.base_color_texture = Some(TextureRef {
                     texture: textures.len() as u32 - 1,
                     tex_coord: 0,
+                    transform: TextureTransform::default(),
                 });
             }
         }

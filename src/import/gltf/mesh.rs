@@ -4,19 +4,26 @@ use super::accessor::{accessor_place, Accept, Data};
 use crate::import::geometry::face_normals;
 use crate::import::influences::{influence_sets, keep_strongest, Weights, MAX_INFLUENCES};
 use crate::import::{Fault, Result};
-use crate::model::{InfluenceSet, Mesh, MorphTarget, Primitive, Topology};
+use crate::model::{InfluenceSet, Material, Mesh, MorphTarget, Primitive, Topology};
 use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::Dimensions;
 use gltf::mesh::{Mode, Semantic};
 
-/// The primitives of `mesh`, each validated and normalised.
-pub(super) fn build(data: &Data, mesh: &gltf::Mesh, notes: &mut Vec<String>) -> Result<Mesh> {
+/// The primitives of `mesh`, each validated and normalised; `materials` (the file's, imported)
+/// say which set a normal map's generated tangents follow.
+pub(super) fn build(
+    data: &Data,
+    mesh: &gltf::Mesh,
+    materials: &[Material],
+    notes: &mut Vec<String>,
+) -> Result<Mesh> {
     let primitives = mesh
         .primitives()
         .map(|p| {
             primitive(
                 data,
                 &p,
+                materials,
                 &format!("meshes[{}].primitives[{}]", mesh.index(), p.index()),
                 notes,
             )
@@ -142,6 +149,7 @@ fn morph_targets(
 fn primitive(
     data: &Data,
     primitive: &gltf::Primitive,
+    materials: &[Material],
     place: &str,
     notes: &mut Vec<String>,
 ) -> Result<Primitive> {
@@ -184,19 +192,22 @@ fn primitive(
         }
         None => None,
     };
-    let uvs = match primitive.get(&Semantic::TexCoords(0)) {
+    let uv_set = |set: u32| match primitive.get(&Semantic::TexCoords(set)) {
         Some(a) => {
+            let name = format!("TEXCOORD_{set}");
             let uv = data.floats::<2>(
                 &a,
-                &attribute("TEXCOORD_0"),
+                &attribute(&name),
                 Dimensions::Vec2,
                 Accept::TexCoord,
             )?;
-            same_count("TEXCOORD_0", uv.len())?;
-            Some(uv.into_iter().map(Vec2::from).collect::<Vec<_>>())
+            same_count(&name, uv.len())?;
+            Ok(Some(uv.into_iter().map(Vec2::from).collect::<Vec<_>>()))
         }
-        None => None,
+        None => Ok(None),
     };
+    let uvs = uv_set(0)?;
+    let uvs1 = uv_set(1)?;
 
     let tangents = match primitive.get(&Semantic::Tangents) {
         Some(a) => {
@@ -291,11 +302,21 @@ fn primitive(
         Some(n) => (n, false),
         None => (face_normals(&positions, topology, indices.as_deref()), true),
     };
-    // Normal maps need tangents; glTF says to generate them with MikkTSpace when absent.
-    let normal_mapped = primitive.material().normal_texture().is_some();
-    let (tangents, tangents_generated) = match (tangents, &uvs) {
+    // Normal maps need tangents; glTF says to generate them with MikkTSpace when absent, from
+    // the set the normal texture reads.
+    let normal_set = primitive
+        .material()
+        .index()
+        .and_then(|k| materials.get(k)?.normal_texture)
+        .map(|r| r.tex_coord);
+    let normal_uvs = match normal_set {
+        Some(0) => uvs.as_ref(),
+        Some(1) => uvs1.as_ref(),
+        _ => None,
+    };
+    let (tangents, tangents_generated) = match (tangents, normal_uvs) {
         (Some(t), _) => (Some(t), false),
-        (None, Some(uvs)) if normal_mapped && topology == Topology::Triangles => (
+        (None, Some(uvs)) if topology == Topology::Triangles => (
             Some(mikk_tangents(&positions, &normals, uvs, indices.as_deref())),
             true,
         ),
@@ -314,6 +335,7 @@ fn primitive(
         normals,
         normals_generated,
         uvs,
+        uvs1,
         tangents,
         tangents_generated,
         influences,

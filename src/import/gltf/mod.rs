@@ -26,6 +26,7 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_mesh_quantization",
     "EXT_meshopt_compression",
     "KHR_meshopt_compression",
+    "KHR_texture_transform",
 ];
 
 /// Parses a glTF JSON file or a GLB container: the header, gltf-json's validation, then the
@@ -60,14 +61,15 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     let data = accessor::Data::new(&buffers, quantized);
 
     let hierarchy = nodes::build(&document)?;
-    let materials = material::materials(&document);
+    let mut notes = Vec::new();
+    let materials = material::materials(&document, &mut notes)?;
     let textures = material::textures(&document);
     let images = source::images(&document, &buffers, base);
-    let mut notes = Vec::new();
     let meshes = document
         .meshes()
-        .map(|m| mesh::build(&data, &m, &mut notes))
+        .map(|m| mesh::build(&data, &m, &materials, &mut notes))
         .collect::<Result<Vec<_>>>()?;
+    notes.extend(material::missing_sets(&meshes, &materials));
     let skins = nodes::skins(&document, &data, &hierarchy)?;
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
     let rest_weights = nodes::rest_weights(&document, &hierarchy, &meshes)?;
