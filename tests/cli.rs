@@ -153,6 +153,54 @@ fn inspect_shows_unlit_materials() {
     );
 }
 
+/// Each material texture's set and transform are shown where they are not set 0 as stored,
+/// and in JSON always; so are the sets each primitive has.
+#[test]
+fn inspect_shows_texture_sets_and_transforms() {
+    let path = asset("TextureTransform.gltf");
+    let path = path.to_str().unwrap();
+    let text = stdout(&marrow(&["inspect", path]));
+    let lines: Vec<&str> = text.lines().collect();
+    let after = |material: &str| {
+        let at = lines
+            .iter()
+            .position(|l| l.starts_with(material))
+            .unwrap_or_else(|| panic!("no {material}: {text}"));
+        lines.get(at + 1).copied().unwrap_or("")
+    };
+    assert!(
+        after("  materials[0] identity:").starts_with("  materials[1]"),
+        "{text}"
+    );
+    assert_eq!(
+        after("  materials[5] TEXCOORD_1:"),
+        "    base colour texture 0: TEXCOORD_1"
+    );
+    assert_eq!(
+        after("  materials[6] texCoord override:"),
+        "    base colour texture 0: TEXCOORD_1, offset (0.200, 0.000), rotation -0.400 rad, scale (1.000, 1.000)"
+    );
+    assert_eq!(
+        after("  materials[10] normal on TEXCOORD_1:"),
+        "    normal texture 2: TEXCOORD_1, offset (0.100, 0.200), rotation 1.000 rad, scale (2.500, 1.000)"
+    );
+    assert!(
+        text.contains("  read: KHR_materials_unlit, KHR_texture_transform\n"),
+        "{text}"
+    );
+    assert!(
+        after("  meshes[5] TEXCOORD_1").ends_with(", uv sets 0 and 1, material 5"),
+        "{text}"
+    );
+    let v: Value = serde_json::from_str(&stdout(&marrow(&["inspect", path, "--json"]))).unwrap();
+    assert_eq!(
+        v["materials"][9]["textures"],
+        json!([{"use": "metallic-roughness", "texture": 1, "tex_coord": 0, "offset": [0.0, 0.0], "rotation": 0.800000011920929, "scale": [3.0, 1.5]}])
+    );
+    assert_eq!(v["meshes"][0]["primitives"][0]["uv1"], json!(false));
+    assert_eq!(v["meshes"][5]["primitives"][0]["uv1"], json!(true));
+}
+
 #[test]
 fn inspect_without_a_model_shows_the_bundled_fox() {
     let out = marrow(&["inspect"]);

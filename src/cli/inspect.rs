@@ -144,7 +144,12 @@ fn to_text(model: &Model) -> String {
                 } else {
                     ""
                 },
-                if prim.uvs.is_some() { ", uv" } else { "" },
+                match (&prim.uvs, &prim.uvs1) {
+                    (Some(_), Some(_)) => ", uv sets 0 and 1",
+                    (Some(_), None) => ", uv",
+                    (None, Some(_)) => ", uv set 1",
+                    (None, None) => "",
+                },
                 prim.material
                     .map_or(String::new(), |m| format!(", material {m}")),
                 if prim.morph_targets.is_empty() {
@@ -213,6 +218,25 @@ fn to_text(model: &Model) -> String {
         );
         if let Some(a) = m.ambient {
             let _ = writeln!(out, "    ambient ({:.3}, {:.3}, {:.3})", a.x, a.y, a.z);
+        }
+        for (name, r) in m.textures() {
+            let Some(r) = r.filter(|r| r.tex_coord != 0 || !r.transform.is_identity()) else {
+                continue;
+            };
+            let _ = write!(
+                out,
+                "    {name} texture {}: TEXCOORD_{}",
+                r.texture, r.tex_coord
+            );
+            let t = r.transform;
+            if !t.is_identity() {
+                let _ = write!(
+                    out,
+                    ", offset ({:.3}, {:.3}), rotation {:.3} rad, scale ({:.3}, {:.3})",
+                    t.offset.x, t.offset.y, t.rotation, t.scale.x, t.scale.y
+                );
+            }
+            out.push('\n');
         }
     }
     if !model.extensions_read.is_empty() || !model.extensions_ignored.is_empty() {
@@ -301,6 +325,7 @@ fn to_json(model: &Model) -> Value {
                     "max_influences": p.max_influences(),
                     "normals_generated": p.normals_generated,
                     "uv": p.uvs.is_some(),
+                    "uv1": p.uvs1.is_some(),
                     "material": p.material,
                     "morph_targets": p.morph_targets.len(),
                     "morph_streams": target_streams(p),
@@ -341,6 +366,14 @@ fn to_json(model: &Model) -> Value {
                 "emissive_texture": m.emissive_texture.map(|t| t.texture),
                 "ambient": m.ambient.map(|a| a.to_array()),
                 "unlit": m.unlit,
+                "textures": m.textures().into_iter().filter_map(|(name, r)| r.map(|r| json!({
+                    "use": name,
+                    "texture": r.texture,
+                    "tex_coord": r.tex_coord,
+                    "offset": r.transform.offset.to_array(),
+                    "rotation": r.transform.rotation,
+                    "scale": r.transform.scale.to_array(),
+                }))).collect::<Vec<_>>(),
             })
         })
         .collect();
