@@ -5,7 +5,7 @@ layout(push_constant) uniform Push {
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw, in instance 0's palette
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown, or below
-    uint flags;            // FLAT_NORMALS | PLAIN
+    uint flags;            // FLAT_NORMALS | PLAIN | NO_TEXCOORD_1
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
@@ -22,6 +22,8 @@ layout(push_constant) uniform Push {
 const uint FLAT_NORMALS = 1u;
 // Textures off: the material's factors alone, to look at form.
 const uint PLAIN = 2u;
+// The primitive has no texture coordinate set 1: textures that read it are left out.
+const uint NO_TEXCOORD_1 = 4u;
 
 // Instance `i`'s offset from instance 0; src/render/crowd.rs `Crowd::offset` mirrors it.
 vec3 grid_offset(uint i) {

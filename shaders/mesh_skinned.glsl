@@ -10,7 +10,7 @@ layout(location = 2) in uvec4 in_joints0;
 layout(location = 3) in vec4 in_weights0;
 layout(location = 4) in uvec4 in_joints1;
 layout(location = 5) in vec4 in_weights1;
-layout(location = 6) in vec2 in_uv;
+layout(location = 6) in vec4 in_uv;  // xy: texture coordinate set 0, zw: set 1
 layout(location = 7) in vec4 in_tangent;
 
 // One texel per palette row (see src/render/palette.rs for why not a storage buffer).
@@ -40,7 +40,7 @@ layout(std430, set = 0, binding = 2) writeonly buffer Recorded { float xyz[]; } 
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
 layout(location = 2) out vec3 out_position;
-layout(location = 3) out vec2 out_uv;
+layout(location = 3) out vec4 out_uv;
 layout(location = 4) out vec4 out_tangent;
 
 // The weight of joint `joint` in one influence set (unused slots have weight 0).

@@ -5,7 +5,7 @@
 
 layout(location = 0) in vec4 in_position;  // w: the heat map's weight, from the compute pass
 layout(location = 1) in vec3 in_normal;
-layout(location = 2) in vec2 in_uv;
+layout(location = 2) in vec4 in_uv;  // xy: texture coordinate set 0, zw: set 1
 layout(location = 3) in vec4 in_tangent;
 
 // Whether in_position.w carries the weight the heat map shows (the compute pass's vertices).
@@ -16,7 +16,7 @@ layout(constant_id = 0) const uint WEIGHT_IN_POSITION = 0u;
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out float out_weight;
 layout(location = 2) out vec3 out_position;
-layout(location = 3) out vec2 out_uv;
+layout(location = 3) out vec4 out_uv;
 layout(location = 4) out vec4 out_tangent;
 
 void main() {

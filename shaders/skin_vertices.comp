@@ -1,11 +1,12 @@
 #version 450
 // The compute skinning path: morphs (morphing.glsl) and skins one draw's vertices for every
 // instance of a crowd into a vertex buffer that mesh_unskinned.vert then draws. Reads the mesh
-// pass's own vertices (src/render/layout.rs `Vertex`, six RGBA32UI texels each) and writes four
-// RGBA32F texels per vertex (src/render/layout.rs `SkinnedVertex`): position (w: the weight of
-// the joint the heat map shows), normal, texture coordinates, tangent; instance after
-// instance. Invocation (x, y): vertex x of instance y. Every buffer is a texel buffer: on CPU
-// devices texel fetches gather per lane where storage buffer loads loop over lanes.
+// pass's own vertices (src/render/layout.rs `Vertex`, seven RGBA32UI texels each) and writes
+// four RGBA32F texels per vertex (src/render/layout.rs `SkinnedVertex`): position (w: the
+// weight of the joint the heat map shows), normal, texture coordinates (both sets), tangent;
+// instance after instance. Invocation (x, y): vertex x of instance y. Every buffer is a texel
+// buffer: on CPU devices texel fetches gather per lane where storage buffer loads loop over
+// lanes.
 
 layout(local_size_x = 64) in;
 
@@ -54,7 +55,7 @@ void main() {
     if (v >= push.vertex_count) {
         return;
     }
-    int t = 6 * int(push.first_vertex + v);
+    int t = 7 * int(push.first_vertex + v);
     uvec4 a = texelFetch(vertices, t);      // position.xyz, normal.x
     uvec4 b = texelFetch(vertices, t + 1);  // normal.yz, joints0
     vec4 weights0 = uintBitsToFloat(texelFetch(vertices, t + 2));
@@ -65,16 +66,17 @@ void main() {
     add_influences(m, base, joints0, weights0);
     uint shown = uint(max(push.weight_joint, 0));
     float weight = weight_of(shown, joints0, weights0);
-    vec4 weights1 = uintBitsToFloat(texelFetch(vertices, t + 4));
-    uvec4 d = texelFetch(vertices, t + 3);  // joints1, uv
+    vec4 weights1 = uintBitsToFloat(texelFetch(vertices, t + 5));
     if (weights1 != vec4(0.0)) {
+        uvec4 d = texelFetch(vertices, t + 3);  // joints1, spare
         uvec4 joints1 = unpack_joints(d.xy);
         add_influences(m, base, joints1, weights1);
         weight += weight_of(shown, joints1, weights1);
     }
     vec3 position = uintBitsToFloat(a.xyz);
     vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
-    vec4 tangent = uintBitsToFloat(texelFetch(vertices, t + 5));
+    vec4 uv = uintBitsToFloat(texelFetch(vertices, t + 4));  // set 0, set 1
+    vec4 tangent = uintBitsToFloat(texelFetch(vertices, t + 6));
     if (push.morph_entry >= 0) {
         add_morphs(position, normal, tangent.xyz, instance_base + uint(push.morph_entry),
                    push.morph_origin, push.first_vertex + v);
@@ -82,6 +84,6 @@ void main() {
     int o = 4 * int(push.first_out + instance * push.vertex_count + v);
     imageStore(skinned, o, vec4(skin_point(m, position), push.weight_joint < 0 ? 0.0 : weight));
     imageStore(skinned, o + 1, vec4(normal_matrix(m) * normal, 0.0));
-    imageStore(skinned, o + 2, vec4(uintBitsToFloat(d.zw), 0.0, 0.0));
+    imageStore(skinned, o + 2, uv);
     imageStore(skinned, o + 3, vec4(skin_direction(m, tangent.xyz), tangent.w));
 }

@@ -1,6 +1,7 @@
 //! `marrow capture` on lavapipe with validation on: frames written whole, in order, beside other
-//! files; the bad-input paths; golden images of Fox, CesiumMan, materials and morph targets;
-//! unlit materials drawn as their base colour.
+//! files; the bad-input paths; golden images of Fox, CesiumMan, materials, morph targets and
+//! texture transforms; unlit materials drawn as their base colour; texture transforms and
+//! TEXCOORD_1 putting known texels at known places.
 //!
 //! Golden images live in `tests/golden/`; `MARROW_BLESS=1 cargo test --test capture golden`
 //! rewrites them (look at them before committing).
@@ -225,6 +226,13 @@ fn golden_images() {
             "tests/assets/MorphSparse.gltf",
             "0",
             "0.875",
+        ),
+        // KHR_texture_transform on all four texture uses, TEXCOORD_1, a set marrow leaves out.
+        (
+            "texture_transform",
+            "tests/assets/TextureTransform.gltf",
+            "",
+            "0",
         ),
     ] {
         let out = dir.join(name);
@@ -664,4 +672,351 @@ fn unlit_surfaces_are_their_base_colour_whatever_the_light() {
         "the lit surfaces hardly change with the light: {moved} of {} points",
         points.len()
     );
+}
+
+/// A float accessor of a glTF file whose one buffer is a data URI, as `N`-vectors.
+fn float_accessor<const N: usize>(gltf: &serde_json::Value, index: u64) -> Vec<[f32; N]> {
+    use base64::Engine;
+    let uri = gltf["buffers"][0]["uri"].as_str().unwrap();
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(",").unwrap().1)
+        .unwrap();
+    let accessor = &gltf["accessors"][index as usize];
+    assert_eq!(accessor["componentType"], 5126, "floats");
+    let view = &gltf["bufferViews"][accessor["bufferView"].as_u64().unwrap() as usize];
+    let start =
+        view["byteOffset"].as_u64().unwrap_or(0) + accessor["byteOffset"].as_u64().unwrap_or(0);
+    let float = |i: usize| {
+        let at = start as usize + 4 * i;
+        f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap())
+    };
+    (0..accessor["count"].as_u64().unwrap() as usize)
+        .map(|e| std::array::from_fn(|c| float(e * N + c)))
+        .collect()
+}
+
+/// How a texture-transform prediction is made: as glTF says, or with one of the mistakes the
+/// test must be able to tell apart from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reading {
+    Spec,
+    RotationReversed,
+    RotationBeforeScale,
+    OtherSet,
+}
+
+/// Where a texture with `KHR_texture_transform` `extension` (JSON, may be null) reads at `uv`:
+/// `T(offset) · R(rotation) · S(scale)`, R turning the u axis towards negative v (the
+/// extension's example and the Khronos sample viewer; its README's GLSL has the transpose,
+/// glTF issue #1563).
+fn transform_uv(extension: &serde_json::Value, uv: [f32; 2], reading: Reading) -> [f32; 2] {
+    let pair = |name: &str, default: f32| {
+        let v = &extension[name];
+        [0, 1].map(|i| v[i].as_f64().map_or(default, |x| x as f32))
+    };
+    let (offset, scale) = (pair("offset", 0.0), pair("scale", 1.0));
+    let r = extension["rotation"].as_f64().unwrap_or(0.0) as f32;
+    let (s, c) = if reading == Reading::RotationReversed {
+        (-r).sin_cos()
+    } else {
+        r.sin_cos()
+    };
+    let rotate = |[u, v]: [f32; 2]| [c * u + s * v, -s * u + c * v];
+    let scaled = |[u, v]: [f32; 2]| [scale[0] * u, scale[1] * v];
+    let [u, v] = if reading == Reading::RotationBeforeScale {
+        scaled(rotate(uv))
+    } else {
+        rotate(scaled(uv))
+    };
+    [u + offset[0], v + offset[1]]
+}
+
+/// KHR_texture_transform and TEXCOORD_1 (`tests/assets/TextureTransform.gltf`), by every
+/// skinning path: at 81 points of each quad the pixel shows the texel that the file's JSON
+/// alone puts there (accessors decoded here, the transform applied to the set the extension or
+/// the reference names, NEAREST and REPEAT), through each texture use marrow draws: unlit base
+/// colour (exact), emissive over black, metallic-roughness and normal checkers (told apart by
+/// brightness). The same prediction with the rotation reversed, with scale and rotation in the
+/// other order, or from the other set differs at many of these points, so each of those
+/// mistakes fails. A texture on set 2, and one on set 1 of a primitive without it, draws the
+/// grey factor alone.
+#[test]
+fn texture_transforms_put_known_texels_at_known_places() {
+    use glam::{Mat4, Vec3};
+    use marrow::render::{animated_bounds, Framing};
+    use serde_json::Value;
+    let path = asset("TextureTransform.gltf");
+    let gltf: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let model = marrow::import::load(&path).unwrap();
+    const GREY: f32 = 0.5;
+    // Points across a quad, in its own space.
+    let grid = (0..81).map(|i| {
+        Vec3::new(
+            (i % 9) as f32 * 0.175 - 0.7,
+            (i / 9) as f32 * 0.175 - 0.7,
+            0.0,
+        )
+    });
+    // What a quad's texture is, and what its texels look like drawn.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Use {
+        BaseColor,
+        Emissive,
+        MetallicRoughness,
+        Normal,
+    }
+    struct Point {
+        quad: usize,
+        local: Vec3,
+        // Per reading, the texel, or None on a texel edge (where a rasteriser may go either way).
+        texels: Vec<(Reading, Option<[u8; 4]>)>,
+        kind: Use,
+    }
+    let readings = [
+        Reading::Spec,
+        Reading::RotationReversed,
+        Reading::RotationBeforeScale,
+        Reading::OtherSet,
+    ];
+    let mut points = Vec::new();
+    let mut factor_alone = Vec::new();
+    for (quad, node) in gltf["nodes"].as_array().unwrap().iter().enumerate() {
+        let mesh = &gltf["meshes"][node["mesh"].as_u64().unwrap() as usize];
+        let primitive = &mesh["primitives"][0];
+        let material = &gltf["materials"][primitive["material"].as_u64().unwrap() as usize];
+        let pbr = &material["pbrMetallicRoughness"];
+        let (kind, info) = [
+            (Use::BaseColor, &pbr["baseColorTexture"]),
+            (Use::Emissive, &material["emissiveTexture"]),
+            (Use::MetallicRoughness, &pbr["metallicRoughnessTexture"]),
+            (Use::Normal, &material["normalTexture"]),
+        ]
+        .into_iter()
+        .find(|(_, info)| !info.is_null())
+        .unwrap();
+        let extension = &info["extensions"]["KHR_texture_transform"];
+        let set = extension["texCoord"]
+            .as_u64()
+            .or(info["texCoord"].as_u64())
+            .unwrap_or(0);
+        if set >= 2 {
+            factor_alone.push(quad);
+            continue;
+        }
+        let attribute = |set: u64| {
+            let a = &primitive["attributes"][format!("TEXCOORD_{set}")];
+            a.as_u64().map(|a| float_accessor::<2>(&gltf, a))
+        };
+        let corners =
+            float_accessor::<3>(&gltf, primitive["attributes"]["POSITION"].as_u64().unwrap());
+        // The set read, and the other where the quad has it.
+        let sets = [attribute(set), attribute(1 - set)];
+        // Corners 0, 1, 3 span the quad, and its coordinates are affine in position.
+        for uv in sets.iter().flatten() {
+            let [a, b, c, d] = [0, 1, 2, 3].map(|k| glam::Vec2::from(uv[k]));
+            assert!((c - (b + d - a)).length() < 1e-6, "quad {quad}: {uv:?}");
+        }
+        let image = gltf["textures"][info["index"].as_u64().unwrap() as usize]["source"]
+            .as_u64()
+            .unwrap();
+        let pixels = model.images[image as usize].pixels.clone().unwrap();
+        for local in grid.clone() {
+            let s = (local.x - corners[0][0]) / (corners[1][0] - corners[0][0]);
+            let t = (local.y - corners[0][1]) / (corners[3][1] - corners[0][1]);
+            let at = |uv: &Vec<[f32; 2]>| {
+                [0, 1].map(|c| uv[0][c] + s * (uv[1][c] - uv[0][c]) + t * (uv[3][c] - uv[0][c]))
+            };
+            let texels = readings
+                .iter()
+                .map(|&reading| {
+                    let Some(uv) = &sets[(reading == Reading::OtherSet) as usize] else {
+                        return (reading, None);
+                    };
+                    let [u, v] = transform_uv(extension, at(uv), reading);
+                    let (x, y) = (
+                        u.rem_euclid(1.0) * pixels.width as f32,
+                        v.rem_euclid(1.0) * pixels.height as f32,
+                    );
+                    let edge = |p: f32| (p - p.round()).abs() < 0.1;
+                    let texel = (!edge(x) && !edge(y)).then(|| {
+                        let k = 4 * (y as usize * pixels.width as usize + x as usize);
+                        pixels.rgba[k..k + 4].try_into().unwrap()
+                    });
+                    (reading, texel)
+                })
+                .collect();
+            points.push(Point {
+                quad,
+                local,
+                texels,
+                kind,
+            });
+        }
+        // Each mistake this quad's texture could show is told apart from the right reading.
+        let rotated = extension["rotation"].as_f64().unwrap_or(0.0) != 0.0;
+        let scale = &extension["scale"];
+        let stretched = !scale.is_null() && scale[0] != scale[1];
+        for (reading, matters) in [
+            (Reading::RotationReversed, rotated),
+            (Reading::RotationBeforeScale, rotated && stretched),
+            (Reading::OtherSet, set == 1),
+        ] {
+            if !matters {
+                continue;
+            }
+            let of_quad: Vec<&Point> = points.iter().filter(|p| p.quad == quad).collect();
+            let apart = of_quad
+                .iter()
+                .filter(|p| {
+                    let texel = |r| p.texels.iter().find(|(x, _)| *x == r).unwrap().1;
+                    texel(Reading::Spec).is_some()
+                        && texel(reading).is_some()
+                        && texel(Reading::Spec) != texel(reading)
+                })
+                .count();
+            assert!(
+                apart >= 8,
+                "quad {quad}: {reading:?} differs from the spec at only {apart} of {} points",
+                of_quad.len()
+            );
+        }
+    }
+    assert_eq!(factor_alone, [7], "the set-2 quad");
+
+    let (w, h) = (640u32, 480u32);
+    let dir = scratch("texture_transform");
+    // Captures `model` by `skinning`: then, for a node and a point on it, the pixel there.
+    let render = |model: &Path, name: &str, skinning: &str| {
+        let out = dir.join(name);
+        succeeded(&capture(&[
+            model.to_str().unwrap(),
+            "--skinning",
+            skinning,
+            "--yaw",
+            "0",
+            "--pitch",
+            "0",
+            "--size",
+            &format!("{w}x{h}"),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let (_, _, pixels) = decode(&out.join("frame_0000.png"));
+        let model = marrow::import::load(model).unwrap();
+        let worlds: Vec<Mat4> = marrow::evaluate::cpu_pose(&model, None, 0.0)
+            .nodes
+            .iter()
+            .map(|n| Mat4::from_cols_array(&n.world))
+            .collect();
+        let aspect = w as f32 / h as f32;
+        // The camera capture frames on the model's bounds.
+        let view_proj = Framing {
+            yaw: 0.0,
+            pitch: 0.0,
+            distance: None,
+        }
+        .camera(animated_bounds(&model, None, 2), aspect)
+        .view_projection(aspect);
+        move |node: usize, local: Vec3| {
+            let clip = view_proj * worlds[node] * local.extend(1.0);
+            let ndc = clip / clip.w;
+            let (x, y) = (
+                (ndc.x + 1.0) * 0.5 * w as f32,
+                (ndc.y + 1.0) * 0.5 * h as f32,
+            );
+            let at = ((y as u32 * w + x as u32) * 4) as usize;
+            [0, 1, 2].map(|c| pixels[at + c] as f32)
+        }
+    };
+    let grey = srgb(GREY);
+    let off = |got: [f32; 3], want: [f32; 3]| {
+        (0..3).map(|c| (got[c] - want[c]).abs()).fold(0.0, f32::max)
+    };
+    let inwards = srgb(0.3); // the ambient share alone, on white
+                             // Whether the pixel at each predicted point of `quads` shows its texel; how many were away
+                             // from texel edges.
+    let check = |pixel: &dyn Fn(usize, Vec3) -> [f32; 3], quads: &[usize], what: &str| {
+        let mut checked = 0;
+        for p in points.iter().filter(|p| quads.contains(&p.quad)) {
+            let Some(texel) = p.texels[0].1 else {
+                continue;
+            };
+            let got = pixel(p.quad, p.local);
+            let mean = got.iter().sum::<f32>() / 3.0;
+            let (good, want) = match p.kind {
+                Use::BaseColor => {
+                    let want = [0, 1, 2].map(|c| srgb(GREY * linear(texel[c])));
+                    (off(got, want) <= 1.0, format!("{want:?}"))
+                }
+                // The only light on a black base is a little specular.
+                Use::Emissive => {
+                    let want = [0, 1, 2].map(|c| texel[c] as f32);
+                    (off(got, want) <= 12.0, format!("about {want:?}"))
+                }
+                // Rough dielectric (green only) or rough metal (blue too).
+                Use::MetallicRoughness if texel[2] == 0 => (mean > 215.0, "bright".into()),
+                Use::MetallicRoughness => ((160.0..200.0).contains(&mean), "grey".into()),
+                // Flat, or facing inwards: then only the ambient light is left.
+                Use::Normal if texel[2] == 255 => (mean > 215.0, "bright".into()),
+                Use::Normal => (off(got, [inwards; 3]) <= 2.0, format!("{inwards}")),
+            };
+            assert!(
+                good,
+                "{what}: quad {} at {}: {got:?}, expected {want} (texel {texel:?})",
+                p.quad, p.local
+            );
+            checked += 1;
+        }
+        checked
+    };
+    let textured: Vec<usize> = (0..12).filter(|q| !factor_alone.contains(q)).collect();
+    for skinning in ["vertex", "compute"] {
+        let pixel = render(&path, skinning, skinning);
+        let checked = check(&pixel, &textured, skinning);
+        assert!(
+            checked * 2 > points.len(),
+            "{skinning}: only {checked} of {} points away from texel edges",
+            points.len()
+        );
+        for local in grid.clone() {
+            let got = pixel(7, local);
+            assert!(
+                off(got, [grey; 3]) <= 1.0,
+                "{skinning}: set 2 at {local}: {got:?}"
+            );
+        }
+    }
+    // The unskinned path draws every mesh where its node's transform would leave it, at the
+    // origin: one quad at a time, from each use of set 1 and the three transforms at once.
+    for quad in [4, 5, 6, 8, 10, 11] {
+        let mut alone = gltf.clone();
+        alone["scenes"][0]["nodes"] = serde_json::json!([quad]);
+        alone["nodes"][quad]
+            .as_object_mut()
+            .unwrap()
+            .remove("translation");
+        let alone_path = dir.join(format!("alone_{quad}.gltf"));
+        std::fs::write(&alone_path, serde_json::to_vec(&alone).unwrap()).unwrap();
+        let pixel = render(&alone_path, &format!("none_{quad}"), "none");
+        assert!(check(&pixel, &[quad], "none") > 30, "quad {quad}");
+    }
+
+    // The same file with quad 5's TEXCOORD_1 taken away: its texture on set 1 is left out.
+    let mut without: Value = gltf.clone();
+    let attributes = without["meshes"][5]["primitives"][0]["attributes"]
+        .as_object_mut()
+        .unwrap();
+    assert!(attributes.remove("TEXCOORD_1").is_some());
+    let without_path = dir.join("without.gltf");
+    std::fs::write(&without_path, serde_json::to_vec(&without).unwrap()).unwrap();
+    for skinning in ["vertex", "compute"] {
+        let pixel = render(&without_path, &format!("without_{skinning}"), skinning);
+        for local in grid.clone() {
+            let got = pixel(5, local);
+            assert!(
+                off(got, [grey; 3]) <= 1.0,
+                "{skinning}: quad 5 without TEXCOORD_1 at {local}: {got:?}"
+            );
+        }
+    }
 }

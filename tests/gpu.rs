@@ -19,6 +19,7 @@ fn models() -> Vec<PathBuf> {
     m.push("tests/assets/CandyWrapper.gltf".into());
     m.push("tests/assets/Quantized.gltf".into());
     m.push("tests/assets/MorphSkin.fbx".into());
+    m.push("tests/assets/TextureTransform.gltf".into());
     m
 }
 

@@ -72,6 +72,8 @@ pub struct GraphicsPipelineDesc<'a> {
     pub blend: bool,
     /// Values of the vertex shader's specialization constants 0, 1, … (32-bit each).
     pub specialization: &'a [u32],
+    /// Values of the fragment shader's specialization constants 0, 1, … (32-bit each).
+    pub fragment_specialization: &'a [u32],
     pub push_bytes: u32,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
@@ -137,18 +139,27 @@ impl GraphicsPipeline {
                 return Err(e);
             }
         };
-        let entries: Vec<vk::SpecializationMapEntry> = (0u32..)
-            .zip(desc.specialization)
-            .map(|(id, _)| {
-                vk::SpecializationMapEntry::default()
-                    .constant_id(id)
-                    .offset(4 * id)
-                    .size(4)
-            })
-            .collect();
+        let entries = |values: &[u32]| -> Vec<vk::SpecializationMapEntry> {
+            (0u32..)
+                .zip(values)
+                .map(|(id, _)| {
+                    vk::SpecializationMapEntry::default()
+                        .constant_id(id)
+                        .offset(4 * id)
+                        .size(4)
+                })
+                .collect()
+        };
+        let (vertex_entries, fragment_entries) = (
+            entries(desc.specialization),
+            entries(desc.fragment_specialization),
+        );
         let specialization = vk::SpecializationInfo::default()
-            .map_entries(&entries)
+            .map_entries(&vertex_entries)
             .data(bytemuck::cast_slice(desc.specialization));
+        let fragment_specialization = vk::SpecializationInfo::default()
+            .map_entries(&fragment_entries)
+            .data(bytemuck::cast_slice(desc.fragment_specialization));
         let stages = [
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::VERTEX)
@@ -158,7 +169,8 @@ impl GraphicsPipeline {
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::FRAGMENT)
                 .module(fragment)
-                .name(c"main"),
+                .name(c"main")
+                .specialization_info(&fragment_specialization),
         ];
         let binding = [vk::VertexInputBindingDescription::default()
             .binding(0)

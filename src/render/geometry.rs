@@ -8,6 +8,7 @@ use super::morph::MorphLayout;
 use crate::gpu::{Buffer, Context, GpuError, TexelView};
 use crate::model::{Model, Primitive, Topology};
 use ash::vk;
+use glam::Vec2;
 use std::sync::Arc;
 
 /// A primitive's place in the shared vertex and index buffers.
@@ -132,6 +133,12 @@ fn too_many_deltas(model: &Model, texels: usize) -> GpuError {
 /// A primitive's vertices as the mesh pass reads them.
 fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
     let set = |s: usize| prim.influences.get(s);
+    // Both texture coordinate sets, zeros for one the primitive lacks.
+    let uv = |v: usize| {
+        let of = |set: &Option<Vec<Vec2>>| set.as_ref().map_or(Vec2::ZERO, |uv| uv[v]);
+        let (a, b) = (of(&prim.uvs), of(&prim.uvs1));
+        [a.x, a.y, b.x, b.y]
+    };
     (0..prim.vertex_count())
         .map(|v| Vertex {
             position: prim.positions[v].to_array(),
@@ -140,7 +147,8 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
             // A mesh without influences is placed whole by palette entry 0.
             weights0: set(0).map_or([1.0, 0.0, 0.0, 0.0], |s| s.weights[v]),
             joints1: set(1).map_or([0; 4], |s| s.joints[v]),
-            uv: prim.uvs.as_ref().map_or([0.0; 2], |uv| uv[v].to_array()),
+            spare: [0; 2],
+            uv: uv(v),
             tangent: prim
                 .tangents
                 .as_ref()

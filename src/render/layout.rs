@@ -19,7 +19,10 @@ pub struct Vertex {
     pub joints0: [u16; 4],
     pub weights0: [f32; 4],
     pub joints1: [u16; 4],
-    pub uv: [f32; 2],
+    /// Unused: keeps `uv`, `weights1` and `tangent` each on one whole texel.
+    pub spare: [u32; 2],
+    /// xy: texture coordinate set 0, zw: set 1.
+    pub uv: [f32; 4],
     pub weights1: [f32; 4],
     pub tangent: [f32; 4],
 }
@@ -35,6 +38,7 @@ pub struct SkinnedVertex {
     /// w: the weight of the joint the heat map shows.
     pub position: [f32; 4],
     pub normal: [f32; 4],
+    /// xy: texture coordinate set 0, zw: set 1.
     pub uv: [f32; 4],
     pub tangent: [f32; 4],
 }
@@ -66,7 +70,7 @@ pub fn skinning_attributes() -> [VertexAttribute; 8] {
         attribute(3, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, weights0)),
         attribute(4, F::R16G16B16A16_UINT, offset_of!(Vertex, joints1)),
         attribute(5, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, weights1)),
-        attribute(6, F::R32G32_SFLOAT, offset_of!(Vertex, uv)),
+        attribute(6, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, uv)),
         attribute(7, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, tangent)),
     ]
 }
@@ -77,7 +81,7 @@ pub fn bind_pose_attributes() -> [VertexAttribute; 4] {
     [
         attribute(0, F::R32G32B32_SFLOAT, offset_of!(Vertex, position)),
         attribute(1, F::R32G32B32_SFLOAT, offset_of!(Vertex, normal)),
-        attribute(2, F::R32G32_SFLOAT, offset_of!(Vertex, uv)),
+        attribute(2, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, uv)),
         attribute(3, F::R32G32B32A32_SFLOAT, offset_of!(Vertex, tangent)),
     ]
 }
@@ -92,7 +96,7 @@ pub fn skinned_attributes() -> [VertexAttribute; 4] {
             offset_of!(SkinnedVertex, position),
         ),
         attribute(1, F::R32G32B32_SFLOAT, offset_of!(SkinnedVertex, normal)),
-        attribute(2, F::R32G32_SFLOAT, offset_of!(SkinnedVertex, uv)),
+        attribute(2, F::R32G32B32A32_SFLOAT, offset_of!(SkinnedVertex, uv)),
         attribute(
             3,
             F::R32G32B32A32_SFLOAT,
@@ -124,6 +128,9 @@ pub struct MeshPush {
 pub const FLAT_NORMALS: u32 = 1;
 /// [`MeshPush::flags`]: textures off, materials' factors alone.
 pub const PLAIN: u32 = 2;
+/// [`MeshPush::flags`]: the primitive has no texture coordinate set 1, so textures that read
+/// it are left out (their factors alone).
+pub const NO_TEXCOORD_1: u32 = 4;
 
 /// The push constants of `skin_vertices.comp`.
 #[repr(C)]
@@ -202,8 +209,23 @@ pub struct MaterialBlock {
     pub params: [f32; 4],
     /// rgb: the ambient colour; w: 1 when the material has one (else ambient takes the base).
     pub ambient: [f32; 4],
+    /// Where each texture reads: its set and transform.
+    pub base_color_uv: TextureCoordinates,
+    pub metallic_roughness_uv: TextureCoordinates,
+    pub normal_uv: TextureCoordinates,
+    pub emissive_uv: TextureCoordinates,
     /// 1 for an unlit material: the base colour is drawn as it is.
     pub unlit: f32,
+}
+
+/// Which texture coordinate set a texture reads and how they are transformed, as two rows
+/// (`mesh.frag`'s `texture_uv`): u' = `u.xyz` · (u, v, 1), v' = `v.xyz` · (u, v, 1); `u.w` is
+/// the set (0 or 1), `v.w` unused. `mesh.frag` declares the same struct.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct TextureCoordinates {
+    pub u: [f32; 4],
+    pub v: [f32; 4],
 }
 
 /// A coloured vertex of the overlays (`overlay.vert`), in world or clip space.
@@ -301,9 +323,12 @@ mod tests {
             "vec4" | "ivec4" | "uvec4" => (16, 16),
             // Four vec4 columns.
             "mat4" => (64, 16),
+            // Two vec4s (`texture_coordinates_match_mesh_frag`): the same under both rules.
+            "TextureCoordinates" => (32, 16),
             other => panic!("add {other} to the layout rules"),
         };
-        // std140 and std430 differ only for arrays and structs, which no block holds.
+        // std140 and std430 differ only for arrays and for structs whose alignment is below
+        // 16, which no block holds.
         assert!(rule == "std140" || rule == "std430");
         (size, alignment)
     }
@@ -318,6 +343,7 @@ mod tests {
             "vec3" => "[f32; 3]",
             "vec4" => "[f32; 4]",
             "mat4" => "[f32; 16]",
+            "TextureCoordinates" => std::any::type_name::<TextureCoordinates>(),
             other => panic!("no Rust type for {other}"),
         }
     }
@@ -505,6 +531,7 @@ mod tests {
         };
         assert_eq!(flag("FLAT_NORMALS"), format!("{FLAT_NORMALS}u"));
         assert_eq!(flag("PLAIN"), format!("{PLAIN}u"));
+        assert_eq!(flag("NO_TEXCOORD_1"), format!("{NO_TEXCOORD_1}u"));
     }
 
     #[test]
@@ -559,9 +586,32 @@ mod tests {
             emissive,
             params,
             ambient,
+            base_color_uv,
+            metallic_roughness_uv,
+            normal_uv,
+            emissive_uv,
             unlit,
         });
         assert_block(MESH_FRAG, "Material", &fields, size_of::<MaterialBlock>());
+    }
+
+    #[test]
+    fn texture_coordinates_match_mesh_frag() {
+        let code = code(MESH_FRAG);
+        let start = code
+            .find("struct TextureCoordinates {")
+            .expect("the struct");
+        let body = &code[start..];
+        let body = &body[body.find('{').unwrap() + 1..body.find('}').unwrap()];
+        let members: Vec<String> = body
+            .split(';')
+            .map(|m| m.split_whitespace().collect::<Vec<_>>().join(" "))
+            .filter(|m| !m.is_empty())
+            .collect();
+        assert_eq!(members, ["vec4 u", "vec4 v"]);
+        assert_eq!(offset_of!(TextureCoordinates, u), 0);
+        assert_eq!(offset_of!(TextureCoordinates, v), 16);
+        assert_eq!(size_of::<TextureCoordinates>(), 32);
     }
 
     #[test]
@@ -597,7 +647,7 @@ mod tests {
         );
     }
 
-    /// `skin_vertices.comp` reads a [`Vertex`] as six RGBA32UI texels (`t`, `t + 1`, …) and
+    /// `skin_vertices.comp` reads a [`Vertex`] as seven RGBA32UI texels (`t`, `t + 1`, …) and
     /// writes a [`SkinnedVertex`] as four RGBA32F texels (`o`, `o + 1`, …).
     #[test]
     fn skin_vertices_comp_reads_vertices_and_writes_skinned_vertices_as_texels() {
@@ -613,9 +663,24 @@ mod tests {
         assert_eq!(texel(offset_of!(Vertex, joints0)), (1, 2)); // b.zw, two u16 each
         assert_eq!(texel(offset_of!(Vertex, weights0)), (2, 0)); // t + 2
         assert_eq!(texel(offset_of!(Vertex, joints1)), (3, 0)); // d.xy
-        assert_eq!(texel(offset_of!(Vertex, uv)), (3, 2)); // d.zw
-        assert_eq!(texel(offset_of!(Vertex, weights1)), (4, 0)); // t + 4
-        assert_eq!(texel(offset_of!(Vertex, tangent)), (5, 0)); // t + 5
+        assert_eq!(texel(offset_of!(Vertex, uv)), (4, 0)); // t + 4, both sets
+        assert_eq!(texel(offset_of!(Vertex, weights1)), (5, 0)); // t + 5
+        assert_eq!(texel(offset_of!(Vertex, tangent)), (6, 0)); // t + 6
+        assert_eq!(size_of::<Vertex>(), 7 * 16);
+        // The line fetching each whole-texel field names it (in code or comment).
+        for (field, offset) in [
+            ("joints1", offset_of!(Vertex, joints1)),
+            ("uv", offset_of!(Vertex, uv)),
+            ("weights1", offset_of!(Vertex, weights1)),
+            ("tangent", offset_of!(Vertex, tangent)),
+        ] {
+            let fetch = format!("texelFetch(vertices, t + {})", offset / 16);
+            let line = SKIN_VERTICES
+                .lines()
+                .find(|l| l.contains(&fetch))
+                .unwrap_or_else(|| panic!("no {fetch}"));
+            assert!(line.contains(field), "{fetch} is not {field}: {line}");
+        }
         for (store, offset) in [
             (
                 "imageStore(skinned, o, ",

@@ -1,13 +1,15 @@
 //! A model's materials on the GPU: its decoded images uploaded with mipmaps (colour as sRGB,
 //! data as linear), one sampler per texture, and one descriptor set per material (set 1 of the
-//! mesh pass: factors and whether the material is unlit; base colour, emissive,
-//! metallic-roughness and normal textures). An image
+//! mesh pass: factors, whether the material is unlit, and for each texture the set it reads
+//! and its transform; base colour, emissive, metallic-roughness and normal textures). An image
 //! the importer could not read or decode, or one larger than the device takes, becomes a
-//! warning, and its materials use their factors alone.
+//! warning, and its materials use their factors alone; so does a texture on a set above 1.
 
-use super::layout::MaterialBlock;
+use super::layout::{MaterialBlock, TextureCoordinates};
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, Image, Sampler};
-use crate::model::{AlphaMode, Filter, ImageSource, Material, Model, TextureRef, Wrap};
+use crate::model::{
+    AlphaMode, Filter, ImageSource, Material, Model, TextureRef, TextureTransform, Wrap,
+};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -39,6 +41,8 @@ fn wrap(w: Wrap) -> vk::SamplerAddressMode {
 /// A model's material sets and everything they bind.
 pub struct Materials {
     sets: Vec<vk::DescriptorSet>,
+    /// Per set, whether some texture reads set 1 or is transformed (`mesh.frag`'s `OWN_UV`).
+    own_uv: Vec<bool>,
     _pool: DescriptorPool,
     _blocks: Buffer,
     _images: Vec<[Option<Image>; 2]>,
@@ -165,9 +169,10 @@ impl Materials {
         let stride = (std::mem::size_of::<MaterialBlock>() as u64)
             .next_multiple_of(ctx.limits.min_uniform_buffer_offset_alignment.max(1));
         let mut bytes = vec![0u8; stride as usize * all.len()];
+        let mut own_uv = Vec::new();
         let texture_of = |r: Option<TextureRef>, encoding: Encoding| {
-            // Only TEXCOORD_0 is drawn; other sets fall back to the factor.
-            let r = r.filter(|r| r.tex_coord == 0)?;
+            // Sets 0 and 1 are drawn; others fall back to the factor.
+            let r = r.filter(|r| r.tex_coord <= 1)?;
             let texture = model.textures.get(r.texture as usize)?;
             let image = images.get(texture.image as usize)?[encoding as usize].as_ref()?;
             Some((image.view, samplers[r.texture as usize].raw))
@@ -177,6 +182,17 @@ impl Materials {
                 Some(_) => m.normal_scale,
                 None => 0.0,
             };
+            // A fallback texture is one texel: where it is read does not matter.
+            let uv = |r: Option<TextureRef>, encoding| {
+                coordinates(r.filter(|_| texture_of(r, encoding).is_some()))
+            };
+            let uvs = [
+                uv(m.base_color_texture, Encoding::Srgb),
+                uv(m.metallic_roughness_texture, Encoding::Linear),
+                uv(m.normal_texture, Encoding::Linear),
+                uv(m.emissive_texture, Encoding::Srgb),
+            ];
+            own_uv.push(uvs.iter().any(|c| *c != coordinates(None)));
             let block = MaterialBlock {
                 base_color: m.base_color.to_array(),
                 emissive: (m.emissive * m.emissive_strength)
@@ -192,6 +208,10 @@ impl Materials {
                     (m.alpha_mode == AlphaMode::Blend) as u32 as f32,
                 ],
                 ambient: m.ambient.map_or([0.0; 4], |a| a.extend(1.0).to_array()),
+                base_color_uv: uvs[0],
+                metallic_roughness_uv: uvs[1],
+                normal_uv: uvs[2],
+                emissive_uv: uvs[3],
                 unlit: m.unlit as u32 as f32,
             };
             bytes[k * stride as usize..][..std::mem::size_of::<MaterialBlock>()]
@@ -230,6 +250,7 @@ impl Materials {
         }
         Ok(Self {
             sets,
+            own_uv,
             _pool: pool,
             _blocks: blocks,
             _images: images,
@@ -242,10 +263,17 @@ impl Materials {
 
     /// The set of material `m`, or of the default material.
     pub fn set(&self, m: Option<u32>) -> vk::DescriptorSet {
-        match m {
-            Some(m) => self.sets[m as usize],
-            None => self.sets[self.sets.len() - 1],
-        }
+        self.sets[self.index(m)]
+    }
+
+    /// Whether material `m` (or the default) needs `mesh.frag` built with `OWN_UV` = 1: a
+    /// texture of it reads set 1 or is transformed.
+    pub fn own_uv(&self, m: Option<u32>) -> bool {
+        self.own_uv[self.index(m)]
+    }
+
+    fn index(&self, m: Option<u32>) -> usize {
+        m.map_or(self.sets.len() - 1, |m| m as usize)
     }
 }
 
@@ -255,6 +283,18 @@ impl Materials {
 enum Encoding {
     Srgb = 0,
     Linear = 1,
+}
+
+/// Where texture reference `r` reads, as `mesh.frag` takes it: set 0 untransformed without one.
+fn coordinates(r: Option<TextureRef>) -> TextureCoordinates {
+    let (set, transform) = r.map_or((0, TextureTransform::default()), |r| {
+        (r.tex_coord, r.transform)
+    });
+    let [u, v] = transform.rows();
+    TextureCoordinates {
+        u: u.extend(set as f32).to_array(),
+        v: v.extend(0.0).to_array(),
+    }
 }
 
 fn textures_of(m: &Material) -> [(Option<TextureRef>, Encoding); 4] {

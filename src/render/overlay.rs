@@ -55,6 +55,7 @@ impl OverlayBatch {
                 fragment_bindings: &[],
                 blend: false,
                 specialization: &[],
+                fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<OverlayPush>() as u32,
                 color_format,
                 depth_format: DEPTH_FORMAT,

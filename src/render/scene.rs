@@ -8,7 +8,7 @@ use super::crowd::Crowd;
 use super::geometry::Geometry;
 use super::layout::{
     bind_pose_attributes, morph_entry, skinned_attributes, skinning_attributes, weight_joint,
-    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, PLAIN,
+    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, NO_TEXCOORD_1, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
 use super::palette::{PaletteLayout, PaletteRing};
@@ -64,6 +64,11 @@ pub struct Draw {
     pub double_sided: bool,
     pub blend: bool,
     pub flat_normals: bool,
+    /// Its material's textures read their own coordinates (`mesh.frag`'s `OWN_UV`).
+    pub own_uv: bool,
+    /// The primitive has no texture coordinate set 1: its material's textures on that set are
+    /// left out.
+    pub no_uv1: bool,
     /// The middle of the primitive's bounds, in its mesh's space: what blended draws are sorted
     /// by, once placed.
     pub centre: Vec3,
@@ -97,10 +102,10 @@ pub struct FrameView {
     pub heat_map: Option<HeatMap>,
 }
 
-/// What [`SceneRenderer::record_draws`] draws with: pipelines laid out as
+/// What [`SceneRenderer::record_draws`] draws with: pipelines indexed as
 /// `SceneRenderer::pipelines`, set 0 where they have one, and the vertices.
 pub(super) struct DrawInputs<'a> {
-    pub pipelines: [&'a GraphicsPipeline; 4],
+    pub pipelines: [&'a GraphicsPipeline; 8],
     pub set: Option<vk::DescriptorSet>,
     pub vertices: vk::Buffer,
 }
@@ -109,9 +114,11 @@ pub(super) struct DrawInputs<'a> {
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
     pub skinning: Skinning,
-    /// Indexed by `double_sided + 2 × blend`: back faces culled or not, opaque or blended.
+    /// Indexed by `double_sided + 2 × blend + 4 × own_uv`: back faces culled or not, opaque or
+    /// blended, textures on set 0 as stored or each on its own coordinates (`mesh.frag`'s
+    /// `OWN_UV`; the last four are made only for a model with a material that needs them).
     /// Their layouts are identical, so the same sets bind to all of them.
-    pipelines: [GraphicsPipeline; 4],
+    pipelines: Vec<GraphicsPipeline>,
     materials: Materials,
     pub(super) geometry: Geometry,
     /// Opaque before blended, single-sided before double-sided within each.
@@ -159,7 +166,8 @@ impl SceneRenderer {
             ),
         };
         let specialization = [weight_in_position];
-        let desc = |name, cull_back, blend| GraphicsPipelineDesc {
+        let own_uv_values = [[0], [1]];
+        let desc = |name, cull_back, blend, own_uv: bool| GraphicsPipelineDesc {
             name,
             vertex,
             fragment: crate::shaders::MESH_FRAG,
@@ -169,6 +177,7 @@ impl SceneRenderer {
             fragment_bindings: &MATERIAL_BINDINGS,
             blend,
             specialization: &specialization,
+            fragment_specialization: &own_uv_values[own_uv as usize],
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
@@ -176,13 +185,44 @@ impl SceneRenderer {
             depth_test: true,
             cull_back,
         };
-        let pipelines = [
-            GraphicsPipeline::new(ctx, &desc("mesh", true, false))?,
-            GraphicsPipeline::new(ctx, &desc("mesh, double-sided", false, false))?,
-            GraphicsPipeline::new(ctx, &desc("mesh, blended", true, true))?,
-            GraphicsPipeline::new(ctx, &desc("mesh, blended, double-sided", false, true))?,
+        // (name, with own texture coordinates), cull back faces, blend
+        let kinds = [
+            (["mesh", "mesh, own uv"], true, false),
+            (
+                ["mesh, double-sided", "mesh, double-sided, own uv"],
+                false,
+                false,
+            ),
+            (["mesh, blended", "mesh, blended, own uv"], true, true),
+            (
+                [
+                    "mesh, blended, double-sided",
+                    "mesh, blended, double-sided, own uv",
+                ],
+                false,
+                true,
+            ),
         ];
+        let make = |own_uv: bool| -> Result<Vec<GraphicsPipeline>, GpuError> {
+            kinds
+                .iter()
+                .map(|&(names, cull_back, blend)| {
+                    let name = names[own_uv as usize];
+                    GraphicsPipeline::new(ctx, &desc(name, cull_back, blend, own_uv))
+                })
+                .collect()
+        };
+        let mut pipelines = make(false)?;
         let materials = Materials::new(ctx, model, pipelines[0].fragment_set_layout)?;
+        let own_uv = |m: Option<u32>| materials.own_uv(m);
+        if model
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .any(|p| own_uv(p.material))
+        {
+            pipelines.extend(make(true)?);
+        }
         let drawn = super::drawn_nodes(model);
         let palette = PaletteLayout::new(model, &drawn);
         let geometry = Geometry::new(ctx, model)?;
@@ -214,6 +254,8 @@ impl SceneRenderer {
                     skin: node.skin,
                     material: prim.material,
                     flat_normals: prim.normals_generated,
+                    own_uv: own_uv(prim.material),
+                    no_uv1: prim.uvs1.is_none(),
                     double_sided: material.is_some_and(|m| m.double_sided),
                     blend: material.is_some_and(|m| m.alpha_mode == AlphaMode::Blend),
                     centre: 0.5 * (prim.min + prim.max),
@@ -225,8 +267,8 @@ impl SceneRenderer {
             }
         }
         // Opaque before blended, and single-sided first within each, so the pipeline changes
-        // at most three times per model.
-        draws.sort_by_key(|d| (d.blend, d.double_sided));
+        // at most seven times per model.
+        draws.sort_by_key(|d| (d.blend, d.double_sided, d.own_uv));
         let palettes = PaletteRing::new(
             ctx,
             palette.len,
@@ -300,9 +342,10 @@ impl SceneRenderer {
             Some(c) => c.output(f).raw,
             None => self.geometry.vertices.raw,
         };
-        let [a, b, c, d] = &self.pipelines;
+        // Without own-coordinate pipelines no draw asks for one.
+        let pipeline = |i: usize| self.pipelines.get(i).unwrap_or(&self.pipelines[i % 4]);
         let inputs = DrawInputs {
-            pipelines: [a, b, c, d],
+            pipelines: std::array::from_fn(pipeline),
             set: self.palettes.set(f),
             vertices,
         };
@@ -377,7 +420,8 @@ impl SceneRenderer {
         let mut bound = 0;
         for d in order {
             let draw = &self.draws[d];
-            let which = draw.double_sided as usize + 2 * draw.blend as usize;
+            let which =
+                draw.double_sided as usize + 2 * draw.blend as usize + 4 * draw.own_uv as usize;
             if which != bound {
                 bound = which;
                 // SAFETY: the pipelines share one layout, so the sets and push constants bound
@@ -392,7 +436,8 @@ impl SceneRenderer {
             }
             let range = &self.geometry.primitives[draw.primitive];
             let flags = if draw.flat_normals { FLAT_NORMALS } else { 0 }
-                | if view.plain { PLAIN } else { 0 };
+                | if view.plain { PLAIN } else { 0 }
+                | if draw.no_uv1 { NO_TEXCOORD_1 } else { 0 };
             let push = MeshPush {
                 view_proj: view.view_proj.to_cols_array(),
                 camera: view.camera.extend(1.0).to_array(),

@@ -267,6 +267,8 @@ impl SceneRenderer {
                 fragment_bindings: &MATERIAL_BINDINGS,
                 blend: false,
                 specialization: &[vertex_count],
+                // mesh.frag's OWN_UV left at 1: right for every material.
+                fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
                 color_format: super::OFFSCREEN_FORMAT,
                 depth_format: DEPTH_FORMAT,
@@ -308,7 +310,7 @@ impl SceneRenderer {
             last_use: (S::NONE, A::NONE),
         };
         let inputs = DrawInputs {
-            pipelines: [&pipeline; 4],
+            pipelines: [&pipeline; 8],
             set: Some(set),
             vertices: self.geometry.vertices.raw,
         };
