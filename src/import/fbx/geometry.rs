@@ -447,6 +447,7 @@ fn primitive(
         normals,
         normals_generated,
         uvs: uv.map(|_| uvs),
+        uvs1: None,
         tangents: None,
         tangents_generated: false,
         influences,

@@ -84,6 +84,7 @@ impl Materials {
                 TextureRef {
                     texture,
                     tex_coord: 0,
+                    transform: Default::default(),
                 }
             });
             let finite = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };

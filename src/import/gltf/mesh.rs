@@ -195,12 +195,7 @@ fn primitive(
     let uv_set = |set: u32| match primitive.get(&Semantic::TexCoords(set)) {
         Some(a) => {
             let name = format!("TEXCOORD_{set}");
-            let uv = data.floats::<2>(
-                &a,
-                &attribute(&name),
-                Dimensions::Vec2,
-                Accept::TexCoord,
-            )?;
+            let uv = data.floats::<2>(&a, &attribute(&name), Dimensions::Vec2, Accept::TexCoord)?;
             same_count(&name, uv.len())?;
             Ok(Some(uv.into_iter().map(Vec2::from).collect::<Vec<_>>()))
         }
