@@ -614,3 +614,172 @@ fn a_lost_device_closes_the_viewer_with_one_line() {
     );
     assert!(started.elapsed().as_secs() < 20);
 }
+
+/// What the window `id` shows on screen, the panel included (screenshots never have it), read
+/// with xwd: width, height and one RGB triple per pixel.
+fn on_screen(display: &Display, id: &str) -> (u32, u32, Vec<[u8; 3]>) {
+    let out = Command::new("xwd")
+        .args(["-id", id, "-silent"])
+        .env("DISPLAY", &display.name)
+        .output()
+        .expect("xwd (apt-get install x11-apps)");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let d = out.stdout;
+    let word = |i: usize| u32::from_be_bytes(d[i * 4..i * 4 + 4].try_into().unwrap());
+    let (header, width, height) = (word(0) as usize, word(4), word(5));
+    let (lsb_first, bits, row) = (word(7) == 0, word(11), word(12) as usize);
+    assert_eq!(bits, 32, "a 24-bit display stores 32 bits a pixel");
+    let pixels = &d[header + word(19) as usize * 12..];
+    let rgb = (0..height as usize)
+        .flat_map(|y| (0..width as usize).map(move |x| (y, x)))
+        .map(|(y, x)| {
+            let p = &pixels[y * row + x * 4..][..4];
+            match lsb_first {
+                true => [p[2], p[1], p[0]],
+                false => [p[1], p[2], p[3]],
+            }
+        })
+        .collect();
+    (width, height, rgb)
+}
+
+/// The panel's widget rectangles in window pixels, once the viewer has written them to
+/// `path` with `--panel-layout`.
+fn layout(path: &std::path::Path, child: &mut Child) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        if let Some(v) = std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+        {
+            return v;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the viewer stopped");
+        assert!(start.elapsed() < Duration::from_secs(30), "no panel layout");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The rectangle named `name` in a panel layout, as (left, top, right, bottom) pixels.
+fn place(layout: &serde_json::Value, name: &str) -> (f64, f64, f64, f64) {
+    let r = layout[name]
+        .as_array()
+        .unwrap_or_else(|| panic!("no '{name}' in {layout}"));
+    let v = |i: usize| r[i].as_f64().unwrap();
+    (v(0), v(1), v(2), v(3))
+}
+
+/// Share of the pixels inside `rect` of a window's `screen` that have the panel's colour
+/// (egui's dark grey) rather than the scene's.
+fn panel_share(screen: &(u32, u32, Vec<[u8; 3]>), rect: (f64, f64, f64, f64)) -> f64 {
+    let (w, _, p) = screen;
+    let (mut inside, mut grey) = (0, 0);
+    for y in rect.1 as u32 + 2..rect.3 as u32 - 2 {
+        for x in rect.0 as u32 + 2..rect.2 as u32 - 2 {
+            inside += 1;
+            let c = p[(y * w + x) as usize];
+            // #303038, the default background, is bluer than egui's neutral greys.
+            if c[0] == c[1] && c[1] == c[2] && c[0] < 40 {
+                grey += 1;
+            }
+        }
+    }
+    grey as f64 / inside.max(1) as f64
+}
+
+/// Waits for the viewer `child` to close after its window `id` is closed, and checks it ended
+/// cleanly.
+fn close(display: &Display, id: &str, child: &mut Child) {
+    xdotool(display, &["windowclose", id]);
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(
+        !err.contains("validation") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_panel_toggle");
+    let (still, dragged) = (dir.join("still.png"), dir.join("dragged.png"));
+    let report = dir.join("layout.json");
+    let common = [
+        "--clip", "Walk", "--time", "0.2", "--paused", "--size", "640x360",
+    ];
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &["--exit-after-frames", "3"],
+            &["--screenshot-at-exit", still.to_str().unwrap()],
+        ],
+    );
+    let mut child = view(
+        &display,
+        &[
+            &common[..],
+            &["--exit-after-frames", "100000"],
+            &["--panel-layout", report.to_str().unwrap()],
+            &["--screenshot-at-exit", dragged.to_str().unwrap()],
+        ]
+        .concat(),
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let id = window_of(&display, &mut child);
+    let panel = place(&layout(&report, &mut child), "panel");
+    assert!(panel.0 > 200.0 && panel.2 >= 639.0, "{panel:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    xdotool(&display, &["windowfocus", &id]);
+    let shown = panel_share(&on_screen(&display, &id), panel);
+    assert!(shown > 0.8, "the panel is not on screen ({shown:.2})");
+    // A drag that starts on the panel does not orbit.
+    let y = ((panel.1 + panel.3) / 2.0).to_string();
+    let x = |dx: f64| (panel.0 + dx).to_string();
+    for step in [
+        &["mousemove", "--window", &id, &x(20.0), &y][..],
+        &["mousedown", "1"],
+        &["mousemove", "--window", &id, &x(60.0), &y],
+        &["mousemove", "--window", &id, &x(100.0), &y],
+        &["mouseup", "1"],
+    ] {
+        xdotool(&display, step);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // F1 hides the panel and shows it again.
+    xdotool(&display, &["key", "F1"]);
+    std::thread::sleep(Duration::from_millis(400));
+    let hidden = panel_share(&on_screen(&display, &id), panel);
+    assert!(hidden < 0.05, "F1 left the panel on screen ({hidden:.2})");
+    xdotool(&display, &["key", "F1"]);
+    std::thread::sleep(Duration::from_millis(400));
+    let again = panel_share(&on_screen(&display, &id), panel);
+    assert!(again > 0.8, "F1 did not show the panel again ({again:.2})");
+    close(&display, &id, &mut child);
+    // The screenshot has no panel, and the drag left the camera where it was.
+    let share = differing(&pixels(&still).2, &pixels(&dragged).2, 0);
+    assert_eq!(share, 0.0, "{:.2}% of pixels differ", share * 100.0);
+    // --no-panel starts without it.
+    let mut child = view(
+        &display,
+        &[
+            &common[..],
+            &["--exit-after-frames", "100000", "--no-panel"],
+        ]
+        .concat(),
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let id = window_of(&display, &mut child);
+    std::thread::sleep(Duration::from_millis(1500));
+    let none = panel_share(&on_screen(&display, &id), panel);
+    assert!(none < 0.05, "--no-panel showed the panel ({none:.2})");
+    close(&display, &id, &mut child);
+}

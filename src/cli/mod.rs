@@ -150,6 +150,38 @@ pub struct ModelSpec {
     pub placement: Option<glam::Mat4>,
 }
 
+/// Where a model stands: `MODEL@X,Y,Z,YAW,SCALE` on the command line, and the viewer's panel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub position: glam::Vec3,
+    /// Degrees about +Y.
+    pub yaw_degrees: f32,
+    /// Uniform, above 0.
+    pub scale: f32,
+}
+
+impl Placement {
+    /// Model space to world: scaled, then turned, then moved.
+    pub fn matrix(&self) -> glam::Mat4 {
+        glam::Mat4::from_scale_rotation_translation(
+            glam::Vec3::splat(self.scale),
+            glam::Quat::from_rotation_y(self.yaw_degrees.to_radians()),
+            self.position,
+        )
+    }
+
+    /// The placement `matrix` makes, where it is one (turned about +Y, uniformly scaled).
+    pub fn of(matrix: glam::Mat4) -> Self {
+        let (scale, rotation, position) = matrix.to_scale_rotation_translation();
+        let (axis, angle) = rotation.to_axis_angle();
+        Self {
+            position,
+            yaw_degrees: (angle * axis.y.signum()).to_degrees(),
+            scale: scale.x,
+        }
+    }
+}
+
 pub fn parse_model_spec(s: &str) -> std::result::Result<ModelSpec, String> {
     let whole = || ModelSpec {
         path: PathBuf::from(s),
@@ -162,19 +194,17 @@ pub fn parse_model_spec(s: &str) -> std::result::Result<ModelSpec, String> {
         place.split(',').map(|n| n.trim().parse::<f32>()).collect();
     match numbers {
         Ok(n) if (3..=5).contains(&n.len()) && n.iter().all(|x| x.is_finite()) => {
-            let yaw = n.get(3).copied().unwrap_or(0.0).to_radians();
-            let scale = n.get(4).copied().unwrap_or(1.0);
-            if scale <= 0.0 {
+            let placement = Placement {
+                position: glam::Vec3::new(n[0], n[1], n[2]),
+                yaw_degrees: n.get(3).copied().unwrap_or(0.0),
+                scale: n.get(4).copied().unwrap_or(1.0),
+            };
+            if placement.scale <= 0.0 {
                 return Err(format!("'{s}': the scale must be above 0"));
             }
-            let placement = glam::Mat4::from_scale_rotation_translation(
-                glam::Vec3::splat(scale),
-                glam::Quat::from_rotation_y(yaw),
-                glam::Vec3::new(n[0], n[1], n[2]),
-            );
             Ok(ModelSpec {
                 path: PathBuf::from(path),
-                placement: Some(placement),
+                placement: Some(placement.matrix()),
             })
         }
         // A file whose name happens to contain '@'.

@@ -176,6 +176,42 @@ impl Drop for FrameCommands {
     }
 }
 
+/// A bare command pool, for a library that allocates, submits and frees its own command
+/// buffers from it (the panel renderer's texture uploads); destroyed once the device is idle.
+pub struct CommandPool {
+    ctx: Arc<Context>,
+    pub raw: vk::CommandPool,
+}
+
+impl CommandPool {
+    pub fn new(ctx: &Arc<Context>) -> Result<Self, GpuError> {
+        // SAFETY: `ctx.queue_family` is the family the device was created with a queue of.
+        let raw = unsafe {
+            ctx.device.create_command_pool(
+                &vk::CommandPoolCreateInfo::default().queue_family_index(ctx.queue_family),
+                None,
+            )
+        }
+        .check("creating a command pool")?;
+        Ok(Self {
+            ctx: ctx.clone(),
+            raw,
+        })
+    }
+}
+
+impl Drop for CommandPool {
+    fn drop(&mut self) {
+        // A lost device runs nothing more: destroying is then safe too.
+        let _ = self
+            .ctx
+            .wait_idle("waiting before destroying a command pool");
+        // SAFETY: the device is idle, so no command buffer allocated from the pool is pending
+        // (vkDestroyCommandPool), and the pool is destroyed once.
+        unsafe { self.ctx.device.destroy_command_pool(self.raw, None) };
+    }
+}
+
 /// Records commands with `record`, submits them and waits for them to finish.
 pub fn submit_once(
     ctx: &Arc<Context>,

@@ -224,7 +224,8 @@ pub struct Context {
     pub limits: vk::PhysicalDeviceLimits,
     /// The optional core features enabled on the device.
     pub features: vk::PhysicalDeviceFeatures,
-    allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// Shared (see [`Context::shared_allocator`]), and dropped before the device in `Drop`.
+    allocator: ManuallyDrop<Arc<Mutex<Allocator>>>,
     memory_budget: Option<u64>,
     allocated: std::sync::atomic::AtomicU64,
     lose_device_at: Option<u64>,
@@ -484,7 +485,7 @@ impl Context {
             info,
             limits,
             features,
-            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            allocator: ManuallyDrop::new(Arc::new(Mutex::new(allocator))),
             memory_budget: options.memory_budget,
             allocated: std::sync::atomic::AtomicU64::new(0),
             lose_device_at: options.lose_device_at,
@@ -570,6 +571,15 @@ impl Context {
             return Err(GpuError::Leak(live.join(", ")));
         }
         Ok(())
+    }
+
+    /// The device's allocator, for a library that allocates through gpu-allocator itself (the
+    /// viewer's panel renderer), so that its memory comes from the same blocks and shows in
+    /// [`Context::check_teardown`]'s leak report. Such allocations are outside the memory
+    /// budget. Whoever holds the clone also holds the context, and drops the clone first: the
+    /// allocator must go before the device does.
+    pub fn shared_allocator(&self) -> Arc<Mutex<Allocator>> {
+        Arc::clone(&self.allocator)
     }
 
     fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {

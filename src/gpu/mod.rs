@@ -12,10 +12,12 @@
 //!   destroys it: [`Buffer`], [`TexelView`], [`Image`] (with its view), [`Sampler`],
 //!   [`DescriptorPool`] (with the sets allocated from it), [`ComputePipeline`] and
 //!   [`GraphicsPipeline`] (with their layouts), [`FrameCommands`] (with its command buffers and
-//!   fences), [`Swapchain`] (with its views and semaphores), [`GpuTimer`]. Raw handles handed out
+//!   fences), [`CommandPool`], [`Swapchain`] (with its views and semaphores), [`GpuTimer`]. Raw handles handed out
 //!   (`raw`, `view`, descriptor sets) are borrowed: they are not used once their owner is gone.
 //! - **The context outlives everything.** Every owner holds an `Arc<Context>`, so the device,
-//!   its allocator and the instance go last, when the last owner is dropped; `Context`'s `Drop`
+//!   its allocator and the instance go last, when the last owner is dropped (a clone of the
+//!   allocator handed out by [`Context::shared_allocator`] is dropped by its holder before the
+//!   context it also holds); `Context`'s `Drop`
 //!   waits for the device to be idle, frees the allocator's memory, then destroys the device,
 //!   the surface, the debug messenger and the instance, children before their parent.
 //! - **Nothing is destroyed while the GPU may still use it.** Work recorded through
@@ -23,7 +25,7 @@
 //!   in flight uses its own slot of each [`PerFrame`] value: frame `f`'s slot is rewritten only
 //!   after waiting for frame `f`'s fence ([`FrameCommands::wait`]), and `FrameCommands` waits
 //!   for every frame it submitted when it is dropped. An owner of what frames read, whose frames
-//!   someone else submits ([`GpuTimer`], `render`'s `SceneRenderer` and overlays), waits for the device to be
+//!   someone else submits ([`GpuTimer`], `render`'s `SceneRenderer`, overlays and panel renderer), waits for the device to be
 //!   idle ([`Context::wait_idle`]) in its own `Drop`, before its fields go; so its caller may
 //!   drop it before or after the frames' `FrameCommands`.
 //! - **Otherwise the order of destruction is free.** Vulkan lets an object be destroyed while
@@ -52,7 +54,7 @@ mod timer;
 pub use barrier::{
     image_barriers, memory_barrier, transition, transition_range, LayoutAccess, StageAccess,
 };
-pub use commands::{submit_once, FrameCommands};
+pub use commands::{submit_once, CommandPool, FrameCommands};
 pub use compute::{Binding, ComputePipeline, DescriptorPool};
 pub use context::{list_devices, Context, ContextOptions, DeviceInfo, NativeWindow};
 pub use image::{Image, Sampler};

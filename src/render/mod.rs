@@ -1,6 +1,7 @@
 //! Draws and evaluates scene data with [`crate::gpu`]: the pass helpers, the mesh pass with
 //! its materials, packed geometry, morph targets and skinning paths (vertex shader or
-//! compute), the layouts the shaders read, crowds, overlays, offscreen and window targets, and
+//! compute), the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
+//! drawn by egui-ash-renderer), offscreen and window targets, and
 //! the GPU skinning readbacks that tests check against the CPU reference.
 //!
 //! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
@@ -19,6 +20,7 @@ mod morph;
 mod offscreen;
 mod overlay;
 mod palette;
+mod panel;
 mod pass;
 mod scene;
 mod skeleton;
@@ -31,6 +33,7 @@ pub use camera::{animated_bounds, Camera, Framing};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
+pub use panel::PanelRenderer;
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 pub use scene::{FrameView, HeatMap, SceneRenderer, Skinning};
 pub use skeleton::SkeletonOverlay;

@@ -1,5 +1,6 @@
 //! The viewer's input: keys, pointer drags and the wheel as [`Action`]s, with the pointer state a
-//! drag needs. Decides nothing about what an action does; the viewer applies it.
+//! drag needs, and which events go to the panel instead ([`route`]). Decides nothing about what
+//! an action does; the viewer applies it.
 
 use glam::Vec2;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
@@ -39,6 +40,8 @@ pub enum Action {
     Screenshot,
     /// Show or hide the key list.
     ToggleKeys,
+    /// Show or hide the panel.
+    TogglePanel,
 }
 
 /// The key list [`Action::ToggleKeys`] shows over the frame.
@@ -49,7 +52,8 @@ space         play/pause     left/right  step a frame (paused)
 Home          restart        [ ]  previous/next clip
 + -           speed          L  loop, once, ping-pong
 K             skeleton       W  bone weights   Tab/Shift-Tab  joint
-T             textures       F12  screenshot   H  hide these keys";
+T             textures       F12  screenshot   H  hide these keys
+F1            panel";
 
 /// The action a pressed `key` asks for, with `modifiers` held; letters in either case.
 pub fn key_action(key: &Key, modifiers: ModifiersState) -> Option<Action> {
@@ -61,6 +65,7 @@ pub fn key_action(key: &Key, modifiers: ModifiersState) -> Option<Action> {
         Key::Named(NamedKey::Tab) if modifiers.shift_key() => Action::PreviousJoint,
         Key::Named(NamedKey::Tab) => Action::NextJoint,
         Key::Named(NamedKey::F12) => Action::Screenshot,
+        Key::Named(NamedKey::F1) => Action::TogglePanel,
         Key::Character(c) => match c.as_str() {
             "f" | "F" => Action::FrameAll,
             "k" | "K" => Action::ToggleSkeleton,
@@ -85,6 +90,32 @@ pub fn wheel_action(delta: MouseScrollDelta) -> Action {
         MouseScrollDelta::LineDelta(_, y) => y,
         MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
     })
+}
+
+/// Who hears a window event while the panel is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Routing {
+    pub panel: bool,
+    pub viewer: bool,
+}
+
+/// Where `event` goes while the panel is shown, given whether the panel wants the pointer
+/// (it is over the panel, or dragging one of its widgets) and whether one of its text fields
+/// has the keyboard. Keys go to the viewer unless the panel is being typed into; a press or
+/// the wheel goes to the viewer only away from the panel, so a drag that starts on the panel
+/// never orbits; moves and releases go to both, so a drag begun over the scene ends wherever
+/// the pointer is let go.
+pub fn route(event: &WindowEvent, panel_wants_pointer: bool, typing: bool) -> Routing {
+    let (panel, viewer) = match event {
+        WindowEvent::KeyboardInput { .. } | WindowEvent::Ime(_) => (typing, !typing),
+        WindowEvent::MouseInput {
+            state: ElementState::Pressed,
+            ..
+        } => (true, !panel_wants_pointer),
+        WindowEvent::MouseWheel { .. } => (panel_wants_pointer, !panel_wants_pointer),
+        _ => (true, true),
+    };
+    Routing { panel, viewer }
 }
 
 /// The pointer and modifier state that turns window events into actions.
@@ -188,6 +219,7 @@ mod tests {
             Some(Action::PreviousJoint)
         );
         assert_eq!(named(NamedKey::F12, none), Some(Action::Screenshot));
+        assert_eq!(named(NamedKey::F1, none), Some(Action::TogglePanel));
     }
 
     #[test]
@@ -239,6 +271,66 @@ mod tests {
         // Other buttons do not drag.
         input.button(MouseButton::Back, true);
         assert_eq!(input.moved(Vec2::new(21.0, 20.0)), None);
+    }
+
+    #[test]
+    fn the_panel_takes_what_is_aimed_at_it() {
+        use winit::event::DeviceId;
+        let device = DeviceId::dummy();
+        let press = WindowEvent::MouseInput {
+            device_id: device,
+            state: ElementState::Pressed,
+            button: MouseButton::Left,
+        };
+        let release = WindowEvent::MouseInput {
+            device_id: device,
+            state: ElementState::Released,
+            button: MouseButton::Left,
+        };
+        let wheel = WindowEvent::MouseWheel {
+            device_id: device,
+            delta: MouseScrollDelta::LineDelta(0.0, 1.0),
+            phase: winit::event::TouchPhase::Moved,
+        };
+        let moved = WindowEvent::CursorMoved {
+            device_id: device,
+            position: PhysicalPosition::new(1.0, 2.0),
+        };
+        let both = Routing {
+            panel: true,
+            viewer: true,
+        };
+        let panel = Routing {
+            panel: true,
+            viewer: false,
+        };
+        let viewer = Routing {
+            panel: false,
+            viewer: true,
+        };
+        // Over the panel: presses and the wheel are its alone.
+        assert_eq!(route(&press, true, false), panel);
+        assert_eq!(route(&wheel, true, false), panel);
+        // Over the scene: the viewer orbits and zooms; the panel still hears the press (it
+        // drops its focus).
+        assert_eq!(route(&press, false, false), both);
+        assert_eq!(route(&wheel, false, false), viewer);
+        // Moves and releases reach both, wherever the pointer is.
+        for wants in [true, false] {
+            assert_eq!(route(&release, wants, false), both);
+            assert_eq!(route(&moved, wants, false), both);
+        }
+        assert_eq!(
+            route(
+                &WindowEvent::ModifiersChanged(Default::default()),
+                true,
+                true
+            ),
+            both
+        );
+        let ime = WindowEvent::Ime(winit::event::Ime::Enabled);
+        assert_eq!(route(&ime, false, true), panel);
+        assert_eq!(route(&ime, true, false), viewer);
     }
 
     #[test]

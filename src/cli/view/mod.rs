@@ -1,8 +1,10 @@
 //! `marrow view`: a native window (winit) showing one or more animated models side by side,
-//! with an orbit camera and playback keys. This module parses the flags and runs the window's
-//! event loop; [`viewer`] draws and applies what [`input`] makes of the events.
+//! with an orbit camera, playback keys and a panel. This module parses the flags and runs the
+//! window's event loop; [`viewer`] draws and applies what [`input`] and [`panel`] make of the
+//! events.
 
 mod input;
+mod panel;
 mod viewer;
 
 use super::capture::{parse_color, parse_size};
@@ -74,6 +76,13 @@ pub struct ViewArgs {
     /// Start with the bone-weight view of this joint (name or index in the first skin; W toggles)
     #[arg(long, value_name = "JOINT")]
     weights: Option<String>,
+    /// Start without the panel (F1 toggles it)
+    #[arg(long)]
+    no_panel: bool,
+    /// Write the panel's widget rectangles (window pixels) to this JSON file whenever they move
+    /// (for scripts and tests)
+    #[arg(long, value_name = "PATH")]
+    panel_layout: Option<PathBuf>,
 }
 
 /// `--present-mode`: the command line's names for [`PresentMode`].
@@ -165,10 +174,17 @@ impl ApplicationHandler for App {
                 }
                 Ok(())
             }
-            other => match viewer.input.event(&other) {
-                Some(action) => viewer.apply(action),
-                None => Ok(()),
-            },
+            other => {
+                let routing = viewer.panel.route(&other);
+                if routing.panel {
+                    viewer.panel.hear(&viewer.window, &other);
+                }
+                let action = routing.viewer.then(|| viewer.input.event(&other)).flatten();
+                match action {
+                    Some(action) => viewer.apply(action),
+                    None => Ok(()),
+                }
+            }
         };
         if let Err(e) = result {
             self.fail(event_loop, e);

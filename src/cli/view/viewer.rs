@@ -1,7 +1,9 @@
 //! The running viewer: the models on a stage drawn into the window's target, their cross-fading
-//! clocks, the camera, and the overlays, changed by [`Action`]s.
+//! clocks, the camera, the overlays and the panel, changed by [`Action`]s and the panel's
+//! [`Request`]s.
 
 use super::input::{Action, Input, KEYS};
+use super::panel::{Panel, PanelFrame, Request, View};
 use super::ViewArgs;
 use crate::anim::{CrossFadeClock, LoopMode, Playback, Pose};
 use crate::cli::{choose_clip, warn, CrowdArgs};
@@ -9,8 +11,8 @@ use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
 use crate::output::write_png;
 use crate::render::{
-    Acquire, Camera, Framing, Offscreen, Overlays, Stage, Surface, TextOverlay, WindowTarget,
-    OFFSCREEN_FORMAT,
+    Acquire, Camera, Framing, Offscreen, Overlays, PanelRenderer, Stage, Surface, TextOverlay,
+    WindowTarget, OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -57,6 +59,12 @@ pub struct Viewer {
     /// T: materials without their textures.
     plain: bool,
     keys: TextOverlay,
+    /// F1: the side panel, and what draws it.
+    pub panel: Panel,
+    panel_renderer: PanelRenderer,
+    /// Texture changes the panel made that no drawn frame has applied yet (a skipped frame
+    /// keeps them for the next).
+    panel_textures: egui::TexturesDelta,
 }
 
 impl Viewer {
@@ -81,6 +89,8 @@ impl Viewer {
             args.crowd.skinning(),
         );
         let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
+        let panel_renderer = PanelRenderer::new(ctx, target.color_format(), target.in_flight())?;
+        let panel = Panel::new(&window, !args.no_panel, args.panel_layout.clone());
         let mut viewer = Self {
             window,
             input: Input::default(),
@@ -105,6 +115,9 @@ impl Viewer {
             show_keys: args.keys,
             plain: args.plain,
             keys,
+            panel,
+            panel_renderer,
+            panel_textures: egui::TexturesDelta::default(),
         };
         for (model, placement) in models {
             if let Err(e) = viewer.add(
@@ -222,6 +235,10 @@ impl Viewer {
 
     /// Draws and presents one frame; minimised windows draw nothing.
     pub fn draw(&mut self) -> Result<()> {
+        let panel = match self.panel.shown {
+            true => Some(self.lay_out_panel()?),
+            false => None,
+        };
         self.advance();
         let frame = match self.target.acquire()? {
             Acquire::Frame(frame) => frame,
@@ -243,8 +260,14 @@ impl Viewer {
                 key_scale(frame.extent),
             )?;
         }
+        if panel.is_some() {
+            let textures = std::mem::take(&mut self.panel_textures);
+            self.panel_renderer.prepare(f, &textures)?;
+        }
         let (stage, keys, camera, show_keys) =
             (&self.stage, &self.keys, &self.camera, self.show_keys);
+        let panel_renderer = &mut self.panel_renderer;
+        let mut panel_drawn = Ok(());
         let surface = self.target.present(
             frame,
             self.background,
@@ -254,8 +277,13 @@ impl Viewer {
                 if show_keys {
                     keys.draw(cmd, f);
                 }
+                if let Some(p) = &panel {
+                    panel_drawn =
+                        panel_renderer.draw(cmd, extent, p.pixels_per_point, &p.primitives);
+                }
             },
         )?;
+        panel_drawn?;
         self.frames += 1;
         if surface == Surface::Lost {
             self.window_gone = true;
@@ -265,6 +293,38 @@ impl Viewer {
             self.window.set_title(&self.title());
         }
         Ok(())
+    }
+
+    /// Lays the panel out and does what its widgets ask; keeps its texture changes for the
+    /// next frame drawn.
+    fn lay_out_panel(&mut self) -> Result<PanelFrame> {
+        let mut requests = Vec::new();
+        let view = View {
+            stage: &self.stage,
+            clocks: &self.clocks,
+            playing: self.playing,
+            device: &self.target.context().info.name,
+        };
+        let size = self.target.size();
+        let mut frame = self.panel.run(
+            &self.window,
+            (size.width, size.height),
+            &view,
+            &mut requests,
+        );
+        self.panel_textures
+            .append(std::mem::take(&mut frame.textures));
+        for request in requests {
+            self.request(request)?;
+        }
+        Ok(frame)
+    }
+
+    /// Does what a widget of the panel asks.
+    fn request(&mut self, request: Request) -> Result<()> {
+        match request {
+            Request::Key(action) => self.apply(action),
+        }
     }
 
     /// Follows the window to `size`; a lost surface means the window is gone.
@@ -465,6 +525,7 @@ impl Viewer {
                 println!("{}", path.display());
             }
             Action::ToggleKeys => self.show_keys = !self.show_keys,
+            Action::TogglePanel => self.panel.shown = !self.panel.shown,
         }
         Ok(())
     }
