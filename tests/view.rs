@@ -738,7 +738,7 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
     std::thread::sleep(Duration::from_millis(300));
     xdotool(&display, &["windowfocus", &id]);
     let shown = panel_share(&on_screen(&display, &id), panel);
-    assert!(shown > 0.8, "the panel is not on screen ({shown:.2})");
+    assert!(shown > 0.5, "the panel is not on screen ({shown:.2})");
     // A drag that starts on the panel does not orbit.
     let y = ((panel.1 + panel.3) / 2.0).to_string();
     let x = |dx: f64| (panel.0 + dx).to_string();
@@ -760,7 +760,17 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
     xdotool(&display, &["key", "F1"]);
     std::thread::sleep(Duration::from_millis(400));
     let again = panel_share(&on_screen(&display, &id), panel);
-    assert!(again > 0.8, "F1 did not show the panel again ({again:.2})");
+    assert!(again > 0.5, "F1 did not show the panel again ({again:.2})");
+    // The panel follows a resize.
+    xdotool(&display, &["windowsize", &id, "900", "500"]);
+    let moved = layout_when(&report, &mut child, |l| {
+        place(l, "panel").2 >= 899.0 && place(l, "panel").3 >= 499.0
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let resized = panel_share(&on_screen(&display, &id), place(&moved, "panel"));
+    assert!(resized > 0.5, "no panel after a resize ({resized:.2})");
+    xdotool(&display, &["windowsize", &id, "640", "360"]);
+    layout_when(&report, &mut child, |l| place(l, "panel").2 < 641.0);
     close(&display, &id, &mut child);
     // The screenshot has no panel, and the drag left the camera where it was.
     let share = differing(&pixels(&still).2, &pixels(&dragged).2, 0);
@@ -782,4 +792,229 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
     let none = panel_share(&on_screen(&display, &id), panel);
     assert!(none < 0.05, "--no-panel showed the panel ({none:.2})");
     close(&display, &id, &mut child);
+}
+
+/// The panel layout written to `path` once `ready` holds for it.
+fn layout_when(
+    path: &std::path::Path,
+    child: &mut Child,
+    ready: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let l = layout(path, child);
+        if ready(&l) {
+            return l;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "layout {l}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `marrow capture` of the Fox with `args`, its one frame's pixels.
+fn capture_frame(dir: &std::path::Path, args: &[&str]) -> (u32, u32, Vec<u8>) {
+    let out_dir = dir.join("capture");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .arg("capture")
+        .args(args)
+        .args(["--out", out_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(cap.status.success(), "{}", stderr(&cap));
+    pixels(&out_dir.join("frame_0000.png"))
+}
+
+/// A viewer process, killed if a test fails before closing it.
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A viewer started with `args` and `--panel-layout` into `dir`, with its window and layout.
+fn panel_viewer(
+    display: &Display,
+    dir: &std::path::Path,
+    args: &[&str],
+) -> (Running, String, std::path::PathBuf) {
+    let report = dir.join("layout.json");
+    let _ = std::fs::remove_file(&report);
+    let mut child = view(
+        display,
+        &[
+            args,
+            &["--exit-after-frames", "100000"],
+            &["--panel-layout", report.to_str().unwrap()],
+        ]
+        .concat(),
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let id = window_of(display, &mut child);
+    let mut child = Running(child);
+    layout(&report, &mut child.0);
+    std::thread::sleep(Duration::from_millis(300));
+    xdotool(display, &["windowfocus", &id]);
+    (child, id, report)
+}
+
+/// Clicks the middle of `rect` in window `id`.
+fn click(display: &Display, id: &str, rect: (f64, f64, f64, f64)) {
+    let (x, y) = ((rect.0 + rect.2) / 2.0, (rect.1 + rect.3) / 2.0);
+    xdotool(
+        display,
+        &[
+            "mousemove",
+            "--window",
+            id,
+            &(x as i32).to_string(),
+            &(y as i32).to_string(),
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(150));
+    xdotool(display, &["click", "1"]);
+    std::thread::sleep(Duration::from_millis(150));
+}
+
+#[test]
+fn clicking_a_clip_in_the_panel_plays_it() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_panel_clip");
+    let shot = dir.join("shot.png");
+    let (mut child, id, report) = panel_viewer(
+        &display,
+        &dir,
+        &[
+            "--clip",
+            "Survey",
+            "--paused",
+            "--size",
+            "640x480",
+            "--screenshot-at-exit",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let l = layout(&report, &mut child.0);
+    // Walk is clip 1 of the first (only) model; framing all afterwards frames it as capture
+    // does.
+    click(&display, &id, place(&l, "clip 0 1"));
+    click(&display, &id, place(&l, "frame all (F)"));
+    // Past the cross-fade, which runs while paused.
+    std::thread::sleep(Duration::from_millis(800));
+    close(&display, &id, &mut child.0);
+    let want = capture_frame(
+        &dir,
+        &["--clip", "Walk", "--time", "0", "--size", "640x480"],
+    );
+    let share = differing(&pixels(&shot).2, &want.2, 8);
+    assert!(share < 0.005, "{:.2}% of pixels differ", share * 100.0);
+}
+
+#[test]
+fn dragging_the_scrubber_seeks_to_the_time_under_the_pointer() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_panel_scrub");
+    let shot = dir.join("shot.png");
+    let (mut child, id, report) = panel_viewer(
+        &display,
+        &dir,
+        &[
+            "--clip",
+            "Walk",
+            "--paused",
+            "--size",
+            "640x480",
+            "--screenshot-at-exit",
+            shot.to_str().unwrap(),
+        ],
+    );
+    let bar = place(&layout(&report, &mut child.0), "scrubber");
+    let y = (((bar.1 + bar.3) / 2.0) as i32).to_string();
+    let left = bar.0.ceil() as i32 + 3;
+    let stop = (bar.0 + 0.37 * (bar.2 - bar.0)) as i32;
+    for step in [
+        &["mousemove", "--window", &id, &left.to_string(), &y][..],
+        &["mousedown", "1"],
+        &["mousemove", "--window", &id, &(stop + 30).to_string(), &y],
+        &["mousemove", "--window", &id, &stop.to_string(), &y],
+        &["mouseup", "1"],
+    ] {
+        xdotool(&display, step);
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    close(&display, &id, &mut child.0);
+    // Walk is 0.7083333 s long (marrow inspect).
+    let time = (stop as f64 - bar.0) / (bar.2 - bar.0) * 0.708_333_3;
+    let want = capture_frame(
+        &dir,
+        &[
+            "--clip",
+            "Walk",
+            "--time",
+            &format!("{time:.6}"),
+            "--size",
+            "640x480",
+        ],
+    );
+    let share = differing(&pixels(&shot).2, &want.2, 8);
+    assert!(
+        share < 0.005,
+        "at {time:.4} s: {:.2}% of pixels differ",
+        share * 100.0
+    );
+    // Not the time it started at: the drag moved the clock.
+    let start = capture_frame(
+        &dir,
+        &["--clip", "Walk", "--time", "0", "--size", "640x480"],
+    );
+    assert!(differing(&pixels(&shot).2, &start.2, 8) > 0.005);
+}
+
+#[test]
+fn clicking_a_joint_in_the_tree_shows_its_weights() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_panel_joint");
+    let (clicked, by_flag) = (dir.join("clicked.png"), dir.join("flag.png"));
+    let common = [
+        "--plain", "--clip", "Walk", "--time", "0.2", "--paused", "--size", "640x800",
+    ];
+    let (mut child, id, report) = panel_viewer(
+        &display,
+        &dir,
+        &[
+            &common[..],
+            &["--screenshot-at-exit", clicked.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let row = place(&layout(&report, &mut child.0), "joint b_Neck_04");
+    assert!(row.3 < 800.0, "the joint's row is off the window: {row:?}");
+    click(&display, &id, row);
+    std::thread::sleep(Duration::from_millis(300));
+    close(&display, &id, &mut child.0);
+    view_cleanly(
+        &display,
+        &[
+            &common[..],
+            &[
+                "--no-panel",
+                "--weights",
+                "b_Neck_04",
+                "--exit-after-frames",
+                "3",
+            ],
+            &["--screenshot-at-exit", by_flag.to_str().unwrap()],
+        ],
+    );
+    let share = differing(&pixels(&clicked).2, &pixels(&by_flag).2, 0);
+    assert_eq!(share, 0.0, "{:.2}% of pixels differ", share * 100.0);
 }

@@ -11,6 +11,9 @@ pub struct CrossFadeClock {
     clip: Option<usize>,
     /// The playing clip's clock; a switch carries its speed and loop mode over to the next.
     pub clock: Playback,
+    /// How long a switch cross-fades, in wall seconds ([`CrossFadeClock::FADE_SECONDS`] unless
+    /// changed); 0 switches at once.
+    pub fade_seconds: f32,
     fade: Option<Fade>,
 }
 
@@ -33,7 +36,7 @@ pub struct FadeSample {
 }
 
 impl CrossFadeClock {
-    /// How long a switch cross-fades, in seconds.
+    /// How long a switch cross-fades by default, in seconds.
     pub const FADE_SECONDS: f32 = 0.3;
 
     /// Plays `clip` on `clock`, with nothing fading.
@@ -41,6 +44,7 @@ impl CrossFadeClock {
         Self {
             clip,
             clock,
+            fade_seconds: Self::FADE_SECONDS,
             fade: None,
         }
     }
@@ -67,7 +71,7 @@ impl CrossFadeClock {
 
     /// Moves on by `dt` wall seconds and says what to pose. Both clocks move only while
     /// `playing`; the fade runs in wall time even while paused, its weight easing in and out
-    /// (smoothstep), and ends on the frame its weight reaches 1.
+    /// (smoothstep) over `fade_seconds`, and ends on the frame its weight reaches 1.
     pub fn advance(&mut self, dt: f32, playing: bool) -> FadeSample {
         if playing {
             self.clock.advance(dt);
@@ -80,10 +84,13 @@ impl CrossFadeClock {
         if playing {
             fade.clock.advance(dt);
         }
-        let s = (fade.elapsed / Self::FADE_SECONDS).clamp(0.0, 1.0);
+        let s = match self.fade_seconds > 0.0 {
+            true => (fade.elapsed / self.fade_seconds).clamp(0.0, 1.0),
+            false => 1.0,
+        };
         let weight = s * s * (3.0 - 2.0 * s);
         let from = (fade.clip, fade.clock.clip_time());
-        if fade.elapsed >= Self::FADE_SECONDS {
+        if fade.elapsed >= self.fade_seconds {
             self.fade = None;
         }
         FadeSample {
@@ -156,6 +163,22 @@ mod tests {
             s * s * (3.0 - 2.0 * s)
         };
         assert!((weight - expected).abs() < 1e-5, "{weight}");
+    }
+
+    #[test]
+    fn the_fade_takes_as_long_as_asked() {
+        let mut c = CrossFadeClock::new(Some(0), clock(2.0, LoopMode::Loop));
+        c.fade_seconds = 1.0;
+        c.switch(Some(1), 4.0);
+        let (_, weight) = c.advance(0.5, true).from.unwrap();
+        assert!((weight - 0.5).abs() < 1e-5, "{weight}");
+        assert_eq!(c.advance(0.5, true).from.unwrap().1, 1.0);
+        assert_eq!(c.advance(0.1, true).from, None);
+        // No fade: the new clip alone from the first frame.
+        c.fade_seconds = 0.0;
+        c.switch(Some(0), 2.0);
+        assert_eq!(c.advance(0.01, true).from.unwrap().1, 1.0);
+        assert_eq!(c.advance(0.01, true).from, None);
     }
 
     #[test]

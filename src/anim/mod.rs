@@ -36,7 +36,7 @@ pub use hierarchy::{local_to_world, NO_PARENT};
 pub use morph::morph_vertices;
 pub use palette::palette;
 pub use playback::{LoopMode, Playback};
-pub use pose::Pose;
+pub use pose::{Pose, WeightOverride};
 pub use sample::{sample, sample_weights, ClipCursor};
 pub use skeleton::{Skeleton, Skin};
 pub use skin_cpu::{skin_vertices, Influences, SkinningMethod};

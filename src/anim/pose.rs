@@ -32,6 +32,17 @@ pub struct Pose {
     blend_from_weights: Vec<Vec<f32>>,
 }
 
+/// One morph-target weight set by hand in place of the sampled one ([`Pose::override_weights`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeightOverride {
+    /// The node, in marrow's order.
+    pub node: usize,
+    /// The target, in its mesh's order.
+    pub target: usize,
+    /// What the target's weight is instead.
+    pub weight: f32,
+}
+
 /// What a [`Pose`]'s local transforms hold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Locals {
@@ -39,7 +50,8 @@ enum Locals {
     Rest,
     /// The rest pose overwritten by the tracks of this clip.
     Clip(usize),
-    /// A cross-fade of two clips: every local written.
+    /// Written by more than one clip's sampling (a cross-fade writes every local; overridden
+    /// weights): the next sampling starts from the rest pose.
     Blended,
 }
 
@@ -161,6 +173,20 @@ impl Pose {
         self.locals_hold = wanted;
     }
 
+    /// Puts `overrides` in place of the sampled morph-target weights, until the next
+    /// sampling, which starts again from the rest weights (so an override taken away leaves
+    /// nothing behind). Call between sampling and the stages after it; a node or target outside
+    /// the skeleton's panics.
+    pub fn override_weights(&mut self, overrides: &[WeightOverride]) {
+        if overrides.is_empty() {
+            return;
+        }
+        for o in overrides {
+            self.weights[o.node][o.target] = o.weight;
+        }
+        self.locals_hold = Locals::Blended;
+    }
+
     /// The second stage: world matrices from the sampled locals ([`local_to_world`]).
     pub fn update_worlds(&mut self, skeleton: &Skeleton) {
         local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
@@ -203,6 +229,30 @@ mod tests {
     use super::*;
     use crate::anim::{Interpolation, Timeline, Track};
     use glam::{Quat, Vec3};
+
+    #[test]
+    fn overridden_weights_last_until_the_next_sampling() {
+        let skeleton = Skeleton {
+            parents: vec![crate::anim::NO_PARENT],
+            rest: vec![Transform::IDENTITY],
+            rest_weights: vec![vec![0.25, 0.5]],
+        };
+        let mut pose = Pose::new(&skeleton, &[], &[]);
+        pose.sample(&skeleton, &[], None, 0.0);
+        let lift = WeightOverride {
+            node: 0,
+            target: 1,
+            weight: 0.9,
+        };
+        pose.override_weights(&[lift]);
+        assert_eq!(pose.weights(0), [0.25, 0.9]);
+        // Still held through a sampling that keeps the override, gone after one without.
+        pose.sample(&skeleton, &[], None, 0.0);
+        pose.override_weights(&[lift]);
+        assert_eq!(pose.weights(0), [0.25, 0.9]);
+        pose.sample(&skeleton, &[], None, 0.0);
+        assert_eq!(pose.weights(0), [0.25, 0.5]);
+    }
 
     #[test]
     fn switching_clips_restores_what_the_new_clip_does_not_drive() {

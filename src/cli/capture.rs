@@ -143,7 +143,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let models = load_models(&args.models, false, &args.clips)?;
+    let models = load_models(&args.models, None, &args.clips)?;
     let clips = clips_for(&models, args.clip.as_deref())?;
     let models: Vec<CaptureModel> = models
         .into_iter()

@@ -215,14 +215,15 @@ pub fn parse_model_spec(s: &str) -> std::result::Result<ModelSpec, String> {
     }
 }
 
-/// Loads `specs` (the bundled Fox when empty) and adds the clips of `clips` to each; a model
-/// that fails is reported on stderr and skipped when `keep_going`, else the whole load fails.
+/// Loads `specs` (the bundled Fox when empty) and adds the clips of `clips` to each. With
+/// `skipped`, a model that fails is reported on stderr, its one-line error kept there, and
+/// skipped (unless none loads); without, the whole load fails.
 pub fn load_models(
     specs: &[ModelSpec],
-    keep_going: bool,
+    skipped: Option<&mut Vec<String>>,
     clips: &ClipsArg,
 ) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
-    let mut models = load_specs(specs, keep_going)?;
+    let mut models = load_specs(specs, skipped)?;
     for (model, _) in &mut models {
         clips.add_to(model)?;
     }
@@ -230,7 +231,10 @@ pub fn load_models(
 }
 
 /// [`load_models`] without `--clips`.
-fn load_specs(specs: &[ModelSpec], keep_going: bool) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
+fn load_specs(
+    specs: &[ModelSpec],
+    mut skipped: Option<&mut Vec<String>>,
+) -> Result<Vec<(Model, Option<glam::Mat4>)>> {
     if specs.is_empty() {
         return Ok(vec![(
             import::from_bytes(DEFAULT_MODEL_NAME, DEFAULT_MODEL, None)?,
@@ -242,7 +246,10 @@ fn load_specs(specs: &[ModelSpec], keep_going: bool) -> Result<Vec<(Model, Optio
     for spec in specs {
         match import::load(&spec.path) {
             Ok(m) => models.push((m, spec.placement)),
-            Err(e) if keep_going => {
+            Err(e) if skipped.is_some() => {
+                if let Some(list) = skipped.as_deref_mut() {
+                    list.push(e.to_string());
+                }
                 // Reported now unless it turns out to be the error the whole load fails with.
                 if let Some(previous) = last_error.replace(e) {
                     eprintln!("marrow: {previous}");

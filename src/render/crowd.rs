@@ -4,7 +4,7 @@
 //! clip and time, and the CPU time of each animation stage. Records no GPU commands.
 
 use super::palette::{JointRows, PaletteLayout};
-use crate::anim::Pose;
+use crate::anim::{Pose, WeightOverride};
 use crate::model::Model;
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
@@ -100,8 +100,9 @@ impl Crowd {
 }
 
 /// Poses every instance in `poses` — `to` alone, or cross-faded from `fade`'s clip time by its
-/// weight (0: that clip alone, 1: `to` alone) — and writes their palettes, `layout.len`
-/// entries each, into `rows`.
+/// weight (0: that clip alone, 1: `to` alone), with `overrides` in place of the sampled
+/// weights — and writes their palettes, `layout.len` entries each, into `rows`.
+#[allow(clippy::too_many_arguments)]
 pub fn animate(
     model: &Model,
     crowd: &Crowd,
@@ -110,6 +111,7 @@ pub fn animate(
     rows: &mut [JointRows],
     to: ClipTime,
     fade: Option<(ClipTime, f32)>,
+    overrides: &[WeightOverride],
 ) -> StageTimes {
     let started = Instant::now();
     let per = layout.len.max(1);
@@ -125,6 +127,7 @@ pub fn animate(
                 }
                 None => pose.sample(&model.skeleton, &model.clips, to.0, to.1),
             }
+            pose.override_weights(overrides);
         }
         let t1 = Instant::now();
         for pose in poses.iter_mut() {

@@ -302,6 +302,20 @@ impl SceneRenderer {
         })
     }
 
+    /// The draw calls [`SceneRenderer::draw`] records for `crowd`: one per draw (instanced, or
+    /// indirect on the compute path), or one per instance of each draw on a compute path
+    /// without indirect draws.
+    pub fn draw_calls(&self, crowd: &Crowd) -> u32 {
+        let draws = self.draws.len() as u32;
+        match (
+            &self.compute,
+            self.compute.as_ref().and_then(ComputeSkinning::indirect),
+        ) {
+            (Some(_), None) => draws * crowd.count,
+            _ => draws,
+        }
+    }
+
     /// One line per image of the model that could not be used.
     pub fn warnings(&self) -> &[String] {
         &self.materials.warnings

@@ -6,7 +6,7 @@ use super::crowd::{animate, ClipTime, Crowd, StageTimes};
 use super::{
     animated_bounds, Camera, FrameView, HeatMap, SceneRenderer, SkeletonOverlay, Skinning,
 };
-use crate::anim::Pose;
+use crate::anim::{Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use ash::vk;
@@ -24,6 +24,8 @@ pub struct Actor {
     /// Bounds of one instance over the clip being played, in model space.
     pub bounds: (Vec3, Vec3),
     pub crowd: Crowd,
+    /// Morph-target weights set by hand, in place of what the clip gives, on every instance.
+    pub weight_overrides: Vec<WeightOverride>,
     renderer: SceneRenderer,
     skeleton: SkeletonOverlay,
 }
@@ -46,6 +48,7 @@ impl Actor {
             self.renderer.palettes.staging_mut(),
             to,
             fade,
+            &self.weight_overrides,
         )
     }
 
@@ -67,8 +70,18 @@ impl Actor {
         self.renderer.texture_upload()
     }
 
+    /// Vertices skinned each frame (none when drawn in bind pose) and draw calls recorded for
+    /// the meshes of every instance.
+    pub fn workload(&self) -> (u64, u32) {
+        let vertices = match self.renderer.skinning {
+            Skinning::None => 0,
+            _ => super::drawn_vertices(&self.model) * self.crowd.count as u64,
+        };
+        (vertices, self.renderer.draw_calls(&self.crowd))
+    }
+
     /// Instance 0's model space to world.
-    fn model_to_world(&self) -> Mat4 {
+    pub fn model_to_world(&self) -> Mat4 {
         self.placement * self.crowd.centring()
     }
 
@@ -99,6 +112,12 @@ impl Actor {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overlays {
     pub skeleton: bool,
+    /// With the skeleton: the bind pose beside it (where the inverse bind matrices put each
+    /// joint).
+    pub bind_pose: bool,
+    /// The (actor, joint index in its first skin) highlighted in the skeleton overlay, when it
+    /// is not the one the heat map shows.
+    pub selected: Option<(usize, u32)>,
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
     /// The bone-weight heat map, when shown: the (actor, joint index in its first skin) whose
@@ -191,6 +210,7 @@ impl Stage {
             placement,
             bounds,
             crowd,
+            weight_overrides: Vec::new(),
             renderer,
             skeleton,
         });
@@ -201,6 +221,11 @@ impl Stage {
             .renderer
             .warnings()
             .to_vec())
+    }
+
+    /// Takes actor `n` off the stage (the GPU finishes with its buffers first).
+    pub fn remove(&mut self, n: usize) {
+        self.actors.remove(n);
     }
 
     /// The union of every actor's world bounds.
@@ -234,6 +259,7 @@ impl Stage {
                 placement: a.placement,
                 bounds: a.bounds,
                 crowd: a.crowd,
+                weight_overrides: a.weight_overrides.clone(),
                 renderer,
                 skeleton,
             });
@@ -251,8 +277,8 @@ impl Stage {
             upload += started.elapsed();
             if overlays.skeleton {
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
-                let selected = match overlays.weights {
-                    Some(Some((actor, joint))) if actor == n => a
+                let selected = match overlays.weights.flatten().or(overlays.selected) {
+                    Some((actor, joint)) if actor == n => a
                         .model
                         .skins
                         .first()
@@ -261,7 +287,7 @@ impl Stage {
                     _ => None,
                 };
                 a.skeleton
-                    .update(f, &a.model, &a.poses[0], size, selected)?;
+                    .update(f, &a.model, &a.poses[0], size, selected, overlays.bind_pose)?;
             }
         }
         Ok(upload)

@@ -110,6 +110,8 @@ struct App {
     args: ViewArgs,
     /// Loaded before the window opens, so bad files are reported without a display.
     models: Vec<(Model, Option<Mat4>)>,
+    /// The last of them that failed, for the panel.
+    load_error: Option<String>,
     viewer: Option<Viewer>,
     error: Option<anyhow::Error>,
 }
@@ -136,7 +138,10 @@ impl ApplicationHandler for App {
             Err(e) => return self.fail(event_loop, anyhow!("cannot open a window: {e}")),
         };
         match Viewer::new(&self.args, window, models) {
-            Ok(v) => self.viewer = Some(v),
+            Ok(mut v) => {
+                v.load_error = self.load_error.take();
+                self.viewer = Some(v);
+            }
             Err(e) => self.fail(event_loop, e),
         }
     }
@@ -164,14 +169,7 @@ impl ApplicationHandler for App {
                 r
             }
             WindowEvent::DroppedFile(path) => {
-                match crate::import::load(&path) {
-                    Ok(model) => {
-                        if let Err(e) = viewer.add(model, None, None, 0.0, &self.args.crowd) {
-                            eprintln!("marrow: {e}");
-                        }
-                    }
-                    Err(e) => eprintln!("marrow: {e}"),
-                }
+                viewer.load(&path);
                 Ok(())
             }
             other => {
@@ -224,11 +222,13 @@ fn event_loop() -> Result<EventLoop<()>> {
 }
 
 pub fn run(args: ViewArgs) -> Result<()> {
-    let models = load_models(&args.models, true, &args.clips)?;
+    let mut skipped = Vec::new();
+    let models = load_models(&args.models, Some(&mut skipped), &args.clips)?;
     let event_loop = event_loop()?;
     let mut app = App {
         args,
         models,
+        load_error: skipped.pop(),
         viewer: None,
         error: None,
     };

@@ -3,23 +3,25 @@
 //! [`Request`]s.
 
 use super::input::{Action, Input, KEYS};
-use super::panel::{Panel, PanelFrame, Request, View};
+use super::panel::{FrameHistory, FrameTimes, Panel, PanelFrame, Request, Shown, View};
 use super::ViewArgs;
 use crate::anim::{CrossFadeClock, LoopMode, Playback, Pose};
-use crate::cli::{choose_clip, warn, CrowdArgs};
+use crate::cli::{choose_clip, warn, CrowdArgs, Placement};
+use crate::gpu::GpuTimer;
 use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
 use crate::output::write_png;
 use crate::render::{
-    Acquire, Camera, Framing, Offscreen, Overlays, PanelRenderer, Stage, Surface, TextOverlay,
-    WindowTarget, OFFSCREEN_FORMAT,
+    Acquire, Camera, Framing, Offscreen, Overlays, PanelRenderer, Stage, StageTimes, Surface,
+    TextOverlay, WindowTarget, OFFSCREEN_FORMAT,
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
 use glam::{Mat4, Vec3};
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use winit::dpi::PhysicalSize;
 use winit::window::Window;
 
@@ -33,6 +35,12 @@ pub struct Viewer {
     exit_after_frames: Option<u64>,
     /// One per actor on the stage (same index).
     clocks: Vec<CrossFadeClock>,
+    /// Where each actor stands (same index), as the panel edits it.
+    placements: Vec<Placement>,
+    /// The last model that failed to load, as its one-line error, for the panel.
+    pub load_error: Option<String>,
+    /// The command line's crowd flags, for models added later.
+    crowd: CrowdArgs,
     stage: Stage,
     target: WindowTarget,
     camera: Camera,
@@ -50,6 +58,8 @@ pub struct Viewer {
     pub started: Instant,
     /// K: joints and bones drawn over the meshes.
     show_skeleton: bool,
+    /// The panel's bind-pose overlay, beside the skeleton.
+    bind_pose: bool,
     /// W: the selected joint's weights as a heat map.
     weights: bool,
     /// Tab / Shift-Tab: a joint of the first model's first skin, by index in that skin.
@@ -65,6 +75,11 @@ pub struct Viewer {
     /// Texture changes the panel made that no drawn frame has applied yet (a skipped frame
     /// keeps them for the next).
     panel_textures: egui::TexturesDelta,
+    /// The frames of the last seconds, kept while the panel is shown.
+    history: FrameHistory,
+    /// Timestamps of each frame drawn with the panel: start, after the work before the pass,
+    /// after the scene's draws, after the panel's.
+    timer: Option<GpuTimer>,
 }
 
 impl Viewer {
@@ -91,12 +106,16 @@ impl Viewer {
         let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
         let panel_renderer = PanelRenderer::new(ctx, target.color_format(), target.in_flight())?;
         let panel = Panel::new(&window, !args.no_panel, args.panel_layout.clone());
+        let timer = GpuTimer::new(ctx, target.in_flight(), 4)?;
         let mut viewer = Self {
             window,
             input: Input::default(),
             background: args.background,
             exit_after_frames: args.exit_after_frames,
             clocks: Vec::new(),
+            placements: Vec::new(),
+            load_error: None,
+            crowd: args.crowd.clone(),
             stage,
             target,
             camera: Framing::default().camera((Vec3::splat(-1.0), Vec3::splat(1.0)), 1.0),
@@ -110,6 +129,7 @@ impl Viewer {
             window_gone: false,
             started: Instant::now(),
             show_skeleton: false,
+            bind_pose: false,
             weights: false,
             selected: None,
             show_keys: args.keys,
@@ -118,6 +138,8 @@ impl Viewer {
             panel,
             panel_renderer,
             panel_textures: egui::TexturesDelta::default(),
+            history: FrameHistory::default(),
+            timer,
         };
         for (model, placement) in models {
             if let Err(e) = viewer.add(
@@ -183,7 +205,25 @@ impl Viewer {
                 .add(model, placement, chosen, crowd.instances, crowd.mixed_clips)?;
         warn(&warnings);
         self.clocks.push(CrossFadeClock::new(chosen, clock));
+        let placed = self.stage.actors.last().expect("just added").placement;
+        self.placements.push(Placement::of(placed));
         Ok(())
+    }
+
+    /// Loads the model at `path` and adds it beside the others, with the command line's crowd
+    /// flags; a failure is reported on stderr and kept for the panel.
+    pub fn load(&mut self, path: &Path) {
+        let crowd = self.crowd.clone();
+        let added = crate::import::load(path)
+            .map_err(anyhow::Error::from)
+            .and_then(|model| self.add(model, None, None, 0.0, &crowd));
+        match added {
+            Ok(()) => self.load_error = None,
+            Err(e) => {
+                eprintln!("marrow: {e}");
+                self.load_error = Some(e.to_string());
+            }
+        }
     }
 
     /// The device everything here draws with.
@@ -213,12 +253,16 @@ impl Viewer {
     fn overlays(&self) -> Overlays {
         Overlays {
             skeleton: self.show_skeleton,
+            bind_pose: self.bind_pose,
+            selected: self.selected.map(|j| (0, j as u32)),
             plain: self.plain,
             weights: self.weights.then(|| self.selected.map(|j| (0, j as u32))),
         }
     }
 
-    fn advance(&mut self) {
+    /// Moves every clock on by the wall time since the last frame and poses the models; returns
+    /// that time and what the animation stages took.
+    fn advance(&mut self) -> (Duration, StageTimes) {
         let now = Instant::now();
         let dt = (now - self.last).as_secs_f32().min(0.25);
         self.last = now;
@@ -227,10 +271,15 @@ impl Viewer {
         } else {
             self.fps * 0.9 + 0.1 / dt.max(1e-4)
         };
+        let mut times = StageTimes::default();
         for (clock, actor) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
             let sample = clock.advance(dt, self.playing);
-            actor.animate(sample.to, sample.from);
+            let t = actor.animate(sample.to, sample.from);
+            times.sample += t.sample;
+            times.hierarchy += t.hierarchy;
+            times.palette += t.palette;
         }
+        (Duration::from_secs_f32(dt), times)
     }
 
     /// Draws and presents one frame; minimised windows draw nothing.
@@ -239,7 +288,7 @@ impl Viewer {
             true => Some(self.lay_out_panel()?),
             false => None,
         };
-        self.advance();
+        let (dt, stages) = self.advance();
         let frame = match self.target.acquire()? {
             Acquire::Frame(frame) => frame,
             Acquire::Skip => return Ok(()),
@@ -249,8 +298,16 @@ impl Viewer {
             }
         };
         let f = frame.slot;
+        // The slot's last frame is done (acquire waited for it), so its timestamps are there.
+        let timer = self.timer.as_ref().filter(|_| panel.is_some());
+        let gpu = match timer {
+            Some(t) => t
+                .read(f)?
+                .map(|m| [m[1], m[2] - m[1], m[3] - m[2]].map(|ns| (ns * 1e-6) as f32)),
+            None => None,
+        };
         let overlays = self.overlays();
-        self.stage.prepare(f, overlays)?;
+        let upload = self.stage.prepare(f, overlays)?;
         if self.show_keys {
             let lines = self.key_lines();
             self.keys.update(
@@ -268,22 +325,56 @@ impl Viewer {
             (&self.stage, &self.keys, &self.camera, self.show_keys);
         let panel_renderer = &mut self.panel_renderer;
         let mut panel_drawn = Ok(());
+        let recording = Cell::new(Duration::ZERO);
+        let mark = |cmd, k| {
+            if let Some(t) = timer {
+                t.mark(cmd, f, k);
+            }
+        };
         let surface = self.target.present(
             frame,
             self.background,
-            |cmd| stage.record_before_pass(cmd, f, overlays),
+            |cmd| {
+                let started = Instant::now();
+                if let Some(t) = timer {
+                    t.reset(cmd, f);
+                }
+                mark(cmd, 0);
+                stage.record_before_pass(cmd, f, overlays);
+                mark(cmd, 1);
+                recording.set(recording.get() + started.elapsed());
+            },
             |cmd, extent| {
+                let started = Instant::now();
                 stage.draw(cmd, extent, f, camera, overlays);
                 if show_keys {
                     keys.draw(cmd, f);
                 }
+                mark(cmd, 2);
                 if let Some(p) = &panel {
                     panel_drawn =
                         panel_renderer.draw(cmd, extent, p.pixels_per_point, &p.primitives);
                 }
+                mark(cmd, 3);
+                recording.set(recording.get() + started.elapsed());
             },
         )?;
         panel_drawn?;
+        if panel.is_some() {
+            let ms = |d: Duration| d.as_secs_f32() * 1e3;
+            self.history.push(
+                Instant::now(),
+                FrameTimes {
+                    frame: ms(dt),
+                    sample: ms(stages.sample),
+                    hierarchy: ms(stages.hierarchy),
+                    palette: ms(stages.palette),
+                    upload: ms(upload),
+                    record: ms(recording.get()),
+                    gpu,
+                },
+            );
+        }
         self.frames += 1;
         if surface == Surface::Lost {
             self.window_gone = true;
@@ -304,6 +395,17 @@ impl Viewer {
             clocks: &self.clocks,
             playing: self.playing,
             device: &self.target.context().info.name,
+            history: &self.history,
+            placements: &self.placements,
+            selected: self.selected,
+            shown: Shown {
+                skeleton: self.show_skeleton,
+                bind_pose: self.bind_pose,
+                weights: self.weights,
+                plain: self.plain,
+                keys: self.show_keys,
+            },
+            load_error: self.load_error.as_deref(),
         };
         let size = self.target.size();
         let mut frame = self.panel.run(
@@ -323,8 +425,54 @@ impl Viewer {
     /// Does what a widget of the panel asks.
     fn request(&mut self, request: Request) -> Result<()> {
         match request {
-            Request::Key(action) => self.apply(action),
+            Request::Key(action) => return self.apply(action),
+            Request::SwitchClip { actor, clip } => self.switch_clip(actor, clip),
+            Request::Speed { actor, speed } => self.clocks[actor].clock.speed = speed,
+            Request::Loop { actor, mode } => set_loop(&mut self.clocks[actor], mode),
+            Request::FadeSeconds { actor, seconds } => {
+                self.clocks[actor].fade_seconds = seconds.max(0.0)
+            }
+            // As `--time` does: every model to the same clip time.
+            Request::Seek(time) => self.clocks.iter_mut().for_each(|c| c.clock.seek(time)),
+            Request::Weight(weight) => {
+                let overrides = &mut self.stage.actors[0].weight_overrides;
+                overrides.retain(|o| (o.node, o.target) != (weight.node, weight.target));
+                overrides.push(weight);
+            }
+            Request::ClearWeights => self.stage.actors[0].weight_overrides.clear(),
+            Request::SelectJoint(joint) => {
+                self.selected = Some(joint);
+                self.weights = true;
+            }
+            Request::BindPose(on) => {
+                self.bind_pose = on;
+                self.show_skeleton |= on;
+            }
+            Request::Add(path) => self.load(&path),
+            Request::Remove(actor) if self.clocks.len() > 1 => {
+                self.stage.remove(actor);
+                self.clocks.remove(actor);
+                self.placements.remove(actor);
+                // The selected joint and the morph sliders are the first model's.
+                if actor == 0 {
+                    self.selected = None;
+                    self.weights = false;
+                }
+            }
+            Request::Remove(_) => {}
+            Request::Place { actor, placement } => {
+                self.placements[actor] = placement;
+                self.stage.actors[actor].placement = placement.matrix();
+            }
         }
+        Ok(())
+    }
+
+    /// Switches model `actor` to `clip`, cross-fading from the clip it played.
+    fn switch_clip(&mut self, actor: usize, clip: usize) {
+        let a = &mut self.stage.actors[actor];
+        self.clocks[actor].switch(Some(clip), a.model.clips[clip].duration());
+        a.measure(Some(clip));
     }
 
     /// Follows the window to `size`; a lost surface means the window is gone.
@@ -480,17 +628,16 @@ impl Viewer {
             Action::Restart => self.clocks.iter_mut().for_each(|c| c.clock.seek(0.0)),
             Action::NextClip | Action::PreviousClip => {
                 let forward = action == Action::NextClip;
-                for (c, a) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
-                    let n = a.model.clips.len();
+                for actor in 0..self.clocks.len() {
+                    let n = self.stage.actors[actor].model.clips.len();
                     if n > 1 {
-                        let clip = c.clip().unwrap_or(0);
+                        let clip = self.clocks[actor].clip().unwrap_or(0);
                         let next = if forward {
                             (clip + 1) % n
                         } else {
                             (clip + n - 1) % n
                         };
-                        c.switch(Some(next), a.model.clips[next].duration());
-                        a.measure(Some(next));
+                        self.switch_clip(actor, next);
                     }
                 }
             }
@@ -502,12 +649,10 @@ impl Viewer {
                 .clocks
                 .iter_mut()
                 .for_each(|c| c.clock.speed = (c.clock.speed / 1.25).max(0.1)),
-            // The clip time is read under the old mode, so the pose does not jump.
-            Action::CycleLoop => self.clocks.iter_mut().for_each(|c| {
-                let at = c.clock.clip_time();
-                c.clock.mode = c.clock.mode.next();
-                c.clock.seek(at);
-            }),
+            Action::CycleLoop => self
+                .clocks
+                .iter_mut()
+                .for_each(|c| set_loop(c, c.clock.mode.next())),
             Action::ToggleSkeleton => self.show_skeleton = !self.show_skeleton,
             Action::ToggleWeights => {
                 self.weights = !self.weights;
@@ -541,8 +686,16 @@ impl Drop for Viewer {
     }
 }
 
+/// Plays `clock` in `mode` from where it is: the clip time is read under the old mode, so the
+/// pose does not jump.
+fn set_loop(clock: &mut CrossFadeClock, mode: LoopMode) {
+    let at = clock.clock.clip_time();
+    clock.clock.mode = mode;
+    clock.clock.seek(at);
+}
+
 /// `model`'s name for `clip`: its own, or its index; none is the rest pose.
-fn clip_name(model: &Model, clip: Option<usize>) -> String {
+pub(super) fn clip_name(model: &Model, clip: Option<usize>) -> String {
     match clip {
         Some(c) => model.clips[c]
             .name()
