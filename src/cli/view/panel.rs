@@ -96,9 +96,9 @@ pub struct FrameTimes {
     pub upload: f32,
     /// Recording the frame's commands.
     pub record: f32,
-    /// GPU: compute skinning, the scene's draws and the panel's, from the timestamps of the
-    /// last frame drawn in the same slot; none where the queue cannot time.
-    pub gpu: Option<[f32; 3]>,
+    /// GPU: compute skinning and the pass (the scene's draws and the panel's), from the
+    /// timestamps of the last frame drawn in the same slot; none where the queue cannot time.
+    pub gpu: Option<[f32; 2]>,
 }
 
 /// The frames of the last [`FrameHistory::SECONDS`] seconds, oldest first.
@@ -569,7 +569,7 @@ fn frame(ui: &mut egui::Ui, view: &View) {
             ui.monospace(format!("{value:7.3} ms"));
             ui.end_row();
         }
-        for (k, name) in ["GPU compute", "GPU scene", "GPU panel"].iter().enumerate() {
+        for (k, name) in ["GPU compute", "GPU pass"].iter().enumerate() {
             ui.label(*name);
             match history.mean(second, |t| t.gpu.map(|g| g[k])) {
                 Some(v) => ui.monospace(format!("{v:7.3} ms")),

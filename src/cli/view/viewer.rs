@@ -78,7 +78,8 @@ pub struct Viewer {
     /// The frames of the last seconds, kept while the panel is shown.
     history: FrameHistory,
     /// Timestamps of each frame drawn with the panel: start, after the work before the pass,
-    /// after the scene's draws, after the panel's.
+    /// after the pass's draws. None between the scene's and the panel's draws: on lavapipe a
+    /// timestamp flushes the rasteriser, which mid-pass costs a second pass over the image.
     timer: Option<GpuTimer>,
 }
 
@@ -106,7 +107,7 @@ impl Viewer {
         let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
         let panel_renderer = PanelRenderer::new(ctx, target.color_format(), target.in_flight())?;
         let panel = Panel::new(&window, !args.no_panel, args.panel_layout.clone());
-        let timer = GpuTimer::new(ctx, target.in_flight(), 4)?;
+        let timer = GpuTimer::new(ctx, target.in_flight(), 3)?;
         let mut viewer = Self {
             window,
             input: Input::default(),
@@ -303,7 +304,7 @@ impl Viewer {
         let gpu = match timer {
             Some(t) => t
                 .read(f)?
-                .map(|m| [m[1], m[2] - m[1], m[3] - m[2]].map(|ns| (ns * 1e-6) as f32)),
+                .map(|m| [m[1], m[2] - m[1]].map(|ns| (ns * 1e-6) as f32)),
             None => None,
         };
         let overlays = self.overlays();
@@ -350,12 +351,11 @@ impl Viewer {
                 if show_keys {
                     keys.draw(cmd, f);
                 }
-                mark(cmd, 2);
                 if let Some(p) = &panel {
                     panel_drawn =
                         panel_renderer.draw(cmd, extent, p.pixels_per_point, &p.primitives);
                 }
-                mark(cmd, 3);
+                mark(cmd, 2);
                 recording.set(recording.get() + started.elapsed());
             },
         )?;
