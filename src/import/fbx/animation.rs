@@ -54,6 +54,27 @@ impl Timelines {
         self.by_times.insert(key, i);
         Ok(i)
     }
+
+    /// A LINEAR track of `width` values per key driving `node`, on the timeline of `times`.
+    fn linear<T>(
+        &mut self,
+        times: &[f32],
+        node: u32,
+        width: usize,
+        values: Vec<T>,
+        place: &str,
+    ) -> Result<Track<T>> {
+        let ti = self.index(times, place)?;
+        Track::new(
+            node,
+            ti,
+            &self.list[ti as usize],
+            Interpolation::Linear,
+            width,
+            values,
+        )
+        .map_err(|e| Fault::new(place, e))
+    }
 }
 
 /// Baked keys as increasing f32 times from 0 and their values: keys before 0 folded into one at
@@ -112,7 +133,6 @@ fn clip(
     let mut timelines = Timelines::default();
     let (mut translations, mut rotations, mut scales, mut weights) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let track = |e: crate::anim::TrackError| Fault::new(&place, e);
     for node in baked.nodes.iter() {
         let Some(&index) = nodes.index.get(node.typed_id as usize) else {
             continue;
@@ -122,19 +142,8 @@ fn clip(
             node.translation_keys.iter().map(|k| (k.time, v3(k.value))),
             || v3(ufbx::evaluate_baked_vec3(&node.translation_keys, 0.0)),
         );
-        let ti = timelines.index(&times, &place)?;
         check_finite(values.iter().all(|v| v.is_finite()), &place)?;
-        translations.push(
-            Track::new(
-                index,
-                ti,
-                &timelines.list[ti as usize],
-                Interpolation::Linear,
-                1,
-                values,
-            )
-            .map_err(track)?,
-        );
+        translations.push(timelines.linear(&times, index, 1, values, &place)?);
         let quat = |q: ufbx::Quat| Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32);
         let (times, mut values) = keys(
             node.rotation_keys.iter().map(|k| (k.time, quat(k.value))),
@@ -148,35 +157,13 @@ fn clip(
                 values[k] = -values[k];
             }
         }
-        let ti = timelines.index(&times, &place)?;
-        rotations.push(
-            Track::new(
-                index,
-                ti,
-                &timelines.list[ti as usize],
-                Interpolation::Linear,
-                1,
-                values,
-            )
-            .map_err(track)?,
-        );
+        rotations.push(timelines.linear(&times, index, 1, values, &place)?);
         let (times, values) = keys(
             node.scale_keys.iter().map(|k| (k.time, v3(k.value))),
             || v3(ufbx::evaluate_baked_vec3(&node.scale_keys, 0.0)),
         );
         check_finite(values.iter().all(|v| v.is_finite()), &place)?;
-        let ti = timelines.index(&times, &place)?;
-        scales.push(
-            Track::new(
-                index,
-                ti,
-                &timelines.list[ti as usize],
-                Interpolation::Linear,
-                1,
-                values,
-            )
-            .map_err(track)?,
-        );
+        scales.push(timelines.linear(&times, index, 1, values, &place)?);
     }
 
     // Blend-channel weights, by the channel's element id.
@@ -212,24 +199,19 @@ fn clip(
             }
         }
         check_finite(values.iter().all(|w| w.is_finite()), &place)?;
-        let ti = timelines.index(&times, &place)?;
         for (node, _) in meshes
             .node_mesh
             .iter()
             .enumerate()
             .filter(|(_, mesh)| **mesh == Some(m as u32))
         {
-            weights.push(
-                Track::new(
-                    node as u32,
-                    ti,
-                    &timelines.list[ti as usize],
-                    Interpolation::Linear,
-                    channels.len(),
-                    values.clone(),
-                )
-                .map_err(track)?,
-            );
+            weights.push(timelines.linear(
+                &times,
+                node as u32,
+                channels.len(),
+                values.clone(),
+                &place,
+            )?);
         }
     }
     Clip::new(
