@@ -432,6 +432,20 @@ const ATTRIBUTE_DECODERS: [AttributeDecoder; 64] = attribute_decoders!(
 mod tests {
     use super::*;
 
+    /// Little-endian u16 or u32 indices, by `stride`.
+    fn indices_of(bytes: &[u8], stride: usize) -> Vec<u32> {
+        match stride {
+            2 => bytes
+                .chunks(2)
+                .map(|c| u16::from_le_bytes([c[0], c[1]]) as u32)
+                .collect(),
+            _ => bytes
+                .chunks(4)
+                .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+                .collect(),
+        }
+    }
+
     fn layout(mode: Mode, filter: Filter, stride: usize, count: usize, len: usize) -> Compressed {
         Compressed {
             buffer: 0,
@@ -719,16 +733,7 @@ mod tests {
                 ext,
             )
             .unwrap();
-            let got: Vec<u32> = match stride {
-                2 => got
-                    .chunks(2)
-                    .map(|c| u16::from_le_bytes([c[0], c[1]]) as u32)
-                    .collect(),
-                _ => got
-                    .chunks(4)
-                    .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-            };
+            let got = indices_of(&got, stride);
             assert_eq!(rotated(&got), rotated(&triangles));
         }
         let lines: Vec<u32> = (0..500u32).flat_map(|i| [i, (i * 37) % 500]).collect();
@@ -743,16 +748,7 @@ mod tests {
                 Extension::Ext,
             )
             .unwrap();
-            let got: Vec<u32> = match stride {
-                2 => got
-                    .chunks(2)
-                    .map(|c| u16::from_le_bytes([c[0], c[1]]) as u32)
-                    .collect(),
-                _ => got
-                    .chunks(4)
-                    .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                    .collect(),
-            };
+            let got = indices_of(&got, stride);
             assert_eq!(got, lines);
         }
     }
