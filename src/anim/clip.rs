@@ -417,6 +417,11 @@ impl Clip {
         all
     }
 
+    /// How many channels [`Clip::channels`] lists, without allocating the list.
+    pub fn channel_count(&self) -> usize {
+        self.translations.len() + self.rotations.len() + self.scales.len() + self.weights.len()
+    }
+
     /// The largest node index any track (weights included) drives; `None` without tracks.
     pub fn max_node(&self) -> Option<u32> {
         let t = self.translations.iter().map(|t| t.node);

@@ -181,7 +181,7 @@ fn to_text(model: &Model) -> String {
             "  clips[{i}] {}: {:.3} s, {} channels ({})",
             clip.name().unwrap_or("(unnamed)"),
             clip.duration(),
-            clip.channels().len(),
+            clip.channel_count(),
             modes.join(", ")
         );
         for track in clip.weights() {
@@ -342,7 +342,7 @@ fn to_json(model: &Model) -> Value {
             json!({
                 "name": c.name(),
                 "duration": c.duration(),
-                "channels": c.channels().len(),
+                "channels": c.channel_count(),
                 "interpolation": interpolations(c).iter().map(|m| m.name()).collect::<Vec<_>>(),
                 "weight_channels": c.weights().iter().map(|t| json!({
                     "node": model.nodes[t.node() as usize].source,

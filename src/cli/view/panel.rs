@@ -4,7 +4,7 @@
 //! [`crate::render::PanelRenderer`].
 
 use super::input::{route, Action, Routing};
-use super::viewer::clip_name;
+use super::viewer::{clip_name, morphing_nodes};
 use crate::anim::{CrossFadeClock, LoopMode, WeightOverride, NO_PARENT};
 use crate::cli::Placement;
 use crate::render::Stage;
@@ -334,10 +334,7 @@ fn clips(
                 ui.label("no clips: the rest pose");
             }
             for (c, clip) in a.model.clips.iter().enumerate() {
-                let channels = clip.translations().len()
-                    + clip.rotations().len()
-                    + clip.scales().len()
-                    + clip.weights().len();
+                let channels = clip.channel_count();
                 let text = format!(
                     "{}   {:.2} s   {channels} channels",
                     clip_name(&a.model, Some(c)),
@@ -479,20 +476,10 @@ fn morph_weights(ui: &mut egui::Ui, view: &View, requests: &mut Vec<Request>) {
     let model = &actor.model;
     let pose = actor.pose();
     let mut any = false;
-    for (node, n) in model.nodes.iter().enumerate() {
-        let Some(mesh) = n.mesh.map(|m| &model.meshes[m as usize]) else {
-            continue;
-        };
-        if pose.weights(node).is_empty() {
-            continue;
-        }
+    for (node, name, mesh, weights) in morphing_nodes(model, pose) {
         any = true;
-        ui.label(
-            n.name
-                .clone()
-                .unwrap_or_else(|| format!("nodes[{}]", n.source)),
-        );
-        for (target, &now) in pose.weights(node).iter().enumerate() {
+        ui.label(name);
+        for (target, &now) in weights.iter().enumerate() {
             let name = mesh
                 .target_names
                 .get(target)

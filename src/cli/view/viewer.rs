@@ -9,7 +9,7 @@ use crate::anim::{CrossFadeClock, LoopMode, Playback, Pose};
 use crate::cli::{choose_clip, warn, CrowdArgs, Placement};
 use crate::gpu::GpuTimer;
 use crate::gpu::{Context, ContextOptions};
-use crate::model::Model;
+use crate::model::{Mesh, Model};
 use crate::output::write_png;
 use crate::render::{
     Acquire, Camera, Framing, Offscreen, Overlays, PanelRenderer, Stage, StageTimes, Surface,
@@ -720,19 +720,29 @@ fn key_scale(extent: vk::Extent2D) -> f32 {
     }
 }
 
-/// Each drawn node with morph targets, by name, with its current weights as `name=0.42` (or the
+/// Each node of `model` whose mesh has morph targets, in marrow's node order: its index, its
+/// name (`nodes[i]`, the file's index, where it has none), its mesh and its weights in `pose`.
+pub(super) fn morphing_nodes<'a>(
+    model: &'a Model,
+    pose: &'a Pose,
+) -> impl Iterator<Item = (usize, String, &'a Mesh, &'a [f32])> + 'a {
+    model.nodes.iter().enumerate().filter_map(|(i, node)| {
+        let mesh = &model.meshes[node.mesh? as usize];
+        let weights = pose.weights(i);
+        let name = || {
+            node.name
+                .clone()
+                .unwrap_or_else(|| format!("nodes[{}]", node.source))
+        };
+        (!weights.is_empty()).then(|| (i, name(), mesh, weights))
+    })
+}
+
+/// Each node with morph targets, by name, with its current weights as `name=0.42` (or the
 /// target's index where the file names none), in marrow's node order.
 fn morph_weights(model: &Model, pose: &Pose) -> Vec<(String, Vec<String>)> {
-    model
-        .nodes
-        .iter()
-        .enumerate()
-        .filter_map(|(i, node)| {
-            let mesh = &model.meshes[node.mesh? as usize];
-            let weights = pose.weights(i);
-            if weights.is_empty() {
-                return None;
-            }
+    morphing_nodes(model, pose)
+        .map(|(_, node, mesh, weights)| {
             let named = weights
                 .iter()
                 .enumerate()
@@ -741,12 +751,7 @@ fn morph_weights(model: &Model, pose: &Pose) -> Vec<(String, Vec<String>)> {
                     None => format!("{t}={w:.2}"),
                 })
                 .collect();
-            Some((
-                node.name
-                    .clone()
-                    .unwrap_or_else(|| format!("nodes[{}]", node.source)),
-                named,
-            ))
+            (node, named)
         })
         .collect()
 }
