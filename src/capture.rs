@@ -1,5 +1,6 @@
 //! Headless capture: a job's models posed at each of its clip times, drawn on an offscreen
-//! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files).
+//! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files;
+//! [`open_sink`] chooses the sink for an output path).
 //!
 //! Owns the capture loop: the camera framed on the models, frames in flight over the target's
 //! slots, stopping between frames when asked, frames already drawn delivered whole even when
@@ -14,7 +15,7 @@ use crate::render::{
 };
 use ash::vk;
 use glam::Mat4;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 
@@ -106,9 +107,7 @@ impl PngSequence {
                     let Ok(Encode { index, size, rgba }) = job else {
                         break;
                     };
-                    if let Err(e) =
-                        write_png(&dir.join(format!("frame_{index:04}.png")), size, &rgba)
-                    {
+                    if let Err(e) = write_png(&Self::file(&dir, index), size, &rgba) {
                         error
                             .lock()
                             .unwrap_or_else(|p| p.into_inner())
@@ -122,6 +121,11 @@ impl PngSequence {
             workers,
             error,
         })
+    }
+
+    /// The file frame `index` goes to in `dir`.
+    pub fn file(dir: &Path, index: usize) -> PathBuf {
+        dir.join(format!("frame_{index:04}.png"))
     }
 
     /// Closes the queue and waits for the workers to write what is in it.
@@ -160,6 +164,20 @@ impl Drop for PngSequence {
     fn drop(&mut self) {
         self.join();
     }
+}
+
+/// How a capture's frames are stored: what [`open_sink`] needs to choose and set up a sink.
+#[derive(Clone, Debug, Default)]
+pub struct OutputOptions {}
+
+/// The sink for a capture whose output is `out`: a [`PngSequence`] in the folder `out`.
+pub fn open_sink(out: &Path, _options: &OutputOptions) -> Result<Box<dyn FrameSink>, OutputError> {
+    Ok(Box::new(PngSequence::new(out)?))
+}
+
+/// Every file the sink [`open_sink`] opens on `out` writes for `frames` frames.
+pub fn output_files(out: &Path, _options: &OutputOptions, frames: usize) -> Vec<PathBuf> {
+    (0..frames).map(|i| PngSequence::file(out, i)).collect()
 }
 
 /// How far a capture has come, for a progress display.

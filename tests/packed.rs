@@ -428,40 +428,6 @@ fn a_fallback_buffer_is_never_read() {
     }
 }
 
-/// A copy of a GLB with its JSON changed by `edit` and its binary chunk by `bin`.
-fn edited_glb(
-    path: &str,
-    edit: impl FnOnce(&mut Value),
-    bin: impl FnOnce(&mut Vec<u8>),
-) -> Vec<u8> {
-    let bytes = std::fs::read(path).unwrap();
-    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let mut json: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-    let rest = &bytes[20 + json_len..];
-    let bin_len = u32::from_le_bytes(rest[0..4].try_into().unwrap()) as usize;
-    let mut data = rest[8..8 + bin_len].to_vec();
-    edit(&mut json);
-    bin(&mut data);
-    let mut text = serde_json::to_vec(&json).unwrap();
-    while !text.len().is_multiple_of(4) {
-        text.push(b' ');
-    }
-    while !data.len().is_multiple_of(4) {
-        data.push(0);
-    }
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend(((12 + 8 + text.len() + 8 + data.len()) as u32).to_le_bytes());
-    out.extend((text.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(text);
-    out.extend((data.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(data);
-    out
-}
-
 /// The first bufferView compressed with `mode` and `filter` (`None`: no filter).
 fn compressed_view(json: &Value, extension: &str, mode: &str, filter: Option<&str>) -> usize {
     json["bufferViews"]

@@ -1,15 +1,22 @@
-//! `marrow capture`: headless frames of an animated model to PNG files. Checks and maps the
-//! flags onto a [`CaptureJob`], shows progress, stops on Ctrl-C and prints the summary; the
-//! capture itself is [`crate::capture`].
+//! `marrow capture`: headless frames of animated models to PNG files, one capture or a batch
+//! of them (`--each`). Checks the flags, turns them into a list of jobs (the single capture is
+//! a batch of one), runs each on one shared [`Context`] with one progress bar, stops on Ctrl-C
+//! and prints a line per job and the summary. The capture itself is [`crate::capture`]; the
+//! job list, templates, shards and manifest lines are [`crate::batch`].
 
 use super::{choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
-use crate::capture::{Capture, CaptureJob, CaptureModel, PngSequence, Progress};
+use crate::batch::{Batch, ClipRef, JobSpec, ManifestLine, Outcome, Shard, Template};
+use crate::capture::{
+    open_sink, output_files, Capture, CaptureJob, CaptureModel, OutputOptions, Progress,
+};
 use crate::gpu::{Context, ContextOptions};
+use crate::model::Model;
 use crate::render::Framing;
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -20,6 +27,24 @@ pub struct CaptureArgs {
     /// any, the bundled Fox.glb
     #[arg(value_name = "MODEL", value_parser = parse_model_spec)]
     models: Vec<ModelSpec>,
+    /// A batch: one capture of each model file alone (× each clip with --all-clips), to the
+    /// --out template, on one device; a model that fails is reported and the others go on
+    #[arg(long, value_name = "MODEL", num_args = 1.., conflicts_with = "models")]
+    each: Vec<PathBuf>,
+    /// With --each: one job per clip of each model (default: --clip, else the first clip)
+    #[arg(long, conflicts_with = "clip")]
+    all_clips: bool,
+    /// With --each: a JSON line per job of this run (skipped and failed ones too), written whole
+    /// once the batch ends
+    #[arg(long, value_name = "PATH.jsonl")]
+    manifest: Option<PathBuf>,
+    /// With --each: skip the jobs whose outputs all exist (a frame folder holding every frame)
+    #[arg(long)]
+    skip_existing: bool,
+    /// With --each: only the jobs I, I+N, I+2N, … of the batch (0 <= I < N), for one of N
+    /// machines
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
     #[command(flatten)]
     clips: ClipsArg,
     /// Clip name or index, in every model that has it (default: each model's first clip)
@@ -45,7 +70,9 @@ pub struct CaptureArgs {
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = parse_size)]
     size: (u32, u32),
-    /// Folder for frame_0000.png, frame_0001.png, … (created if missing)
+    /// Folder for frame_0000.png, frame_0001.png, … (created if missing); with --each a
+    /// template naming a folder per job with {model} (file stem), {clip} (name, else index),
+    /// {clip_index}, {index} (job number), e.g. 'renders/{model}/{clip}'
     #[arg(long, value_name = "DIR", default_value = "frames")]
     out: PathBuf,
     /// Camera angle around the vertical axis in degrees (default 30, framed on the clip)
@@ -103,7 +130,7 @@ pub(super) fn parse_color(s: &str) -> Result<[f32; 4], String> {
 /// Each model's clip for `--clip`: the named one where a model has it, else its first; an error
 /// when no model has it.
 fn clips_for(
-    models: &[(crate::model::Model, Option<glam::Mat4>)],
+    models: &[(Model, Option<glam::Mat4>)],
     wanted: Option<&str>,
 ) -> Result<Vec<Option<usize>>> {
     let strict: Vec<Result<Option<usize>>> =
@@ -122,6 +149,15 @@ fn clips_for(
 }
 
 pub fn run(args: &CaptureArgs) -> Result<()> {
+    check_numbers(args)?;
+    if args.each.is_empty() {
+        run_single(args)
+    } else {
+        run_batch(args)
+    }
+}
+
+fn check_numbers(args: &CaptureArgs) -> Result<()> {
     for (name, value) in [
         ("--fps", Some(args.fps)),
         ("--start", Some(args.start)),
@@ -143,6 +179,37 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
+    Ok(())
+}
+
+/// The clip time of each frame, for models whose longest clip lasts `longest` seconds.
+fn frame_times(args: &CaptureArgs, longest: f32) -> Vec<f32> {
+    match args.time {
+        Some(t) => vec![t],
+        None => {
+            let frames = args
+                .frames
+                .unwrap_or_else(|| ((longest * args.fps).ceil() as u32).max(1));
+            (0..frames)
+                .map(|i| args.start + i as f32 / args.fps)
+                .collect()
+        }
+    }
+}
+
+/// The capture without `--each`: every model in one scene, a batch of one job whose errors end
+/// the run.
+fn run_single(args: &CaptureArgs) -> Result<()> {
+    for (flag, given) in [
+        ("--all-clips", args.all_clips),
+        ("--manifest", args.manifest.is_some()),
+        ("--skip-existing", args.skip_existing),
+        ("--shard", args.shard.is_some()),
+    ] {
+        if given {
+            bail!("{flag} is for batches: give the models with --each");
+        }
+    }
     let models = load_models(&args.models, None, &args.clips)?;
     let clips = clips_for(&models, args.clip.as_deref())?;
     let models: Vec<CaptureModel> = models
@@ -158,67 +225,326 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         .iter()
         .map(CaptureModel::clip_duration)
         .fold(0.0, f32::max);
-    let times: Vec<f32> = match args.time {
-        Some(t) => vec![t],
-        None => {
-            let frames = args
-                .frames
-                .unwrap_or_else(|| ((longest * args.fps).ceil() as u32).max(1));
-            (0..frames)
-                .map(|i| args.start + i as f32 / args.fps)
-                .collect()
-        }
-    };
-    let ctx = Context::new(&ContextOptions::from_env(args.device))?;
-    let mut sink = PngSequence::new(&args.out)?;
-    let framing = Framing::default();
-    let job = CaptureJob {
-        models,
-        instances: args.crowd.instances,
-        mixed_clips: args.crowd.mixed_clips,
-        skinning: args.crowd.skinning(),
-        framing: Framing {
-            yaw: args.yaw.unwrap_or(framing.yaw),
-            pitch: args.pitch.unwrap_or(framing.pitch),
-            distance: args.distance,
-        },
-        times,
-        looped: args.time.is_none(),
-        size: args.size,
-        background: args.background,
-        plain: args.plain,
-    };
-    let capture = Capture::new(&ctx, job, super::warn)?;
-    let frames = capture.frames();
-    let show_progress = frames > 1 && std::io::stderr().is_terminal();
-    // Ctrl-C stops the capture between frames; the frames already drawn are still written
-    // whole, and nothing half-written is left.
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let interrupted = interrupted.clone();
-        let _ = ctrlc::set_handler(move || interrupted.store(true, Ordering::Relaxed));
-    }
-    let started = Instant::now();
-    let written = capture.run(&mut sink, &interrupted, |progress| {
-        if show_progress {
-            match progress {
-                Progress::Drawn(n) => eprint!("\rframe {n}/{frames}"),
-                Progress::Delivered => eprint!("\r\x1b[K"),
-            }
-        }
-    })?;
-    if written < frames {
+    let times = frame_times(args, longest);
+    let mut runner = Runner::new(args, times.len());
+    let done = runner.capture(models, times, &args.out)?;
+    runner.bar.finish_and_clear();
+    if done.written < done.frames {
         bail!(
-            "interrupted: {written} of {frames} frames written whole to {}",
+            "interrupted: {} of {} frames written whole to {}",
+            done.written,
+            done.frames,
             args.out.display()
         );
     }
-    let seconds = started.elapsed().as_secs_f64();
     let (width, height) = args.size;
     println!(
-        "{frames} frames, {width}x{height}, {seconds:.2} s, {:.1} frames/s, in {}",
-        frames as f64 / seconds.max(1e-9),
+        "{} frames, {width}x{height}, {:.2} s, {:.1} frames/s, in {}",
+        done.frames,
+        done.seconds,
+        done.frames as f64 / done.seconds.max(1e-9),
         args.out.display()
     );
     Ok(())
+}
+
+/// A model of `--each` with the `--clips` files' clips added.
+fn load_one(path: &Path, clips: &ClipsArg) -> Result<Model> {
+    let mut model = crate::import::load(path)?;
+    clips.add_to(&mut model)?;
+    Ok(model)
+}
+
+/// The error and its causes on one line.
+fn one_line(e: &anyhow::Error) -> String {
+    format!("{e:#}").replace('\n', " ")
+}
+
+/// The jobs of `--each`: for each model in the order given, one per clip (`--all-clips`) or
+/// one for the clip `--clip` names (else its first); one failed job for a model that does not
+/// load or lacks that clip. Each model is loaded here to list its clips and dropped again, so
+/// that a batch holds one model at a time.
+fn list_jobs(args: &CaptureArgs) -> Vec<JobSpec> {
+    let mut specs = Vec::new();
+    for path in &args.each {
+        let failed = |error: String| JobSpec {
+            model: path.clone(),
+            clip: None,
+            frames: 0,
+            error: Some(error),
+        };
+        let model = match load_one(path, &args.clips) {
+            Ok(model) => model,
+            Err(e) => {
+                specs.push(failed(one_line(&e)));
+                continue;
+            }
+        };
+        let clips: Vec<Option<usize>> = if args.all_clips && !model.clips.is_empty() {
+            (0..model.clips.len()).map(Some).collect()
+        } else {
+            match choose_clip(&model, args.clip.as_deref()) {
+                Ok(clip) => vec![clip],
+                Err(e) => {
+                    let e = one_line(&e);
+                    // choose_clip names the model by its file name; the batch names it as typed.
+                    let problem = e.strip_prefix(&format!("{}: ", model.name)).unwrap_or(&e);
+                    specs.push(failed(format!("{}: {problem}", path.display())));
+                    continue;
+                }
+            }
+        };
+        for clip in clips {
+            let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+            specs.push(JobSpec {
+                model: path.clone(),
+                clip: clip.map(|index| ClipRef {
+                    index,
+                    name: model.clips[index].name().map(str::to_string),
+                }),
+                frames: frame_times(args, duration).len(),
+                error: None,
+            });
+        }
+    }
+    specs
+}
+
+/// `capture --each`: the batch's jobs listed and checked before anything renders, this shard's
+/// share run one after another on one device, a line per job, the manifest and a summary.
+fn run_batch(args: &CaptureArgs) -> Result<()> {
+    let template = Template::parse(&args.out.to_string_lossy())?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()?
+        .unwrap_or(Shard::ALL);
+    if let Some(manifest) = &args.manifest {
+        crate::output::check_writable(manifest)?;
+    }
+    let batch = Batch::new(list_jobs(args), &template)?;
+    let options = OutputOptions::default();
+    let jobs: Vec<_> = batch.shard(shard).collect();
+    // What each job writes, and what is known of its fate before anything renders.
+    let planned: Vec<(Vec<PathBuf>, Option<Outcome>)> = jobs
+        .iter()
+        .map(|job| match (&job.output, &job.spec.error) {
+            (Some(out), None) => {
+                let files = output_files(out, &options, job.spec.frames);
+                let done = args.skip_existing && files.iter().all(|f| f.is_file());
+                (files, done.then_some(Outcome::Skipped))
+            }
+            (_, error) => (
+                Vec::new(),
+                Some(Outcome::Failed(error.clone().unwrap_or_default())),
+            ),
+        })
+        .collect();
+    let to_draw = jobs
+        .iter()
+        .zip(&planned)
+        .filter(|(_, (_, outcome))| outcome.is_none())
+        .map(|(job, _)| job.spec.frames)
+        .sum();
+    let mut runner = Runner::new(args, to_draw);
+    let started = Instant::now();
+    let mut lines = Vec::with_capacity(jobs.len());
+    let mut interrupted = false;
+    for (job, (files, known)) in jobs.iter().zip(planned) {
+        let label = format!("job {}: {}", job.index, job.spec.describe());
+        let outcome = match known {
+            Some(outcome) => outcome,
+            None if interrupted => Outcome::Failed("not run: interrupted".into()),
+            None => {
+                let out = job
+                    .output
+                    .as_deref()
+                    .expect("a job that runs has an output");
+                runner.bar.set_message(label.clone());
+                match runner.capture_job(job, out) {
+                    Ok(done) if done.written < done.frames => {
+                        interrupted = true;
+                        Outcome::Failed(format!(
+                            "interrupted: {} of {} frames written whole to {}",
+                            done.written,
+                            done.frames,
+                            out.display()
+                        ))
+                    }
+                    Ok(done) => {
+                        runner.bar.suspend(|| {
+                            println!(
+                                "{label}: {} frames, {:.2} s, in {}",
+                                done.frames,
+                                done.seconds,
+                                out.display()
+                            )
+                        });
+                        Outcome::Written
+                    }
+                    Err(e) => Outcome::Failed(one_line(&e)),
+                }
+            }
+        };
+        match &outcome {
+            Outcome::Written => {}
+            Outcome::Skipped => runner.bar.suspend(|| {
+                println!(
+                    "{label}: skipped: its {} frames are in {}",
+                    files.len(),
+                    job.output.as_deref().unwrap_or(Path::new("")).display()
+                )
+            }),
+            // The model's own error names the file already.
+            Outcome::Failed(e) if job.spec.error.is_some() => runner
+                .bar
+                .suspend(|| eprintln!("marrow: job {}: {e}", job.index)),
+            Outcome::Failed(e) => runner.bar.suspend(|| eprintln!("marrow: {label}: {e}")),
+        }
+        lines.push(ManifestLine::new(job, &files, &outcome));
+    }
+    runner.bar.finish_and_clear();
+    let count = |wanted: fn(&ManifestLine) -> bool| lines.iter().filter(|l| wanted(l)).count();
+    let (skipped, failed) = (count(|l| l.skipped), count(|l| !l.ok));
+    let written = lines.len() - skipped - failed;
+    let of = if shard == Shard::ALL {
+        String::new()
+    } else {
+        format!(" (shard {shard} of {} jobs)", batch.jobs.len())
+    };
+    let summary = format!(
+        "batch: {} jobs{of}: {written} written, {skipped} skipped, {failed} failed, {:.2} s",
+        lines.len(),
+        started.elapsed().as_secs_f64()
+    );
+    if let Some(manifest) = &args.manifest {
+        crate::output::write_whole(manifest, crate::batch::manifest(&lines).as_bytes())?;
+    }
+    if failed > 0 {
+        return Err(anyhow!("{summary}"));
+    }
+    println!("{summary}");
+    Ok(())
+}
+
+/// What one capture did.
+struct Captured {
+    /// Frames it was to draw.
+    frames: usize,
+    /// Frames written whole: all of them unless interrupted.
+    written: usize,
+    seconds: f64,
+}
+
+/// Runs jobs one after another on one device, all under one progress bar, until Ctrl-C.
+struct Runner<'a> {
+    args: &'a CaptureArgs,
+    /// Made before the first job that renders.
+    ctx: Option<Arc<Context>>,
+    /// Frames of every job to draw; shown only on a terminal.
+    bar: ProgressBar,
+    /// Frames drawn by the jobs before the current one.
+    drawn_before: u64,
+    interrupted: Arc<AtomicBool>,
+}
+
+impl<'a> Runner<'a> {
+    /// A runner for jobs that draw `frames` frames in all.
+    fn new(args: &'a CaptureArgs, frames: usize) -> Self {
+        let bar = if frames > 1 && std::io::stderr().is_terminal() {
+            let bar =
+                ProgressBar::with_draw_target(Some(frames as u64), ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template("{wide_bar} {pos}/{len} frames, {eta} left {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        } else {
+            ProgressBar::hidden()
+        };
+        // Ctrl-C stops the capture between frames; the frames already drawn are still written
+        // whole, and nothing half-written is left.
+        let interrupted = Arc::new(AtomicBool::new(false));
+        {
+            let interrupted = interrupted.clone();
+            let _ = ctrlc::set_handler(move || interrupted.store(true, Ordering::Relaxed));
+        }
+        Self {
+            args,
+            ctx: None,
+            bar,
+            drawn_before: 0,
+            interrupted,
+        }
+    }
+
+    /// Loads a batch job's model again and captures it alone.
+    fn capture_job(&mut self, job: &crate::batch::Job, out: &Path) -> Result<Captured> {
+        let args = self.args;
+        let model = load_one(&job.spec.model, &args.clips)?;
+        let clip = job.spec.clip.as_ref().map(|c| c.index);
+        let model = CaptureModel {
+            model,
+            placement: None,
+            clip,
+        };
+        let times = frame_times(args, model.clip_duration());
+        let frames = times.len() as u64;
+        let captured = self.capture(vec![model], times, out);
+        // A failed job's frames will not be drawn; the bar moves past them.
+        self.drawn_before += frames;
+        self.bar.set_position(self.drawn_before);
+        captured
+    }
+
+    /// Draws `models` at `times` into the output `out`.
+    fn capture(
+        &mut self,
+        models: Vec<CaptureModel>,
+        times: Vec<f32>,
+        out: &Path,
+    ) -> Result<Captured> {
+        let args = self.args;
+        let ctx = match &self.ctx {
+            Some(ctx) => ctx.clone(),
+            None => self
+                .ctx
+                .insert(Context::new(&ContextOptions::from_env(args.device))?)
+                .clone(),
+        };
+        let mut sink = open_sink(out, &OutputOptions::default())?;
+        let framing = Framing::default();
+        let job = CaptureJob {
+            models,
+            instances: args.crowd.instances,
+            mixed_clips: args.crowd.mixed_clips,
+            skinning: args.crowd.skinning(),
+            framing: Framing {
+                yaw: args.yaw.unwrap_or(framing.yaw),
+                pitch: args.pitch.unwrap_or(framing.pitch),
+                distance: args.distance,
+            },
+            times,
+            looped: args.time.is_none(),
+            size: args.size,
+            background: args.background,
+            plain: args.plain,
+        };
+        let bar = &self.bar;
+        let capture = Capture::new(&ctx, job, |w| bar.suspend(|| super::warn(w)))?;
+        let frames = capture.frames();
+        let started = Instant::now();
+        let before = self.drawn_before;
+        let written = capture.run(sink.as_mut(), &self.interrupted, |progress| {
+            if let Progress::Drawn(n) = progress {
+                bar.set_position(before + n as u64);
+            }
+        })?;
+        Ok(Captured {
+            frames,
+            written,
+            seconds: started.elapsed().as_secs_f64(),
+        })
+    }
 }

@@ -93,3 +93,37 @@ pub fn differing(a: &[u8], b: &[u8], threshold: u8) -> f64 {
         .count();
     n as f64 / (a.len() / 4) as f64
 }
+
+/// A copy of a GLB with its JSON changed by `edit` and its binary chunk by `bin`.
+pub fn edited_glb(
+    path: &str,
+    edit: impl FnOnce(&mut serde_json::Value),
+    bin: impl FnOnce(&mut Vec<u8>),
+) -> Vec<u8> {
+    let bytes = std::fs::read(path).unwrap();
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let mut json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let rest = &bytes[20 + json_len..];
+    let bin_len = u32::from_le_bytes(rest[0..4].try_into().unwrap()) as usize;
+    let mut data = rest[8..8 + bin_len].to_vec();
+    edit(&mut json);
+    bin(&mut data);
+    let mut text = serde_json::to_vec(&json).unwrap();
+    while !text.len().is_multiple_of(4) {
+        text.push(b' ');
+    }
+    while !data.len().is_multiple_of(4) {
+        data.push(0);
+    }
+    let mut out = Vec::new();
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + text.len() + 8 + data.len()) as u32).to_le_bytes());
+    out.extend((text.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(text);
+    out.extend((data.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(data);
+    out
+}
