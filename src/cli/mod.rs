@@ -3,6 +3,7 @@
 
 mod bench;
 mod capture;
+mod diff;
 mod inspect;
 mod plot;
 mod pose;
@@ -42,6 +43,8 @@ enum Command {
     View(view::ViewArgs),
     /// Render frames of the animation headlessly to PNG files (the bundled Fox without MODEL)
     Capture(capture::CaptureArgs),
+    /// Compare the poses of two files of one character (say, before and after an optimiser)
+    Diff(diff::DiffArgs),
     /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage
     Bench(bench::BenchArgs),
     /// List the Vulkan devices and which one marrow would use
@@ -339,6 +342,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Pose(args) => pose::run(&args),
         Command::Capture(args) => capture::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Diff(args) => diff::run(&args),
         Command::View(args) => view::run(args),
         Command::Devices => devices(),
     };
