@@ -195,6 +195,31 @@ fn a_model_that_fails_is_one_line_and_the_others_go_on() {
         "{}",
         jobs[1]
     );
+    // An output that cannot be written fails that job alone.
+    std::fs::create_dir_all(dir.join("w")).unwrap();
+    std::fs::write(dir.join("w/Fox"), "a file where the folder would go").unwrap();
+    let out = capture(&[
+        "--each",
+        FOX,
+        CESIUM_MAN,
+        "--time",
+        "0",
+        "--size",
+        "48x32",
+        "--out",
+        s(&dir.join("w/{model}")),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with(&format!(
+            "marrow: job 0: {FOX} Survey: {}: cannot create the output folder",
+            dir.join("w/Fox").display()
+        )),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 2, "{err}");
+    assert!(dir.join("w/CesiumMan/frame_0000.png").is_file());
     // A clip that one model lacks fails that model's job alone.
     let out = capture(&[
         "--each",
