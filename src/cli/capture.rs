@@ -4,7 +4,7 @@
 //! and prints a line per job and the summary. The capture itself is [`crate::capture`]; the
 //! job list, templates, shards and manifest lines are [`crate::batch`].
 
-use super::{choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
+use super::{choose_clip, load_models, one_line, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
 use crate::batch::{Batch, ClipRef, JobSpec, ManifestLine, Outcome, Shard, Template};
 use crate::capture::{
     open_sink, output_files, Capture, CaptureJob, CaptureModel, OutputOptions, Progress,
@@ -253,11 +253,6 @@ fn load_one(path: &Path, clips: &ClipsArg) -> Result<Model> {
     let mut model = crate::import::load(path)?;
     clips.add_to(&mut model)?;
     Ok(model)
-}
-
-/// The error and its causes on one line.
-fn one_line(e: &anyhow::Error) -> String {
-    format!("{e:#}").replace('\n', " ")
 }
 
 /// The jobs of `--each`: for each model in the order given, one per clip (`--all-clips`) or
