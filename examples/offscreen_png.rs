@@ -8,7 +8,7 @@
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::{write_png, OutputError};
-use marrow::render::Framing;
+use marrow::render::{Framing, Skinning};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: None,
+        skinning: Skinning::Vertex,
         framing: Framing::default(),
         times: vec![time],
         looped: false,

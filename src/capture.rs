@@ -42,8 +42,7 @@ pub struct CaptureJob {
     pub instances: u32,
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
-    /// The skinning path; `None` lets each model take the fastest on the device for its size.
-    pub skinning: Option<Skinning>,
+    pub skinning: Skinning,
     pub framing: Framing,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,

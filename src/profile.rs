@@ -1,6 +1,7 @@
 //! Frame profiling: a crowd of one model drawn offscreen by one skinning path, warm-up frames
-//! first, frames in flight overlapping as in a real frame loop, with every measured frame's
-//! animation stages timed on the CPU and its passes timed on the GPU.
+//! first, then timed batches of frames in flight overlapping as in a real frame loop, with
+//! every timed frame's animation stages timed on the CPU and its passes timed on the GPU.
+//! Several configurations live side by side so that their batches can take turns.
 //!
 //! Owns the measurement loop and what one frame's samples are. Summarises, reports and prints
 //! nothing: the caller turns the samples into statistics.
@@ -92,112 +93,189 @@ pub struct Profile {
     /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload: Duration,
     pub samples: FrameSamples,
+    /// How many of `samples.frame` each measured batch added, in the order they ran.
+    pub batches: Vec<usize>,
 }
 
-/// Draws `job.warmup + job.frames` frames of `job`'s crowd and times the last `job.frames`.
-/// `warn` hears the model's warnings (images it could not use) before the first frame; `step`
-/// is called after each frame is drawn, warm-up included. Checks for validation errors once
-/// everything it created is gone.
-pub fn measure(
-    ctx: &Arc<Context>,
-    job: &ProfileJob,
-    warn: impl FnOnce(&[String]),
-    mut step: impl FnMut(),
-) -> Result<Profile, GpuError> {
-    let (width, height) = job.size;
-    let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, Some(job.skinning));
-    let warnings = stage.add(
-        job.model.clone(),
-        None,
-        job.clip,
-        job.instances,
-        job.mixed_clips,
-    )?;
-    warn(&warnings);
-    let texture_upload = stage.actors[0].texture_upload();
-    let (lo, hi) = stage.world_bounds().expect("one actor");
-    let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
-    let timer = GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?;
-    let overlays = Overlays {
-        plain: job.plain,
-        ..Overlays::default()
-    };
-    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
-    let duration = job.clip.map_or(0.0, |c| job.model.clips[c].duration());
-    let total = job.warmup + job.frames;
-    let mut samples = FrameSamples::with_capacity(job.frames as usize);
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let mut frame_start = Instant::now();
-    // Frames i and i + 1 are in flight together; frame i's GPU times are read when its slot
-    // comes round again.
-    for i in 0..total + FRAMES_IN_FLIGHT as u32 {
-        let slot = i as usize % FRAMES_IN_FLIGHT;
-        target.wait(slot)?;
-        // The frame that last used this slot was frame i - FRAMES_IN_FLIGHT.
-        if i >= FRAMES_IN_FLIGHT as u32 {
-            let previous = i - FRAMES_IN_FLIGHT as u32;
-            let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
-            if let (Some(marks), true) = (marks, previous >= job.warmup) {
-                // Other paths record nothing between the first two marks.
-                let compute = if job.skinning == Skinning::Compute {
-                    marks[1]
-                } else {
-                    0.0
-                };
-                samples.gpu_compute.push(compute * 1e-6);
-                samples.gpu_pass.push((marks[2] - marks[1]) * 1e-6);
-                samples.gpu_total.push(marks[2] * 1e-6);
+/// One configuration set up to be measured: its crowd uploaded, its camera framed and its own
+/// offscreen target, so that several can be measured in turn, a batch of frames each, and drift
+/// of the machine's speed falls on all of them alike.
+pub struct Profiler<'a> {
+    ctx: Arc<Context>,
+    job: ProfileJob<'a>,
+    stage: Stage,
+    timer: Option<GpuTimer>,
+    target: Offscreen,
+    camera: Camera,
+    overlays: Overlays,
+    /// Length of the clip played, in seconds; 0 without one.
+    duration: f32,
+    /// Frames drawn so far, warm-up included: the clip time of the next one.
+    drawn: u32,
+    texture_upload: Duration,
+    samples: FrameSamples,
+    batches: Vec<usize>,
+}
+
+impl<'a> Profiler<'a> {
+    /// Uploads `job`'s crowd and draws its `job.warmup` frames. `warn` hears the model's
+    /// warnings (images it could not use); `step` is called after each warm-up frame.
+    pub fn new(
+        ctx: &Arc<Context>,
+        job: ProfileJob<'a>,
+        warn: impl FnOnce(&[String]),
+        step: impl FnMut(),
+    ) -> Result<Self, GpuError> {
+        let (width, height) = job.size;
+        let aspect = width as f32 / height as f32;
+        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, job.skinning);
+        let warnings = stage.add(
+            job.model.clone(),
+            None,
+            job.clip,
+            job.instances,
+            job.mixed_clips,
+        )?;
+        warn(&warnings);
+        let texture_upload = stage.actors[0].texture_upload();
+        let (lo, hi) = stage.world_bounds().expect("one actor");
+        let mut profiler = Self {
+            camera: Camera::framing(lo, hi, aspect, 30.0, 25.0),
+            timer: GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?,
+            overlays: Overlays {
+                plain: job.plain,
+                ..Overlays::default()
+            },
+            target: Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?,
+            duration: job.clip.map_or(0.0, |c| job.model.clips[c].duration()),
+            stage,
+            ctx: ctx.clone(),
+            job,
+            drawn: 0,
+            texture_upload,
+            samples: FrameSamples::with_capacity(job.frames as usize),
+            batches: Vec::new(),
+        };
+        profiler.draw(job.warmup, false, step)?;
+        Ok(profiler)
+    }
+
+    /// Draws and times a batch of `frames` frames. The batch starts with the GPU idle, so its
+    /// first frames in flight fill the queue untimed; it ends with every frame finished.
+    /// `step` is called after each timed frame is drawn.
+    pub fn measure(&mut self, frames: u32, step: impl FnMut()) -> Result<(), GpuError> {
+        let before = self.samples.frame.len();
+        self.draw(frames, true, step)?;
+        self.batches.push(self.samples.frame.len() - before);
+        Ok(())
+    }
+
+    /// Every measured frame's samples, with what it created gone and the validation checked.
+    pub fn finish(self) -> Result<Profile, GpuError> {
+        let ctx = self.ctx.clone();
+        let profile = Profile {
+            texture_upload: self.texture_upload,
+            samples: self.samples,
+            batches: self.batches,
+        };
+        drop((self.target, self.timer, self.stage));
+        ctx.check_validation()?;
+        Ok(profile)
+    }
+
+    /// Draws `frames` frames, frames in flight overlapping, then waits for the last. Timed
+    /// (`measured`), it first draws as many untimed frames as are in flight, so that every
+    /// timed frame waits for an earlier one as in a running frame loop.
+    fn draw(
+        &mut self,
+        frames: u32,
+        measured: bool,
+        mut step: impl FnMut(),
+    ) -> Result<(), GpuError> {
+        let in_flight = FRAMES_IN_FLIGHT as u32;
+        let lead = if measured && frames > 0 { in_flight } else { 0 };
+        let total = lead + frames;
+        let base = self.drawn;
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let mut frame_start = Instant::now();
+        // Frame j of the batch draws in slot (base + j) % in_flight; its GPU times are read when
+        // that slot comes round again, at step j + in_flight, which the last frames reach after
+        // the loop has stopped drawing.
+        for j in 0..total + in_flight {
+            let slot = ((base + j) % in_flight) as usize;
+            self.target.wait(slot)?;
+            if measured && j >= in_flight + lead {
+                let marks = self
+                    .timer
+                    .as_ref()
+                    .map(|t| t.read(slot))
+                    .transpose()?
+                    .flatten();
+                if let Some(marks) = marks {
+                    // Other paths record nothing between the first two marks.
+                    let compute = if self.job.skinning == Skinning::Compute {
+                        marks[1]
+                    } else {
+                        0.0
+                    };
+                    self.samples.gpu_compute.push(compute * 1e-6);
+                    self.samples.gpu_pass.push((marks[2] - marks[1]) * 1e-6);
+                    self.samples.gpu_total.push(marks[2] * 1e-6);
+                }
+            }
+            let now = Instant::now();
+            if measured && j > lead && j <= total {
+                self.samples.frame.push(ms(now - frame_start));
+            }
+            frame_start = now;
+            if j >= total {
+                continue;
+            }
+            let t = (base + j) as f32 / CLIP_FPS;
+            let t = if self.duration > 0.0 {
+                t % self.duration
+            } else {
+                0.0
+            };
+            let times = self.stage.actors[0].animate((self.job.clip, t), None);
+            let upload = self.stage.prepare(slot, self.overlays)?;
+            let recording = Instant::now();
+            let (stage, timer, camera, overlays) =
+                (&self.stage, &self.timer, &self.camera, self.overlays);
+            self.target.draw(
+                slot,
+                BACKGROUND,
+                false,
+                |cmd| {
+                    if let Some(timer) = timer {
+                        timer.reset(cmd, slot);
+                        timer.mark(cmd, slot, 0);
+                    }
+                    stage.record_before_pass(cmd, slot, overlays);
+                    if let Some(timer) = timer {
+                        timer.mark(cmd, slot, 1);
+                    }
+                },
+                |cmd, extent| {
+                    stage.draw(cmd, extent, slot, camera, overlays);
+                    if let Some(timer) = timer {
+                        timer.mark(cmd, slot, 2);
+                    }
+                },
+            )?;
+            if measured && j >= lead {
+                self.samples.sample.push(ms(times.sample));
+                self.samples.hierarchy.push(ms(times.hierarchy));
+                self.samples.palette.push(ms(times.palette));
+                self.samples.animate_wall.push(ms(times.wall));
+                self.samples.upload.push(ms(upload));
+                self.samples.record.push(ms(recording.elapsed()));
+            }
+            if !measured || j >= lead {
+                step();
             }
         }
-        let now = Instant::now();
-        if i > job.warmup && i <= total {
-            samples.frame.push(ms(now - frame_start));
-        }
-        frame_start = now;
-        if i >= total {
-            continue;
-        }
-        let t = i as f32 / CLIP_FPS;
-        let t = if duration > 0.0 { t % duration } else { 0.0 };
-        let times = stage.actors[0].animate((job.clip, t), None);
-        let upload = stage.prepare(slot, overlays)?;
-        let recording = Instant::now();
-        target.draw(
-            slot,
-            BACKGROUND,
-            false,
-            |cmd| {
-                if let Some(timer) = &timer {
-                    timer.reset(cmd, slot);
-                    timer.mark(cmd, slot, 0);
-                }
-                stage.record_before_pass(cmd, slot, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 1);
-                }
-            },
-            |cmd, extent| {
-                stage.draw(cmd, extent, slot, &camera, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 2);
-                }
-            },
-        )?;
-        if i >= job.warmup {
-            samples.sample.push(ms(times.sample));
-            samples.hierarchy.push(ms(times.hierarchy));
-            samples.palette.push(ms(times.palette));
-            samples.animate_wall.push(ms(times.wall));
-            samples.upload.push(ms(upload));
-            samples.record.push(ms(recording.elapsed()));
-        }
-        step();
+        self.drawn = base + total;
+        Ok(())
     }
-    drop((target, timer, stage));
-    ctx.check_validation()?;
-    Ok(Profile {
-        texture_upload,
-        samples,
-    })
 }

@@ -35,7 +35,9 @@ fn a_short_sweep_reports_every_figure() {
         "--sweep",
         "1,4",
         "--frames",
-        "4",
+        "5",
+        "--batch",
+        "2",
         "--warmup",
         "2",
         "--size",
@@ -91,10 +93,35 @@ fn a_short_sweep_reports_every_figure() {
     }
     let ratios = r["ratios"].as_array().unwrap();
     assert_eq!(ratios.len(), 2);
+    // Five frames in turns of two: three turns, the last of one frame.
+    assert_eq!(
+        (r["turns"].as_u64(), r["batch"].as_u64()),
+        (Some(3), Some(2))
+    );
     for x in ratios {
-        assert!(x["vertex_over_none"].as_f64().unwrap() > 0.0);
-        assert!(x["compute_over_none"].as_f64().unwrap() > 0.0);
+        for path in ["vertex", "compute"] {
+            assert!(x[format!("{path}_over_none")].as_f64().unwrap() > 0.0);
+            let spread = &x[format!("{path}_over_none_spread")];
+            let (low, high) = (
+                spread["low"].as_f64().unwrap(),
+                spread["high"].as_f64().unwrap(),
+            );
+            assert!(0.0 < low && low <= high, "{x}");
+        }
     }
+    let runner_up = &r["runner_up"];
+    assert!(["vertex", "compute"].contains(&runner_up["path"].as_str().unwrap()));
+    assert_ne!(runner_up["path"], r["fastest"]);
+    assert!(runner_up["ratio"].as_f64().unwrap() >= 1.0, "{runner_up}");
+    let (low, high) = (
+        runner_up["spread"]["low"].as_f64().unwrap(),
+        runner_up["spread"]["high"].as_f64().unwrap(),
+    );
+    assert_eq!(
+        runner_up["within_spread"].as_bool(),
+        Some(low <= 1.0 && 1.0 <= high)
+    );
+    assert!(table.contains("3 turns of up to 2 frames"), "{table}");
     let overhead = r["skinning_overhead_ratio"].as_f64().unwrap();
     assert_eq!(Some(overhead), ratios[1]["vertex_over_none"].as_f64());
     assert!(["vertex", "compute"].contains(&r["fastest"].as_str().unwrap()));

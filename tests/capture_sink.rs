@@ -7,7 +7,7 @@ use common::*;
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Framing;
+use marrow::render::{Framing, Skinning};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -38,7 +38,7 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: None,
+        skinning: Skinning::Vertex,
         framing: Framing::default(),
         times,
         looped: true,

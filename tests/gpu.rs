@@ -274,7 +274,7 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         let instances = 5;
         let mut readbacks = Vec::new();
         for skinning in [Skinning::Vertex, Skinning::Compute] {
-            let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 1, Some(skinning));
+            let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 1, skinning);
             stage
                 .add(model.clone(), None, clip, instances, true)
                 .unwrap();
@@ -325,10 +325,5 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         checked += 1;
     }
     assert!(checked >= 5, "only {checked} models checked");
-    // The default path follows the measurements in docs/PERFORMANCE.md.
-    if ctx.info.kind == "CPU" {
-        assert_eq!(Skinning::fastest_on(&ctx, 1728), Skinning::Vertex);
-        assert_eq!(Skinning::fastest_on(&ctx, 1728 * 1000), Skinning::Compute);
-    }
     assert_eq!(ctx.validation_errors(), 0);
 }

@@ -6,7 +6,7 @@ use super::capture::parse_size;
 use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
-use crate::profile::{self, Profile, ProfileJob};
+use crate::profile::{Profile, ProfileJob, Profiler};
 use crate::render::Skinning;
 use anyhow::Result;
 use clap::Args;
@@ -33,6 +33,11 @@ pub struct BenchArgs {
     #[arg(long, value_name = "F", default_value_t = 60,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     frames: u32,
+    /// Frames each configuration draws in one turn: the configurations take turns, a batch
+    /// each, so that the machine's drift falls on all of them alike
+    #[arg(long, value_name = "F", default_value_t = 10,
+          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    batch: u32,
     /// Frames drawn before measuring (shader compilation, caches)
     #[arg(long, value_name = "W", default_value_t = 10,
           value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
@@ -144,7 +149,49 @@ pub struct Ratios {
     pub instances: u32,
     /// Median frame time of the vertex path over the unskinned draw.
     pub vertex_over_none: Option<f64>,
+    /// The same ratio turn by turn (each path's median over one batch): its lowest and highest.
+    pub vertex_over_none_spread: Option<Spread>,
     pub compute_over_none: Option<f64>,
+    pub compute_over_none_spread: Option<Spread>,
+}
+
+/// The lowest and highest a ratio of two configurations took over the turns they were
+/// measured in: a difference whose spread holds 1 is within the machine's drift.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Spread {
+    pub low: f64,
+    pub high: f64,
+}
+
+impl Spread {
+    /// The spread of `a[k] / b[k]` over turns k; `None` without a turn.
+    fn of_ratios(a: &[f64], b: &[f64]) -> Option<Self> {
+        a.iter().zip(b).map(|(a, b)| a / b).fold(None, |spread, r| {
+            Some(match spread {
+                None => Spread { low: r, high: r },
+                Some(Spread { low, high }) => Spread {
+                    low: low.min(r),
+                    high: high.max(r),
+                },
+            })
+        })
+    }
+
+    fn contains(self, value: f64) -> bool {
+        self.low <= value && value <= self.high
+    }
+}
+
+/// The second-fastest skinning path at the largest crowd, against the fastest.
+#[derive(Debug, Serialize)]
+pub struct RunnerUp {
+    pub path: &'static str,
+    /// Its median frame time over the fastest's.
+    pub ratio: f64,
+    /// That ratio turn by turn.
+    pub spread: Spread,
+    /// Whether the spread holds 1: then neither path is measurably faster.
+    pub within_spread: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -178,6 +225,10 @@ pub struct BenchReport {
     pub skinning_overhead_ratio: Option<f64>,
     /// Which path had the lowest median frame time at the largest crowd.
     pub fastest: Option<&'static str>,
+    pub runner_up: Option<RunnerUp>,
+    /// How many turns each configuration took, and the frames of each.
+    pub turns: usize,
+    pub batch: u32,
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -195,41 +246,71 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
-    let total_frames = (sizes.len() * paths.len()) as u64 * (args.warmup + args.frames) as u64;
+    let configs: Vec<(u32, Skinning)> = sizes
+        .iter()
+        .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
+        .collect();
+    let total_frames = configs.len() as u64 * (args.warmup + args.frames) as u64;
     let mut progress = Progress::new(total_frames);
-    let mut configs = Vec::new();
-    for &n in &sizes {
-        for &path in &paths {
-            let report = measure(&ctx, args, &model, clip, n, path, &mut progress)?;
-            configs.push(report);
-        }
-    }
+    let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
     progress.finish();
     ctx.check_teardown()?;
+    let turns: Vec<Vec<f64>> = profiles.iter().map(turn_medians).collect();
+    let configs: Vec<ConfigReport> = configs
+        .iter()
+        .zip(profiles)
+        .map(|(&(n, path), profile)| report(&model, n, path, profile))
+        .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
+    let find = |n: u32, path: Skinning| {
+        configs
+            .iter()
+            .position(|c| c.instances == n && c.skinning == path.name())
+    };
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
-            let median = |s: Skinning| {
-                configs
-                    .iter()
-                    .find(|c| c.instances == n && c.skinning == s.name())
-                    .map(|c| c.frame_ms.median)
+            let over = |path| {
+                let (a, b) = (find(n, path)?, find(n, Skinning::None)?);
+                Some((
+                    configs[a].frame_ms.median / configs[b].frame_ms.median,
+                    Spread::of_ratios(&turns[a], &turns[b])?,
+                ))
             };
-            let over = |s| Some(median(s)? / median(Skinning::None)?);
+            let (vertex, compute) = (over(Skinning::Vertex), over(Skinning::Compute));
             Ratios {
                 instances: n,
-                vertex_over_none: over(Skinning::Vertex),
-                compute_over_none: over(Skinning::Compute),
+                vertex_over_none: vertex.map(|r| r.0),
+                vertex_over_none_spread: vertex.map(|r| r.1),
+                compute_over_none: compute.map(|r| r.0),
+                compute_over_none_spread: compute.map(|r| r.1),
             }
         })
         .collect();
     let largest = sizes.iter().copied().max().unwrap_or(1);
-    let fastest = configs
-        .iter()
-        .filter(|c| c.instances == largest && c.skinning != Skinning::None.name())
-        .min_by(|a, b| a.frame_ms.median.total_cmp(&b.frame_ms.median))
-        .map(|c| c.skinning);
+    let mut skinned: Vec<usize> = (0..configs.len())
+        .filter(|&i| {
+            configs[i].instances == largest && configs[i].skinning != Skinning::None.name()
+        })
+        .collect();
+    skinned.sort_by(|&a, &b| {
+        configs[a]
+            .frame_ms
+            .median
+            .total_cmp(&configs[b].frame_ms.median)
+    });
+    let fastest = skinned.first().map(|&i| configs[i].skinning);
+    let runner_up = match skinned[..] {
+        [first, second, ..] => {
+            Spread::of_ratios(&turns[second], &turns[first]).map(|spread| RunnerUp {
+                path: configs[second].skinning,
+                ratio: configs[second].frame_ms.median / configs[first].frame_ms.median,
+                within_spread: spread.contains(1.0),
+                spread,
+            })
+        }
+        _ => None,
+    };
     let report = BenchReport {
         marrow_version: env!("CARGO_PKG_VERSION"),
         device: DeviceReport {
@@ -258,6 +339,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         ratios,
         configs,
         fastest,
+        runner_up,
+        turns: turns.first().map_or(0, Vec::len),
+        batch: args.batch,
     };
     print_table(&report);
     if let Some(path) = &args.json {
@@ -273,43 +357,88 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn measure(
+/// Sets every configuration up (its warm-up drawn), then lets them take turns, a batch of
+/// frames each, in an order that reverses every turn, until each has drawn `args.frames`.
+fn measure_in_turns(
     ctx: &std::sync::Arc<Context>,
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
+    configs: &[(u32, Skinning)],
+    progress: &mut Progress,
+) -> Result<Vec<Profile>> {
+    let mut profilers = Vec::with_capacity(configs.len());
+    for (i, &(instances, skinning)) in configs.iter().enumerate() {
+        let job = ProfileJob {
+            model,
+            clip,
+            instances,
+            mixed_clips: args.mixed_clips,
+            skinning,
+            size: args.size,
+            warmup: args.warmup,
+            frames: args.frames,
+            plain: args.plain,
+        };
+        let label = format!("{} ×{instances}", skinning.name());
+        let warn = |warnings: &[String]| {
+            // Said once, for the first configuration.
+            if i == 0 {
+                super::warn(warnings);
+            }
+        };
+        profilers.push(Profiler::new(ctx, job, warn, || progress.step(&label))?);
+    }
+    for (turn, frames) in turns(args.frames, args.batch).enumerate() {
+        let mut order: Vec<usize> = (0..profilers.len()).collect();
+        if turn % 2 == 1 {
+            order.reverse();
+        }
+        for i in order {
+            let (instances, skinning) = configs[i];
+            let label = format!("{} ×{instances}", skinning.name());
+            profilers[i].measure(frames, || progress.step(&label))?;
+        }
+    }
+    let mut profiles = Vec::with_capacity(profilers.len());
+    for profiler in profilers {
+        profiles.push(profiler.finish()?);
+    }
+    Ok(profiles)
+}
+
+/// How many frames each turn draws: `batch` at a time until `frames` are drawn.
+fn turns(frames: u32, batch: u32) -> impl Iterator<Item = u32> {
+    (0..frames.div_ceil(batch)).map(move |t| batch.min(frames - t * batch))
+}
+
+/// The median frame time of each turn a configuration took.
+fn turn_medians(profile: &Profile) -> Vec<f64> {
+    let mut start = 0;
+    profile
+        .batches
+        .iter()
+        .map(|&n| {
+            let mut batch = profile.samples.frame[start..start + n].to_vec();
+            start += n;
+            Stats::of(&mut batch).median
+        })
+        .collect()
+}
+
+fn report(
+    model: &crate::model::Model,
     instances: u32,
     skinning: Skinning,
-    progress: &mut Progress,
-) -> Result<ConfigReport> {
-    let job = ProfileJob {
-        model,
-        clip,
-        instances,
-        mixed_clips: args.mixed_clips,
-        skinning,
-        size: args.size,
-        warmup: args.warmup,
-        frames: args.frames,
-        plain: args.plain,
-    };
-    // Said once, for the first configuration.
-    let first = progress.done == 0;
+    profile: Profile,
+) -> ConfigReport {
     let Profile {
         texture_upload,
         samples: mut s,
-    } = profile::measure(
-        ctx,
-        &job,
-        |warnings| {
-            if first {
-                super::warn(warnings);
-            }
-        },
-        || progress.step(&format!("{} ×{instances}", skinning.name())),
-    )?;
+        ..
+    } = profile;
     let frame = Stats::of(&mut s.frame);
-    Ok(ConfigReport {
+    ConfigReport {
         instances,
         skinning: skinning.name(),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
@@ -329,7 +458,7 @@ fn measure(
         gpu_compute_ms: Stats::of(&mut s.gpu_compute),
         gpu_pass_ms: Stats::of(&mut s.gpu_pass),
         gpu_total_ms: Stats::of(&mut s.gpu_total),
-    })
+    }
 }
 
 fn print_table(r: &BenchReport) {
@@ -345,7 +474,7 @@ fn print_table(r: &BenchReport) {
         r.vertices_per_instance
     );
     println!(
-        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
         "frame ms",
@@ -365,13 +494,16 @@ fn print_table(r: &BenchReport) {
             .iter()
             .find(|x| x.instances == c.instances)
             .and_then(|x| match c.skinning {
-                "vertex" => x.vertex_over_none,
-                "compute" => x.compute_over_none,
+                "vertex" => x.vertex_over_none.zip(x.vertex_over_none_spread),
+                "compute" => x.compute_over_none.zip(x.compute_over_none_spread),
                 _ => None,
             })
-            .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+            .map_or_else(
+                || "-".to_string(),
+                |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
+            );
         println!(
-            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8}",
+            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
             c.frame_ms.median,
@@ -386,12 +518,27 @@ fn print_table(r: &BenchReport) {
             ratio
         );
     }
-    println!("(medians; ratio: frame time over the unskinned draw of the same crowd)");
+    println!(
+        "(medians over {} turns of up to {} frames each, the configurations taking turns; ratio: \
+         frame time over the unskinned draw of the same crowd, with its lowest and highest turn)",
+        r.turns, r.batch
+    );
     if let Some(ratio) = r.skinning_overhead_ratio {
         println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
     }
-    if let Some(fastest) = r.fastest {
-        println!("fastest skinning path at the largest crowd: {fastest}");
+    match (r.fastest, &r.runner_up) {
+        (Some(fastest), Some(other)) if other.within_spread => println!(
+            "fastest skinning path at the largest crowd: none measurably; {} / {fastest} is \
+             {:.2}, within its spread {:.2}-{:.2} over the turns",
+            other.path, other.ratio, other.spread.low, other.spread.high
+        ),
+        (Some(fastest), Some(other)) => println!(
+            "fastest skinning path at the largest crowd: {fastest}; {} / {fastest} is {:.2} \
+             ({:.2}-{:.2} over the turns)",
+            other.path, other.ratio, other.spread.low, other.spread.high
+        ),
+        (Some(fastest), None) => println!("fastest skinning path at the largest crowd: {fastest}"),
+        (None, _) => {}
     }
 }
 
@@ -484,6 +631,29 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spread_holds_every_turn_and_says_when_it_crosses_one() {
+        let spread = Spread::of_ratios(&[2.0, 3.0, 1.8], &[2.0, 2.0, 2.0]).unwrap();
+        assert_eq!(
+            spread,
+            Spread {
+                low: 0.9,
+                high: 1.5
+            }
+        );
+        assert!(spread.contains(1.0));
+        let spread = Spread::of_ratios(&[3.0, 4.0], &[2.0, 2.0]).unwrap();
+        assert!(!spread.contains(1.0));
+        assert_eq!(Spread::of_ratios(&[], &[]), None);
+    }
+
+    #[test]
+    fn turns_share_out_the_frames() {
+        assert_eq!(turns(5, 2).collect::<Vec<_>>(), [2, 2, 1]);
+        assert_eq!(turns(6, 3).collect::<Vec<_>>(), [3, 3]);
+        assert_eq!(turns(3, 10).collect::<Vec<_>>(), [3]);
+    }
 
     #[test]
     fn statistics_use_nearest_rank() {

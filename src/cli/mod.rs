@@ -95,19 +95,19 @@ pub struct CrowdArgs {
     /// In a crowd, instance i plays the clip i places after the chosen one
     #[arg(long)]
     pub mixed_clips: bool,
-    /// Where vertices are skinned (default: the fastest path on the device; see 'marrow bench')
-    #[arg(long, value_enum, value_name = "PATH")]
-    skinning: Option<SkinningArg>,
+    /// Where vertices are skinned; 'marrow bench' measures each path on the device
+    #[arg(long, value_enum, value_name = "PATH", default_value = "vertex")]
+    skinning: SkinningArg,
 }
 
 impl CrowdArgs {
-    /// The skinning path asked for; `None` leaves the choice to the device.
-    pub fn skinning(&self) -> Option<Skinning> {
-        self.skinning.map(|s| match s {
+    /// The skinning path asked for.
+    pub fn skinning(&self) -> Skinning {
+        match self.skinning {
             SkinningArg::Vertex => Skinning::Vertex,
             SkinningArg::Compute => Skinning::Compute,
             SkinningArg::None => Skinning::None,
-        })
+        }
     }
 }
 

@@ -20,9 +20,12 @@ use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
 /// Where vertices are skinned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Skinning {
-    /// The vertex shader skins from the palette storage buffer as it draws.
+    /// The vertex shader skins from the palette as it draws: the default, since it is never
+    /// far behind the compute pass on CPU devices and well ahead of it when their cores are
+    /// busy (docs/PERFORMANCE.md).
+    #[default]
     Vertex,
     /// A compute pass skins every instance into a vertex buffer first; the draw only places.
     Compute,
@@ -32,18 +35,6 @@ pub enum Skinning {
 }
 
 impl Skinning {
-    /// The path `marrow bench` measured fastest on devices like `ctx`'s for `vertices` skinned
-    /// vertices a frame (docs/PERFORMANCE.md): on CPU devices, which shade vertices on one
-    /// thread, the compute pass (spread over every core) from about a hundred Foxes up.
-    pub fn fastest_on(ctx: &Context, vertices: u64) -> Self {
-        const CPU_COMPUTE_FROM: u64 = 150_000;
-        if ctx.info.kind == "CPU" && vertices >= CPU_COMPUTE_FROM {
-            Skinning::Compute
-        } else {
-            Skinning::Vertex
-        }
-    }
-
     /// The path's name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {

@@ -139,8 +139,7 @@ pub struct Stage {
     ctx: Arc<Context>,
     color_format: vk::Format,
     in_flight: usize,
-    /// `None`: each actor by the path fastest for its size on this device.
-    skinning: Option<Skinning>,
+    skinning: Skinning,
     pub actors: Vec<Actor>,
 }
 
@@ -149,7 +148,7 @@ impl Stage {
         ctx: &Arc<Context>,
         color_format: vk::Format,
         in_flight: usize,
-        skinning: Option<Skinning>,
+        skinning: Skinning,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
@@ -190,15 +189,11 @@ impl Stage {
                 Mat4::from_translation(Vec3::new(hi.x + gap - lo.x, 0.0, 0.0))
             }
         });
-        let skinning = self.skinning.unwrap_or_else(|| {
-            let vertices = super::drawn_vertices(&model) * crowd.count as u64;
-            Skinning::fastest_on(&self.ctx, vertices)
-        });
         let renderer = SceneRenderer::new(
             &self.ctx,
             &model,
             self.color_format,
-            skinning,
+            self.skinning,
             crowd.count,
             self.in_flight,
         )?;
