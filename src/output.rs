@@ -103,6 +103,7 @@ pub fn write_png(path: &Path, (width, height): (u32, u32), rgba: &[u8]) -> Resul
         encoder.set_color(png::ColorType::Rgba);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        encoder.set_compression(png::Compression::Fast);
         let mut writer = encoder.write_header()?;
         writer.write_image_data(rgba)?;
         writer.finish()

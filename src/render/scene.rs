@@ -70,6 +70,14 @@ pub struct Draw {
     pub morph_origin: i32,
 }
 
+impl Draw {
+    /// Which of [`SceneRenderer`]'s pipelines draws it: double-sided, blended and own texture
+    /// coordinates as bits 0, 1 and 2.
+    pub fn pipeline(&self) -> usize {
+        self.double_sided as usize | (self.blend as usize) << 1 | (self.own_uv as usize) << 2
+    }
+}
+
 /// The bone-weight view of a model: its vertices coloured by one joint's weights instead of
 /// their materials.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,11 +113,12 @@ pub(super) struct DrawInputs<'a> {
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
     pub skinning: Skinning,
-    /// Indexed by `double_sided + 2 × blend + 4 × own_uv`: back faces culled or not, opaque or
-    /// blended, textures on set 0 as stored or each on its own coordinates (`mesh.frag`'s
-    /// `OWN_UV`; the last four are made only for a model with a material that needs them).
-    /// Their layouts are identical, so the same sets bind to all of them.
-    pipelines: Vec<GraphicsPipeline>,
+    /// Indexed by [`Draw::pipeline`]: back faces culled or not, opaque or blended, textures on
+    /// set 0 as stored or each on its own coordinates (`mesh.frag`'s `OWN_UV`). The first is
+    /// always made, since the sets are made with its layouts; the others only when a draw uses
+    /// them, since on a CPU device each costs a shader compilation at start-up. Their layouts
+    /// are identical, so the same sets bind to all of them.
+    pipelines: [Option<GraphicsPipeline>; 8],
     materials: Materials,
     pub(super) geometry: Geometry,
     /// Opaque before blended, single-sided before double-sided within each.
@@ -176,44 +185,26 @@ impl SceneRenderer {
             depth_test: true,
             cull_back,
         };
-        // (name, with own texture coordinates), cull back faces, blend
-        let kinds = [
-            (["mesh", "mesh, own uv"], true, false),
-            (
-                ["mesh, double-sided", "mesh, double-sided, own uv"],
-                false,
-                false,
-            ),
-            (["mesh, blended", "mesh, blended, own uv"], true, true),
-            (
-                [
-                    "mesh, blended, double-sided",
-                    "mesh, blended, double-sided, own uv",
-                ],
-                false,
-                true,
-            ),
+        // Pipeline i: double-sided = bit 0, blended = bit 1, own texture coordinates = bit 2.
+        const NAMES: [&str; 8] = [
+            "mesh",
+            "mesh, double-sided",
+            "mesh, blended",
+            "mesh, blended, double-sided",
+            "mesh, own uv",
+            "mesh, double-sided, own uv",
+            "mesh, blended, own uv",
+            "mesh, blended, double-sided, own uv",
         ];
-        let make = |own_uv: bool| -> Result<Vec<GraphicsPipeline>, GpuError> {
-            kinds
-                .iter()
-                .map(|&(names, cull_back, blend)| {
-                    let name = names[own_uv as usize];
-                    GraphicsPipeline::new(ctx, &desc(name, cull_back, blend, own_uv))
-                })
-                .collect()
+        let make = |i: usize| {
+            let (double_sided, blend, own_uv) = (i & 1 != 0, i & 2 != 0, i & 4 != 0);
+            GraphicsPipeline::new(ctx, &desc(NAMES[i], !double_sided, blend, own_uv))
         };
-        let mut pipelines = make(false)?;
-        let materials = Materials::new(ctx, model, pipelines[0].fragment_set_layout)?;
+        let mut pipelines: [Option<GraphicsPipeline>; 8] = Default::default();
+        let first = pipelines[0].insert(make(0)?);
+        let (set_layout, fragment_set_layout) = (first.set_layout, first.fragment_set_layout);
+        let materials = Materials::new(ctx, model, fragment_set_layout)?;
         let own_uv = |m: Option<u32>| materials.own_uv(m);
-        if model
-            .meshes
-            .iter()
-            .flat_map(|m| &m.primitives)
-            .any(|p| own_uv(p.material))
-        {
-            pipelines.extend(make(true)?);
-        }
         let drawn = super::drawn_nodes(model);
         let palette = PaletteLayout::new(model, &drawn);
         let geometry = Geometry::new(ctx, model)?;
@@ -260,13 +251,17 @@ impl SceneRenderer {
         // Opaque before blended, and single-sided first within each, so the pipeline changes
         // at most seven times per model.
         draws.sort_by_key(|d| (d.blend, d.double_sided, d.own_uv));
+        for d in &draws {
+            if pipelines[d.pipeline()].is_none() {
+                pipelines[d.pipeline()] = Some(make(d.pipeline())?);
+            }
+        }
         let palettes = PaletteRing::new(
             ctx,
             palette.len,
             instances,
             in_flight,
-            (skinning == Skinning::Vertex)
-                .then_some((pipelines[0].set_layout, geometry.morph_deltas.raw)),
+            (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw)),
         )?;
         let compute = match skinning {
             Skinning::Compute => Some(ComputeSkinning::new(
@@ -347,8 +342,9 @@ impl SceneRenderer {
             Some(c) => c.output(f).raw,
             None => self.geometry.vertices.raw,
         };
-        // Without own-coordinate pipelines no draw asks for one.
-        let pipeline = |i: usize| self.pipelines.get(i).unwrap_or(&self.pipelines[i % 4]);
+        // No draw asks for a pipeline that was not made.
+        let first = self.pipelines[0].as_ref().expect("always made");
+        let pipeline = |i: usize| self.pipelines[i].as_ref().unwrap_or(first);
         let inputs = DrawInputs {
             pipelines: std::array::from_fn(pipeline),
             set: self.palettes.set(f),
@@ -425,8 +421,7 @@ impl SceneRenderer {
         let mut bound = 0;
         for d in order {
             let draw = &self.draws[d];
-            let which =
-                draw.double_sided as usize + 2 * draw.blend as usize + 4 * draw.own_uv as usize;
+            let which = draw.pipeline();
             if which != bound {
                 bound = which;
                 // SAFETY: the pipelines share one layout, so the sets and push constants bound
