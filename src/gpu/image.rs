@@ -109,8 +109,10 @@ impl Image {
 
 impl Image {
     /// A sampled RGBA8 texture of `rgba` (`extent.width × extent.height × 4` bytes), sRGB-encoded
-    /// colour or linear data, with a full mip chain made on the device by linear blits (one
-    /// level where the format cannot be blitted linearly), left in the shader-read layout.
+    /// colour or linear data, with a full mip chain (one level where the format cannot be
+    /// filtered linearly), left in the shader-read layout. The chain is made on the CPU
+    /// ([`mip_chain`]): a CPU device's blits take a hundred milliseconds or more for one
+    /// 1024×1024 image, the CPU a few.
     pub fn texture(
         ctx: &Arc<Context>,
         name: &str,
@@ -134,149 +136,183 @@ impl Image {
                 .get_physical_device_format_properties(ctx.physical, format)
         }
         .optimal_tiling_features;
-        let blits = features.contains(
-            vk::FormatFeatureFlags::BLIT_SRC
-                | vk::FormatFeatureFlags::BLIT_DST
-                | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR,
-        );
-        let levels = if blits {
-            32 - extent.width.max(extent.height).max(1).leading_zeros()
+        let mipmapped = features.contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR);
+        let below = if mipmapped {
+            mip_chain((extent.width, extent.height), rgba, srgb)
         } else {
-            1
+            Vec::new()
         };
+        let levels = 1 + below.len() as u32;
         let image = Self::with_levels(
             ctx,
             name,
             extent,
             format,
-            vk::ImageUsageFlags::SAMPLED
-                | vk::ImageUsageFlags::TRANSFER_DST
-                | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
             vk::ImageAspectFlags::COLOR,
             levels,
         )?;
+        let mut bytes =
+            Vec::with_capacity(rgba.len() + below.iter().map(|l| l.1.len()).sum::<usize>());
+        let mut copies = Vec::with_capacity(levels as usize);
+        let chain = std::iter::once(((extent.width, extent.height), rgba))
+            .chain(below.iter().map(|(size, level)| (*size, level.as_slice())));
+        for (l, ((width, height), level)) in chain.enumerate() {
+            copies.push(
+                vk::BufferImageCopy::default()
+                    .buffer_offset(bytes.len() as u64)
+                    .image_subresource(
+                        vk::ImageSubresourceLayers::default()
+                            .aspect_mask(vk::ImageAspectFlags::COLOR)
+                            .mip_level(l as u32)
+                            .layer_count(1),
+                    )
+                    .image_extent(vk::Extent3D {
+                        width,
+                        height,
+                        depth: 1,
+                    }),
+            );
+            bytes.extend_from_slice(level);
+        }
         let staging = super::Buffer::with_data(
             ctx,
             &format!("{name} (staging)"),
             vk::BufferUsageFlags::TRANSFER_SRC,
-            rgba,
+            &bytes,
         )?;
-        let level = |l: u32| {
-            vk::ImageSubresourceRange::default()
-                .aspect_mask(vk::ImageAspectFlags::COLOR)
-                .base_mip_level(l)
-                .level_count(1)
-                .layer_count(1)
-        };
-        let barrier = |l: u32, from: (L, S, A), to: (L, S, A)| {
-            super::transition_range(image.raw, level(l), from, to)
-        };
-        let device = &ctx.device;
-        let size = |l: u32| {
-            (
-                (extent.width >> l).max(1) as i32,
-                (extent.height >> l).max(1) as i32,
-            )
-        };
+        let all = Self::range(vk::ImageAspectFlags::COLOR).level_count(levels);
         super::submit_once(ctx, |cmd| {
-            let all = [vk::ImageMemoryBarrier2::default()
-                .image(image.raw)
-                .subresource_range(Self::range(vk::ImageAspectFlags::COLOR).level_count(levels))
-                .old_layout(L::UNDEFINED)
-                .src_stage_mask(S::NONE)
-                .new_layout(L::TRANSFER_DST_OPTIMAL)
-                .dst_stage_mask(S::COPY | S::BLIT)
-                .dst_access_mask(A::TRANSFER_WRITE)];
-            let copy = vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(1),
-                )
-                .image_extent(vk::Extent3D {
-                    width: extent.width,
-                    height: extent.height,
-                    depth: 1,
-                });
-            super::image_barriers(ctx, cmd, &all);
+            super::image_barriers(
+                ctx,
+                cmd,
+                &[super::transition_range(
+                    image.raw,
+                    all,
+                    (L::UNDEFINED, S::NONE, A::NONE),
+                    (L::TRANSFER_DST_OPTIMAL, S::COPY, A::TRANSFER_WRITE),
+                )],
+            );
             // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); after the
             // barrier every level is in TRANSFER_DST_OPTIMAL, the layout the copy names, and
-            // the copy reads `staging`'s width × height × 4 bytes into level 0.
+            // each region reads its level's width × height × 4 bytes of `staging`.
             unsafe {
-                device.cmd_copy_buffer_to_image(
+                ctx.device.cmd_copy_buffer_to_image(
                     cmd,
                     staging.raw,
                     image.raw,
                     L::TRANSFER_DST_OPTIMAL,
-                    &[copy],
+                    &copies,
                 );
             }
-            // Level l - 1, written, becomes the source of level l.
-            for l in 1..levels {
-                let to_source = [barrier(
-                    l - 1,
+            super::image_barriers(
+                ctx,
+                cmd,
+                &[super::transition_range(
+                    image.raw,
+                    all,
+                    (L::TRANSFER_DST_OPTIMAL, S::COPY, A::TRANSFER_WRITE),
                     (
-                        L::TRANSFER_DST_OPTIMAL,
-                        S::COPY | S::BLIT,
-                        A::TRANSFER_WRITE,
+                        L::SHADER_READ_ONLY_OPTIMAL,
+                        S::FRAGMENT_SHADER,
+                        A::SHADER_SAMPLED_READ,
                     ),
-                    (L::TRANSFER_SRC_OPTIMAL, S::BLIT, A::TRANSFER_READ),
-                )];
-                let layers = |l| {
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .mip_level(l)
-                        .layer_count(1)
-                };
-                let ((sw, sh), (dw, dh)) = (size(l - 1), size(l));
-                let blit = vk::ImageBlit::default()
-                    .src_subresource(layers(l - 1))
-                    .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: sw, y: sh, z: 1 }])
-                    .dst_subresource(layers(l))
-                    .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: dw, y: dh, z: 1 }]);
-                super::image_barriers(ctx, cmd, &to_source);
-                // SAFETY: after the barrier level l - 1 is in TRANSFER_SRC_OPTIMAL and level l
-                // still in TRANSFER_DST_OPTIMAL, the layouts the blit names; the format supports
-                // linear blits (`blits`, else there is one level and no blit).
-                unsafe {
-                    device.cmd_blit_image(
-                        cmd,
-                        image.raw,
-                        L::TRANSFER_SRC_OPTIMAL,
-                        image.raw,
-                        L::TRANSFER_DST_OPTIMAL,
-                        &[blit],
-                        vk::Filter::LINEAR,
-                    );
-                }
-            }
-            let to_shaders: Vec<vk::ImageMemoryBarrier2> = (0..levels)
-                .map(|l| {
-                    let from = if l + 1 < levels {
-                        (L::TRANSFER_SRC_OPTIMAL, S::BLIT, A::TRANSFER_READ)
-                    } else {
-                        (
-                            L::TRANSFER_DST_OPTIMAL,
-                            S::COPY | S::BLIT,
-                            A::TRANSFER_WRITE,
-                        )
-                    };
-                    barrier(
-                        l,
-                        from,
-                        (
-                            L::SHADER_READ_ONLY_OPTIMAL,
-                            S::FRAGMENT_SHADER,
-                            A::SHADER_SAMPLED_READ,
-                        ),
-                    )
-                })
-                .collect();
-            // Each level's old layout is the one the commands above left it in.
-            super::image_barriers(ctx, cmd, &to_shaders);
+                )],
+            );
         })?;
         Ok(image)
     }
+}
+
+/// The levels below the base of an RGBA8 image of `size` pixels, each half the size of the one
+/// above (rounded down, at least 1), down to 1×1: every texel the mean of the 2×2 texels above
+/// it (the last row or column of an odd size folded into its neighbour's), what a linear blit
+/// to half size makes. sRGB colour is averaged in linear light, as blits on sRGB formats do;
+/// alpha and linear data as stored. The chain is carried in floating point so that rounding
+/// does not build up from level to level.
+fn mip_chain(size: (u32, u32), rgba: &[u8], srgb: bool) -> Vec<((u32, u32), Vec<u8>)> {
+    use rayon::prelude::*;
+    let decode: [f32; 256] = std::array::from_fn(|b| {
+        let c = b as f32 / 255.0;
+        if srgb && c > 0.04045 {
+            ((c + 0.055) / 1.055).powf(2.4)
+        } else if srgb {
+            c / 12.92
+        } else {
+            c
+        }
+    });
+    // Linear light in 1/65535 steps to the nearest sRGB byte: exact to the byte at every level.
+    let encode: Vec<u8> = (0..=u16::MAX as u32)
+        .map(|i| {
+            let c = i as f32 / 65535.0;
+            let e = if !srgb {
+                c
+            } else if c <= 0.003_130_8 {
+                c * 12.92
+            } else {
+                1.055 * c.powf(1.0 / 2.4) - 0.055
+            };
+            (e * 255.0).round() as u8
+        })
+        .collect();
+    let (mut w, mut h) = (size.0 as usize, size.1 as usize);
+    let mut above = vec![0.0f32; rgba.len()];
+    for (linear, texel) in above.chunks_exact_mut(4).zip(rgba.chunks_exact(4)) {
+        for c in 0..3 {
+            linear[c] = decode[texel[c] as usize];
+        }
+        linear[3] = texel[3] as f32 / 255.0;
+    }
+    let mut levels = Vec::new();
+    while w > 1 || h > 1 {
+        let (lw, lh) = ((w / 2).max(1), (h / 2).max(1));
+        let mut level = vec![0.0f32; lw * lh * 4];
+        level
+            .par_chunks_mut(lw * 4)
+            .enumerate()
+            .for_each(|(y, row)| {
+                // Source rows and columns of each texel: 2y and 2y + 1, or the last three of an
+                // odd size, or the one row of a level one texel high.
+                let span = |i: usize, n: usize, ln: usize| {
+                    let first = (2 * i).min(n - 1);
+                    let last = if i + 1 == ln {
+                        n - 1
+                    } else {
+                        (2 * i + 1).min(n - 1)
+                    };
+                    first..=last
+                };
+                let rows = span(y, h, lh);
+                for x in 0..lw {
+                    let cols = span(x, w, lw);
+                    let mut sum = [0.0f32; 4];
+                    let mut count = 0.0;
+                    for sy in rows.clone() {
+                        for sx in cols.clone() {
+                            let t = &above[(sy * w + sx) * 4..][..4];
+                            for c in 0..4 {
+                                sum[c] += t[c];
+                            }
+                            count += 1.0;
+                        }
+                    }
+                    for c in 0..4 {
+                        row[x * 4 + c] = sum[c] / count;
+                    }
+                }
+            });
+        let mut bytes = vec![0u8; level.len()];
+        for (byte, linear) in bytes.chunks_exact_mut(4).zip(level.chunks_exact(4)) {
+            for c in 0..3 {
+                byte[c] = encode[(linear[c].clamp(0.0, 1.0) * 65535.0).round() as usize];
+            }
+            byte[3] = (linear[3].clamp(0.0, 1.0) * 255.0).round() as u8;
+        }
+        levels.push(((lw as u32, lh as u32), bytes));
+        (above, w, h) = (level, lw, lh);
+    }
+    levels
 }
 
 /// A texture sampler.
@@ -336,5 +372,49 @@ impl Drop for Image {
         if let Some(a) = self.allocation.take() {
             self.ctx.free(a);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mip_chain;
+
+    #[test]
+    fn mip_levels_halve_down_to_one_texel() {
+        let rgba = vec![128u8; 5 * 3 * 4];
+        let sizes: Vec<(u32, u32)> = mip_chain((5, 3), &rgba, true).iter().map(|l| l.0).collect();
+        assert_eq!(sizes, [(2, 1), (1, 1)]);
+        // A flat image stays flat at every level, in either encoding.
+        for srgb in [true, false] {
+            for (_, level) in mip_chain((5, 3), &rgba, srgb) {
+                assert!(level.iter().all(|&b| b == 128), "{level:?}");
+            }
+        }
+        assert!(mip_chain((1, 1), &[1, 2, 3, 4], true).is_empty());
+    }
+
+    #[test]
+    fn srgb_colour_is_averaged_in_linear_light_and_alpha_as_stored() {
+        // Black and white texels: linear light 0.5 is sRGB byte 188; data and alpha average to
+        // 128 (127.5 rounded).
+        let rgba = [
+            0, 0, 0, 0, 255, 255, 255, 255, 0, 0, 0, 0, 255, 255, 255, 255,
+        ];
+        let level = &mip_chain((2, 2), &rgba, true)[0];
+        assert_eq!(level.0, (1, 1));
+        assert_eq!(level.1, [188, 188, 188, 128]);
+        let level = &mip_chain((2, 2), &rgba, false)[0];
+        assert_eq!(level.1, [128, 128, 128, 128]);
+    }
+
+    #[test]
+    fn an_odd_size_folds_its_last_column_into_the_texel_beside_it() {
+        // One row of three texels, data: 0, 30, 90 become one texel of their mean.
+        let rgba: Vec<u8> = [0u8, 30, 90].iter().flat_map(|&v| [v, v, v, 255]).collect();
+        let level = &mip_chain((3, 1), &rgba, false)[0];
+        assert_eq!(
+            (level.0, level.1.as_slice()),
+            ((1, 1), &[40, 40, 40, 255][..])
+        );
     }
 }
