@@ -1,11 +1,13 @@
 //! Frame profiling: a crowd of one model drawn offscreen by one skinning path, warm-up frames
 //! first, then timed batches of frames in flight overlapping as in a real frame loop, with
-//! every timed frame's animation stages timed on the CPU and its passes timed on the GPU.
-//! Several configurations live side by side so that their batches can take turns.
+//! every timed frame's animation stages timed on the CPU and its passes timed on the GPU
+//! (several configurations live side by side so that their batches can take turns); and the
+//! animation step alone ([`animation_step`]), which needs no device.
 //!
-//! Owns the measurement loop and what one frame's samples are. Summarises, reports and prints
+//! Owns the measurement loops and what one frame's samples are. Summarises, reports and prints
 //! nothing: the caller turns the samples into statistics.
 
+use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
@@ -278,4 +280,76 @@ impl<'a> Profiler<'a> {
         self.drawn = base + total;
         Ok(())
     }
+}
+
+/// The animation step alone, as the CPU runs it for a crowd: no device, no drawing.
+#[derive(Clone, Copy, Debug)]
+pub struct AnimationJob<'a> {
+    pub model: &'a Model,
+    /// Index of the clip every character plays in `model.clips`.
+    pub clip: usize,
+    /// Characters, each with its own [`Pose`] and [`Playback`] clock.
+    pub characters: u32,
+    /// Threads the characters are split over each frame; 1 runs them on the calling thread.
+    pub threads: usize,
+    /// Frames run before measuring (caches, branch predictors, cursors settled).
+    pub warmup: u32,
+    /// Frames measured.
+    pub frames: u32,
+}
+
+/// Runs `job.warmup + job.frames` frames of `job` and returns the wall time of each of the last
+/// `job.frames`, in nanoseconds, for all characters together. Per frame every character
+/// advances its own looping clock by 1/60 s and evaluates its pose at the clock's time: sample,
+/// local to world, palette ([`Pose::evaluate`]). Character i starts at the fraction
+/// `frac(i × 0.618…)` of the clip (the golden-ratio sequence), so the characters sit at spread
+/// phases and read different keys. Allocates only before the first frame.
+pub fn animation_step(job: &AnimationJob) -> Result<Vec<f64>, rayon::ThreadPoolBuildError> {
+    use rayon::prelude::*;
+    let model = job.model;
+    let duration = model.clips[job.clip].duration();
+    let mut characters: Vec<(Pose, Playback)> = (0..job.characters)
+        .map(|i| {
+            let mut clock = Playback::new(duration, LoopMode::Loop);
+            clock.seek((i as f64 * 0.618_033_988_7).fract() as f32 * duration);
+            let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+            (pose, clock)
+        })
+        .collect();
+    let step = |(pose, clock): &mut (Pose, Playback)| {
+        clock.advance(1.0 / CLIP_FPS);
+        pose.evaluate(
+            &model.skeleton,
+            &model.skins,
+            &model.clips,
+            Some(job.clip),
+            clock.clip_time(),
+        );
+    };
+    let pool = (job.threads > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(job.threads)
+                .build()
+        })
+        .transpose()?;
+    let per_thread = characters.len().div_ceil(job.threads.max(1)).max(1);
+    let mut frame_ns = Vec::with_capacity(job.frames as usize);
+    for i in 0..job.warmup + job.frames {
+        let start = Instant::now();
+        match &pool {
+            None => characters.iter_mut().for_each(step),
+            Some(pool) => pool.install(|| {
+                characters
+                    .par_chunks_mut(per_thread)
+                    .for_each(|chunk| chunk.iter_mut().for_each(step))
+            }),
+        }
+        let elapsed = start.elapsed();
+        if i >= job.warmup {
+            frame_ns.push(elapsed.as_secs_f64() * 1e9);
+        }
+    }
+    std::hint::black_box(&characters);
+    Ok(frame_ns)
 }

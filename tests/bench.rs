@@ -156,3 +156,73 @@ fn bad_requests_fail_before_measuring() {
     let o = bench(&["tests/assets/missing.glb"]);
     assert_one_line_error(&o, 1, "tests/assets/missing.glb", "no such file");
 }
+
+#[test]
+fn the_animation_step_alone_needs_no_device() {
+    let dir = scratch("bench_animation_only");
+    let json = dir.join("a.json");
+    // No Vulkan driver can be found: the GPU bench fails, the animation step does not need one.
+    let o = Command::new(env!("CARGO_BIN_EXE_marrow"))
+        .args(["bench", "tests/assets/CesiumMan/glTF-Binary/CesiumMan.glb"])
+        .args(["--animation-only", "--instances", "5", "--threads", "2"])
+        .args(["--frames", "300", "--warmup", "3", "--json"])
+        .arg(&json)
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .output()
+        .expect("marrow runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(
+        table.contains("ns / character") && table.contains("ns / joint"),
+        "{table}"
+    );
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let a = &r["animation_only"];
+    assert_eq!(a["model"], "CesiumMan.glb");
+    assert_eq!(a["clip"], "0", "CesiumMan's one clip has no name");
+    assert_eq!(
+        (a["instances"].as_u64(), a["threads"].as_u64()),
+        (Some(5), Some(2))
+    );
+    assert_eq!(
+        (a["frames"].as_u64(), a["warmup"].as_u64()),
+        (Some(300), Some(3))
+    );
+    assert_eq!(
+        (a["joints"].as_u64(), a["nodes"].as_u64()),
+        (Some(19), Some(22))
+    );
+    assert_eq!(a["channels"].as_u64(), Some(57));
+    let c = &a["ns_per_character"];
+    let (min, median, p95) = (
+        c["min"].as_f64().unwrap(),
+        c["median"].as_f64().unwrap(),
+        c["p95"].as_f64().unwrap(),
+    );
+    assert!(0.0 < min && min <= median && median <= p95, "{c}");
+    let per_joint = a["ns_per_joint"]["median"].as_f64().unwrap();
+    assert!((per_joint * 19.0 - median).abs() < 1e-6 * median, "{a}");
+
+    let fox = bench(&["--animation-only", "--clip", "Walk", "--frames", "50"]);
+    assert!(fox.status.success(), "{}", stderr(&fox));
+    assert!(stdout(&fox).contains("clip 1 (Walk)"), "{}", stdout(&fox));
+}
+
+#[test]
+fn animation_only_refuses_what_it_does_not_measure() {
+    for args in [
+        &["--animation-only", "--skinning", "vertex"][..],
+        &["--animation-only", "--sweep", "1,2"],
+        &["--animation-only", "--size", "64x64"],
+        &["--threads", "2"],
+        &["--animation-only", "--threads", "0"],
+    ] {
+        let o = bench(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+    let o = bench(&["tests/assets/Materials.gltf", "--animation-only"]);
+    assert_one_line_error(&o, 1, "Materials.gltf", "no animations");
+    let o = bench(&["--animation-only", "--clip", "Dance"]);
+    assert_one_line_error(&o, 1, "Fox.glb", "no clip 'Dance'");
+}

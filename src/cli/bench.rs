@@ -6,7 +6,7 @@ use super::capture::parse_size;
 use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
-use crate::profile::{Profile, ProfileJob, Profiler};
+use crate::profile::{self, Profile, ProfileJob, Profiler};
 use crate::render::Skinning;
 use anyhow::Result;
 use clap::Args;
@@ -21,7 +21,7 @@ pub struct BenchArgs {
     model: ModelArg,
     #[command(flatten)]
     clips: ClipsArg,
-    /// One crowd size (default: the sweep 1,10,100)
+    /// One crowd size (default: the sweep 1,10,100; with --animation-only, 1)
     #[arg(long, value_name = "N", conflicts_with = "sweep",
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     instances: Option<u32>,
@@ -29,19 +29,30 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N,N,...", value_delimiter = ',',
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     sweep: Vec<u32>,
-    /// Frames measured per configuration
-    #[arg(long, value_name = "F", default_value_t = 60,
-          value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-    frames: u32,
+    /// Frames measured per configuration [default: 60; with --animation-only, 100000 for one
+    /// character, else the larger of 2000 and 2,000,000 / N]
+    #[arg(long, value_name = "F",
+          value_parser = clap::value_parser!(u32).range(1..=100_000_000))]
+    frames: Option<u32>,
     /// Frames each configuration draws in one turn: the configurations take turns, a batch
     /// each, so that the machine's drift falls on all of them alike
     #[arg(long, value_name = "F", default_value_t = 10,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     batch: u32,
-    /// Frames drawn before measuring (shader compilation, caches)
-    #[arg(long, value_name = "W", default_value_t = 10,
-          value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
-    warmup: u32,
+    /// Frames drawn before measuring (shader compilation, caches) [default: 10; with
+    /// --animation-only, a tenth of the frames and at least 30]
+    #[arg(long, value_name = "W",
+          value_parser = clap::value_parser!(u32).range(0..=100_000_000))]
+    warmup: Option<u32>,
+    /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
+    /// no drawing; per character and per skin joint
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "mixed_clips", "plain", "csv", "plot", "device"])]
+    animation_only: bool,
+    /// With --animation-only: threads the characters are split over (pins nothing: run it
+    /// under `taskset -c CPU` to hold it to one core)
+    #[arg(long, value_name = "T", requires = "animation_only",
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
     size: (u32, u32),
@@ -69,6 +80,16 @@ pub struct BenchArgs {
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
+}
+
+impl BenchArgs {
+    fn gpu_frames(&self) -> u32 {
+        self.frames.unwrap_or(60)
+    }
+
+    fn gpu_warmup(&self) -> u32 {
+        self.warmup.unwrap_or(10)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -232,6 +253,10 @@ pub struct BenchReport {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.animation_only {
+        return run_animation_only(args);
+    }
+    let (frames, warmup) = (args.gpu_frames(), args.gpu_warmup());
     let sizes: Vec<u32> = match (args.instances, args.sweep.is_empty()) {
         (Some(n), _) => vec![n],
         (None, true) => vec![1, 10, 100],
@@ -250,7 +275,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .iter()
         .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
         .collect();
-    let total_frames = configs.len() as u64 * (args.warmup + args.frames) as u64;
+    let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
     let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
     progress.finish();
@@ -332,8 +357,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         plain: args.plain,
         width: args.size.0,
         height: args.size.1,
-        frames: args.frames,
-        warmup: args.warmup,
+        frames,
+        warmup,
         gpu_timestamps: configs.iter().any(|c| c.gpu_total_ms.max > 0.0),
         skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
         ratios,
@@ -357,8 +382,131 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Median, 95th percentile and minimum of one per-frame figure, in nanoseconds.
+#[derive(Debug, Serialize)]
+pub struct NsStats {
+    pub median: f64,
+    pub p95: f64,
+    pub min: f64,
+}
+
+impl NsStats {
+    fn of(stats: Stats, per: f64) -> Self {
+        Self {
+            median: stats.median / per,
+            p95: stats.p95 / per,
+            min: stats.min / per,
+        }
+    }
+}
+
+/// `--animation-only`: what one frame of the animation step costs per character.
+#[derive(Debug, Serialize)]
+pub struct AnimationOnlyReport {
+    pub marrow_version: &'static str,
+    pub model: String,
+    /// The clip's name, or its index where it has none.
+    pub clip: String,
+    pub clip_index: usize,
+    pub instances: u32,
+    pub threads: u32,
+    pub frames: u32,
+    pub warmup: u32,
+    /// Skin joints (summed over the model's skins): what `ns_per_joint` divides by.
+    pub joints: usize,
+    /// Nodes posed each frame (local to world runs over every node, joints or not).
+    pub nodes: usize,
+    /// Channels the clip samples into node transforms (translation, rotation and scale tracks).
+    pub channels: usize,
+    /// Distinct key-time sets of the clip: each is searched once per frame.
+    pub timelines: usize,
+    pub ns_per_character: NsStats,
+    pub ns_per_joint: NsStats,
+}
+
+fn run_animation_only(args: &BenchArgs) -> Result<()> {
+    let mut model = args.model.load()?;
+    args.clips.add_to(&mut model)?;
+    let Some(clip) = choose_clip(&model, args.clip.as_deref())? else {
+        anyhow::bail!(
+            "{}: no clip to play: the model has no animations",
+            model.name
+        );
+    };
+    if let Some(path) = &args.json {
+        output::check_writable(path)?;
+    }
+    let instances = args.instances.unwrap_or(1);
+    let threads = args.threads.unwrap_or(1);
+    // As many frames as the ozz-animation harness in the peer comparison measures.
+    let frames = args.frames.unwrap_or(if instances <= 1 {
+        100_000
+    } else {
+        (2_000_000 / instances).max(2000)
+    });
+    let warmup = args.warmup.unwrap_or((frames / 10).max(30));
+    let mut frame_ns = profile::animation_step(&profile::AnimationJob {
+        model: &model,
+        clip,
+        characters: instances,
+        threads: threads as usize,
+        warmup,
+        frames,
+    })?;
+    let per_frame = Stats::of(&mut frame_ns);
+    let joints: usize = model.skins.iter().map(|s| s.joints.len()).sum();
+    let c = &model.clips[clip];
+    let report = AnimationOnlyReport {
+        marrow_version: env!("CARGO_PKG_VERSION"),
+        model: model.name.clone(),
+        clip: c.name().map_or_else(|| clip.to_string(), str::to_string),
+        clip_index: clip,
+        instances,
+        threads,
+        frames,
+        warmup,
+        joints,
+        nodes: model.skeleton.len(),
+        channels: c.translations().len() + c.rotations().len() + c.scales().len(),
+        timelines: c.timelines().len(),
+        ns_per_character: NsStats::of(per_frame, instances as f64),
+        ns_per_joint: NsStats::of(per_frame, instances as f64 * joints.max(1) as f64),
+    };
+    let r = &report;
+    let s = |n: u32| if n == 1 { "" } else { "s" };
+    let name = c.name().map_or_else(String::new, |n| format!(" ({n})"));
+    println!(
+        "{}, clip {}{name}: animation step alone, {} character{} on {} thread{}, {} frames after {} warm-up",
+        r.model, r.clip_index, r.instances, s(r.instances), r.threads, s(r.threads), r.frames, r.warmup
+    );
+    println!(
+        "{} skin joints, {} nodes, {} channels on {} timeline{}",
+        r.joints,
+        r.nodes,
+        r.channels,
+        r.timelines,
+        s(r.timelines as u32)
+    );
+    println!("{:>15} {:>10} {:>10} {:>10}", "", "median", "p95", "min");
+    for (what, v) in [
+        ("ns / character", &r.ns_per_character),
+        ("ns / joint", &r.ns_per_joint),
+    ] {
+        println!(
+            "{what:>15} {:>10.2} {:>10.2} {:>10.2}",
+            v.median, v.p95, v.min
+        );
+    }
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({ "animation_only": report });
+        let text = serde_json::to_string_pretty(&json)? + "\n";
+        output::write_whole(path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// Sets every configuration up (its warm-up drawn), then lets them take turns, a batch of
-/// frames each, in an order that reverses every turn, until each has drawn `args.frames`.
+/// frames each, in an order that reverses every turn, until each has drawn its frames.
 fn measure_in_turns(
     ctx: &std::sync::Arc<Context>,
     args: &BenchArgs,
@@ -376,8 +524,8 @@ fn measure_in_turns(
             mixed_clips: args.mixed_clips,
             skinning,
             size: args.size,
-            warmup: args.warmup,
-            frames: args.frames,
+            warmup: args.gpu_warmup(),
+            frames: args.gpu_frames(),
             plain: args.plain,
         };
         let label = format!("{} ×{instances}", skinning.name());
@@ -389,7 +537,7 @@ fn measure_in_turns(
         };
         profilers.push(Profiler::new(ctx, job, warn, || progress.step(&label))?);
     }
-    for (turn, frames) in turns(args.frames, args.batch).enumerate() {
+    for (turn, frames) in turns(args.gpu_frames(), args.batch).enumerate() {
         let mut order: Vec<usize> = (0..profilers.len()).collect();
         if turn % 2 == 1 {
             order.reverse();

@@ -42,7 +42,7 @@ enum Command {
     View(view::ViewArgs),
     /// Render frames of the animation headlessly to PNG files (the bundled Fox without MODEL)
     Capture(capture::CaptureArgs),
-    /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage
+    /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage (or, with --animation-only, the CPU animation step alone)
     Bench(bench::BenchArgs),
     /// List the Vulkan devices and which one marrow would use
     Devices,
