@@ -284,6 +284,23 @@ pub enum ClipError {
     },
 }
 
+/// `timelines` without repeats (each kept where it first appears) and, for each timeline given,
+/// its index among them.
+fn merge_equal(timelines: Vec<Timeline>) -> (Vec<Timeline>, Vec<u32>) {
+    let mut index_of = std::collections::HashMap::new();
+    let mut kept = Vec::new();
+    let mut merged = Vec::with_capacity(timelines.len());
+    for timeline in timelines {
+        let bits: Vec<u32> = timeline.times.iter().map(|t| t.to_bits()).collect();
+        let index = *index_of.entry(bits).or_insert_with(|| {
+            kept.push(timeline);
+            kept.len() as u32 - 1
+        });
+        merged.push(index);
+    }
+    (kept, merged)
+}
+
 /// One animation: timelines and the translation, rotation, scale and weight tracks on them.
 /// Immutable and shared by every instance that plays it; per-instance state lives in a
 /// [`ClipCursor`](super::ClipCursor).
@@ -301,15 +318,17 @@ pub struct Clip {
 impl Clip {
     /// A clip of these tracks. Fails when a track names a timeline index outside `timelines`
     /// or two tracks drive the same property of one node; see [`Track::new`] for what is left
-    /// to the caller. Rotation tracks are reordered, LINEAR ones first (each group keeping its
+    /// to the caller. Timelines with the same key times are merged into one (the first of
+    /// them), and the tracks on them renumbered, so each distinct set of times is searched
+    /// once per frame. Rotation tracks are reordered, LINEAR ones first (each group keeping its
     /// order), so the sampler can take them four at a time.
     pub fn new(
         name: Option<String>,
         timelines: Vec<Timeline>,
-        translations: Vec<Track<Vec3>>,
-        rotations: Vec<Track<Quat>>,
-        scales: Vec<Track<Vec3>>,
-        weights: Vec<Track<f32>>,
+        mut translations: Vec<Track<Vec3>>,
+        mut rotations: Vec<Track<Quat>>,
+        mut scales: Vec<Track<Vec3>>,
+        mut weights: Vec<Track<f32>>,
     ) -> Result<Self, ClipError> {
         let count = timelines.len();
         let check = |timeline: usize| {
@@ -343,8 +362,13 @@ impl Clip {
             check(t.timeline())?;
             claim(t.node, Property::Weights)?;
         }
+        let (timelines, merged) = merge_equal(timelines);
+        let renumber = |timeline: &mut u32| *timeline = merged[*timeline as usize];
+        translations.iter_mut().for_each(|t| renumber(&mut t.timeline));
+        rotations.iter_mut().for_each(|t| renumber(&mut t.timeline));
+        scales.iter_mut().for_each(|t| renumber(&mut t.timeline));
+        weights.iter_mut().for_each(|t| renumber(&mut t.timeline));
         // LINEAR rotations first, so the sampler can take them four at a time.
-        let mut rotations = rotations;
         rotations.sort_by_key(|t| t.interpolation != Interpolation::Linear);
         // Every timeline is used by some track, so the clip lasts until the latest last key.
         let duration = timelines.iter().map(Timeline::end).fold(0.0, f32::max);
@@ -435,5 +459,36 @@ impl Clip {
 impl fmt::Display for Interpolation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_timelines_merge_into_the_first() {
+        let times = || Timeline::new(vec![0.0, 0.5, 1.0]).unwrap();
+        let other = Timeline::new(vec![0.0, 2.0]).unwrap();
+        let timelines = vec![times(), other.clone(), times()];
+        let translation =
+            Track::new(0, 2, &times(), Interpolation::Linear, 1, vec![Vec3::ZERO; 3]).unwrap();
+        let scale = Track::new(1, 1, &other, Interpolation::Step, 1, vec![Vec3::ONE; 2]).unwrap();
+        let rotation =
+            Track::new(1, 0, &times(), Interpolation::Linear, 1, vec![Quat::IDENTITY; 3]).unwrap();
+        let clip = Clip::new(
+            None,
+            timelines,
+            vec![translation],
+            vec![rotation],
+            vec![scale],
+            vec![],
+        )
+        .unwrap();
+        assert_eq!(clip.timelines(), [times(), other]);
+        assert_eq!(clip.translations()[0].timeline(), 0);
+        assert_eq!(clip.rotations()[0].timeline(), 0);
+        assert_eq!(clip.scales()[0].timeline(), 1);
+        assert_eq!(clip.duration(), 2.0);
     }
 }

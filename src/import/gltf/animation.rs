@@ -1,4 +1,5 @@
-//! Animations: each becomes a [`Clip`], with one timeline per distinct input accessor.
+//! Animations: each becomes a [`Clip`], with one timeline per distinct input accessor (the clip
+//! merges accessors that hold the same times).
 
 use super::accessor::{accessor_place, Accept, Data};
 use super::nodes::Hierarchy;
