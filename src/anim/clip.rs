@@ -2,10 +2,12 @@
 //!
 //! A clip is shared read-only by every instance that plays it; per-instance state (key cursors)
 //! lives in [`crate::anim::ClipCursor`]. Tracks that share key times share one [`Timeline`], so
-//! finding the current key costs once per timeline, not once per channel. The constructors
-//! validate everything sampling relies on, so sampling never indexes out of range.
+//! finding the current key costs once per timeline, not once per channel. LINEAR tracks are
+//! also kept four to a [`Lanes`] group, keys interleaved in playback order, for the sampler's
+//! SIMD lanes. The constructors validate everything sampling relies on, so sampling never
+//! indexes out of range.
 
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec3, Vec4};
 use std::fmt;
 
 /// How a track's values run between two keys (glTF 2.0 Appendix C).
@@ -313,6 +315,74 @@ pub struct Clip {
     rotations: Vec<Track<Quat>>,
     scales: Vec<Track<Vec3>>,
     weights: Vec<Track<f32>>,
+    lanes: SamplingLanes,
+}
+
+/// Four LINEAR tracks of one property on one timeline, their keys interleaved lane by lane:
+/// key k of all four is one block of `N` rows of four lanes (the x of each track, then the y,
+/// ...), and blocks follow the keys, so sampling reads two neighbouring blocks and interpolates
+/// the four tracks in SIMD lanes without gathering them. A group of fewer than four tracks
+/// repeats its last track's keys in the spare lanes, which write nothing.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Lanes<const N: usize> {
+    pub(super) timeline: u32,
+    /// The node each lane drives (the first `len` lanes).
+    pub(super) nodes: [u32; 4],
+    pub(super) len: usize,
+    pub(super) keys: Box<[[Vec4; N]]>,
+}
+
+/// A clip's translation, rotation and scale tracks as the sampler reads them: the LINEAR ones
+/// in [`Lanes`] groups, the others (STEP, CUBICSPLINE) by their index in the clip's lists.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(super) struct SamplingLanes {
+    pub(super) translations: Vec<Lanes<3>>,
+    pub(super) rotations: Vec<Lanes<4>>,
+    pub(super) scales: Vec<Lanes<3>>,
+    /// Indices of the translation, rotation and scale tracks not in a group, in that order.
+    pub(super) single: [Vec<usize>; 3],
+}
+
+/// `tracks`' LINEAR ones grouped four at a time per timeline (in their order), each key's
+/// value spread over `N` rows by `rows`; and the indices of the others.
+fn group<T: Copy, const N: usize>(
+    tracks: &[Track<T>],
+    timelines: &[Timeline],
+    rows: impl Fn(T) -> [f32; N],
+) -> (Vec<Lanes<N>>, Vec<usize>) {
+    let mut on_timeline: Vec<Vec<usize>> = vec![Vec::new(); timelines.len()];
+    let mut single = Vec::new();
+    for (i, track) in tracks.iter().enumerate() {
+        if track.interpolation == Interpolation::Linear {
+            on_timeline[track.timeline()].push(i);
+        } else {
+            single.push(i);
+        }
+    }
+    let mut groups = Vec::new();
+    for (timeline, members) in on_timeline.iter().enumerate() {
+        for four in members.chunks(4) {
+            let track = |lane: usize| &tracks[four[lane.min(four.len() - 1)]];
+            let keys = (0..timelines[timeline].times.len())
+                .map(|k| {
+                    let mut block = [Vec4::ZERO; N];
+                    for lane in 0..4 {
+                        for (row, value) in block.iter_mut().zip(rows(track(lane).values[k])) {
+                            row[lane] = value;
+                        }
+                    }
+                    block
+                })
+                .collect();
+            groups.push(Lanes {
+                timeline: timeline as u32,
+                nodes: std::array::from_fn(|lane| track(lane).node),
+                len: four.len(),
+                keys,
+            });
+        }
+    }
+    (groups, single)
 }
 
 impl Clip {
@@ -320,8 +390,7 @@ impl Clip {
     /// or two tracks drive the same property of one node; see [`Track::new`] for what is left
     /// to the caller. Timelines with the same key times are merged into one (the first of
     /// them), and the tracks on them renumbered, so each distinct set of times is searched
-    /// once per frame. Rotation tracks are reordered, LINEAR ones first (each group keeping its
-    /// order), so the sampler can take them four at a time.
+    /// once per frame.
     pub fn new(
         name: Option<String>,
         timelines: Vec<Timeline>,
@@ -364,12 +433,23 @@ impl Clip {
         }
         let (timelines, merged) = merge_equal(timelines);
         let renumber = |timeline: &mut u32| *timeline = merged[*timeline as usize];
-        translations.iter_mut().for_each(|t| renumber(&mut t.timeline));
+        translations
+            .iter_mut()
+            .for_each(|t| renumber(&mut t.timeline));
         rotations.iter_mut().for_each(|t| renumber(&mut t.timeline));
         scales.iter_mut().for_each(|t| renumber(&mut t.timeline));
         weights.iter_mut().for_each(|t| renumber(&mut t.timeline));
-        // LINEAR rotations first, so the sampler can take them four at a time.
-        rotations.sort_by_key(|t| t.interpolation != Interpolation::Linear);
+        let (lane_translations, single_translations) =
+            group(&translations, &timelines, |v: Vec3| v.to_array());
+        let (lane_rotations, single_rotations) =
+            group(&rotations, &timelines, |q: Quat| q.to_array());
+        let (lane_scales, single_scales) = group(&scales, &timelines, |v: Vec3| v.to_array());
+        let lanes = SamplingLanes {
+            translations: lane_translations,
+            rotations: lane_rotations,
+            scales: lane_scales,
+            single: [single_translations, single_rotations, single_scales],
+        };
         // Every timeline is used by some track, so the clip lasts until the latest last key.
         let duration = timelines.iter().map(Timeline::end).fold(0.0, f32::max);
         Ok(Self {
@@ -380,6 +460,7 @@ impl Clip {
             rotations,
             scales,
             weights,
+            lanes,
         })
     }
 
@@ -404,7 +485,7 @@ impl Clip {
         &self.translations
     }
 
-    /// Rotation tracks, LINEAR ones first.
+    /// Rotation tracks.
     pub fn rotations(&self) -> &[Track<Quat>] {
         &self.rotations
     }
@@ -412,6 +493,11 @@ impl Clip {
     /// Scale tracks.
     pub fn scales(&self) -> &[Track<Vec3>] {
         &self.scales
+    }
+
+    /// The translation, rotation and scale tracks as the sampler reads them.
+    pub(super) fn lanes(&self) -> &SamplingLanes {
+        &self.lanes
     }
 
     /// Morph-target weight tracks: kept for a morphing stage, never read by
@@ -471,11 +557,25 @@ mod tests {
         let times = || Timeline::new(vec![0.0, 0.5, 1.0]).unwrap();
         let other = Timeline::new(vec![0.0, 2.0]).unwrap();
         let timelines = vec![times(), other.clone(), times()];
-        let translation =
-            Track::new(0, 2, &times(), Interpolation::Linear, 1, vec![Vec3::ZERO; 3]).unwrap();
+        let translation = Track::new(
+            0,
+            2,
+            &times(),
+            Interpolation::Linear,
+            1,
+            vec![Vec3::ZERO; 3],
+        )
+        .unwrap();
         let scale = Track::new(1, 1, &other, Interpolation::Step, 1, vec![Vec3::ONE; 2]).unwrap();
-        let rotation =
-            Track::new(1, 0, &times(), Interpolation::Linear, 1, vec![Quat::IDENTITY; 3]).unwrap();
+        let rotation = Track::new(
+            1,
+            0,
+            &times(),
+            Interpolation::Linear,
+            1,
+            vec![Quat::IDENTITY; 3],
+        )
+        .unwrap();
         let clip = Clip::new(
             None,
             timelines,

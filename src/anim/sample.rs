@@ -5,10 +5,10 @@
 //! slerp along the short path; CUBICSPLINE tangents are scaled by the key interval. Interpolated
 //! rotations are normalised.
 
-use super::clip::{Clip, Interpolation, Timeline, Track};
-use super::slerp::{slerp, slerp4};
+use super::clip::{Clip, Interpolation, Lanes, Timeline, Track};
+use super::slerp::{slerp, slerp4_rows};
 use super::transform::Transform;
-use glam::{Quat, Vec3, Vec4};
+use glam::{Mat4, Quat, Vec3, Vec4};
 
 /// Where a time falls on one timeline: between keys `k0` and `k0 + 1` at fraction `u`.
 /// At an exact key, or outside the keyed range, `u` is 0 and `k0` is the key that holds.
@@ -146,50 +146,51 @@ fn sample_track<T: Keyed>(track: &Track<T>, span: Span) -> T {
     }
 }
 
-/// Rotation tracks, four LINEAR ones at a time where they come in fours (the clip keeps them
-/// first), the rest one by one.
-#[inline]
-fn sample_rotations(tracks: &[Track<Quat>], spans: &[Span], locals: &mut [Transform]) {
-    let mut chunks = tracks.chunks_exact(4);
-    for four in &mut chunks {
-        if !four
-            .iter()
-            .all(|t| t.interpolation() == Interpolation::Linear)
-            || !linear4(four, spans, locals)
-        {
-            for track in four {
-                locals[track.node() as usize].rotation =
-                    sample_track(track, spans[track.timeline()]);
-            }
-        }
+/// Key block `k` of `lanes` at fraction `u` towards block `k + 1`, row by row: componentwise
+/// `a + (b - a) u`, as [`Keyed::linear`] for vectors.
+#[inline(always)]
+fn lerp_rows<const N: usize>(lanes: &Lanes<N>, span: Span) -> [Vec4; N] {
+    let k = span.k0 as usize;
+    let a = &lanes.keys[k];
+    if span.u == 0.0 {
+        return *a;
     }
-    for track in chunks.remainder() {
-        locals[track.node() as usize].rotation = sample_track(track, spans[track.timeline()]);
-    }
+    let b = &lanes.keys[k + 1];
+    let u = Vec4::splat(span.u);
+    std::array::from_fn(|r| a[r] + (b[r] - a[r]) * u)
 }
 
-/// Four LINEAR rotation tracks through [`slerp4`]; false (nothing written) when a key pair is
-/// too wide for it. Lanes at an exact key keep the key untouched.
-#[inline]
-fn linear4(four: &[Track<Quat>], spans: &[Span], locals: &mut [Transform]) -> bool {
-    let mut a = [Quat::IDENTITY; 4];
-    let mut b = [Quat::IDENTITY; 4];
-    let mut u = [0.0; 4];
-    for (i, track) in four.iter().enumerate() {
-        let span = spans[track.timeline()];
-        let k = span.k0 as usize;
-        let v = track.values();
-        a[i] = v[k];
-        b[i] = if span.u == 0.0 { v[k] } else { v[k + 1] };
-        u[i] = span.u;
+/// The four lanes of three rows as vectors.
+#[inline(always)]
+fn columns3(rows: &[Vec4; 3]) -> [Vec3; 4] {
+    let m = Mat4::from_cols(rows[0], rows[1], rows[2], Vec4::ZERO).transpose();
+    [m.x_axis, m.y_axis, m.z_axis, m.w_axis].map(Vec4::truncate)
+}
+
+/// The four lanes of four rows as quaternions.
+#[inline(always)]
+fn columns4(rows: &[Vec4; 4]) -> [Quat; 4] {
+    let m = Mat4::from_cols(rows[0], rows[1], rows[2], rows[3]).transpose();
+    [m.x_axis, m.y_axis, m.z_axis, m.w_axis].map(Quat::from_vec4)
+}
+
+/// Four LINEAR rotation tracks at `span`: the stored keys at an exact key, else [`slerp4`](super::slerp4)'s
+/// lanes, or [`slerp`] lane by lane where a key pair is too wide for it.
+#[inline(always)]
+fn slerp_lanes(lanes: &Lanes<4>, span: Span) -> [Quat; 4] {
+    let k = span.k0 as usize;
+    let a = &lanes.keys[k];
+    if span.u == 0.0 {
+        return columns4(a);
     }
-    let Some(r) = slerp4(a, b, Vec4::from(u)) else {
-        return false;
-    };
-    for (i, track) in four.iter().enumerate() {
-        locals[track.node() as usize].rotation = if u[i] == 0.0 { a[i] } else { r[i] };
+    let b = &lanes.keys[k + 1];
+    match slerp4_rows(a, b, Vec4::splat(span.u)) {
+        Some(r) => columns4(&r),
+        None => {
+            let (a, b) = (columns4(a), columns4(b));
+            std::array::from_fn(|i| slerp(a[i], b[i], span.u))
+        }
     }
-    true
 }
 
 /// Samples `clip` at `time` seconds into `locals` (indexed by node, marrow's order): every node
@@ -210,11 +211,36 @@ pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Tra
         *span = locate(Timeline::times(timeline), time, span.k0);
     }
     let spans = &cursor.spans;
-    for track in clip.translations() {
+    let lanes = clip.lanes();
+    for group in &lanes.translations {
+        let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
+        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
+            locals[node as usize].translation = value;
+        }
+    }
+    for group in &lanes.rotations {
+        let values = slerp_lanes(group, spans[group.timeline as usize]);
+        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
+            locals[node as usize].rotation = value;
+        }
+    }
+    for group in &lanes.scales {
+        let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
+        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
+            locals[node as usize].scale = value;
+        }
+    }
+    let [translations, rotations, scales] = &lanes.single;
+    for &i in translations {
+        let track = &clip.translations()[i];
         locals[track.node() as usize].translation = sample_track(track, spans[track.timeline()]);
     }
-    sample_rotations(clip.rotations(), spans, locals);
-    for track in clip.scales() {
+    for &i in rotations {
+        let track = &clip.rotations()[i];
+        locals[track.node() as usize].rotation = sample_track(track, spans[track.timeline()]);
+    }
+    for &i in scales {
+        let track = &clip.scales()[i];
         locals[track.node() as usize].scale = sample_track(track, spans[track.timeline()]);
     }
 }

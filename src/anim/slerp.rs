@@ -88,10 +88,25 @@ pub fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
 /// Each lane agrees with [`slerp`] within 2e-6.
 #[inline]
 pub fn slerp4(a: [Quat; 4], b: [Quat; 4], u: Vec4) -> Option<[Quat; 4]> {
-    let a = Mat4::from_cols(a[0].into(), a[1].into(), a[2].into(), a[3].into()).transpose();
-    let b = Mat4::from_cols(b[0].into(), b[1].into(), b[2].into(), b[3].into()).transpose();
-    // Rows of the transposes: x, y, z and w of the four quaternions.
-    let dot = a.x_axis * b.x_axis + a.y_axis * b.y_axis + a.z_axis * b.z_axis + a.w_axis * b.w_axis;
+    let rows = |q: [Quat; 4]| {
+        let m = Mat4::from_cols(q[0].into(), q[1].into(), q[2].into(), q[3].into()).transpose();
+        [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
+    };
+    let r = slerp4_rows(&rows(a), &rows(b), u)?;
+    let r = Mat4::from_cols(r[0], r[1], r[2], r[3]).transpose();
+    Some([
+        Quat::from_vec4(r.x_axis),
+        Quat::from_vec4(r.y_axis),
+        Quat::from_vec4(r.z_axis),
+        Quat::from_vec4(r.w_axis),
+    ])
+}
+
+/// [`slerp4`] on quaternions already spread over rows: `a[0]` holds the x of the four, `a[1]`
+/// the y, and so on; the result comes in the same rows.
+#[inline(always)]
+pub(super) fn slerp4_rows(a: &[Vec4; 4], b: &[Vec4; 4], u: Vec4) -> Option<[Vec4; 4]> {
+    let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
     let sign = Vec4::select(dot.cmplt(Vec4::ZERO), Vec4::NEG_ONE, Vec4::ONE);
     let cos_theta = dot * sign;
     let xm1 = cos_theta - Vec4::ONE;
@@ -104,18 +119,12 @@ pub fn slerp4(a: [Quat; 4], b: [Quat; 4], u: Vec4) -> Option<[Quat; 4]> {
         return None;
     };
     let wb = wb * sign;
-    let x = a.x_axis * wa + b.x_axis * wb;
-    let y = a.y_axis * wa + b.y_axis * wb;
-    let z = a.z_axis * wa + b.z_axis * wb;
-    let w = a.w_axis * wa + b.w_axis * wb;
+    let x = a[0] * wa + b[0] * wb;
+    let y = a[1] * wa + b[1] * wb;
+    let z = a[2] * wa + b[2] * wb;
+    let w = a[3] * wa + b[3] * wb;
     let inv_len = (x * x + y * y + z * z + w * w).sqrt().recip();
-    let r = Mat4::from_cols(x * inv_len, y * inv_len, z * inv_len, w * inv_len).transpose();
-    Some([
-        Quat::from_vec4(r.x_axis),
-        Quat::from_vec4(r.y_axis),
-        Quat::from_vec4(r.z_axis),
-        Quat::from_vec4(r.w_axis),
-    ])
+    Some([x * inv_len, y * inv_len, z * inv_len, w * inv_len])
 }
 
 #[cfg(test)]
