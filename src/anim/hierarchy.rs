@@ -3,6 +3,7 @@
 //! World transforms are affine (TRS products never project), so they are kept as 3×4
 //! [`Affine3A`]: a quarter fewer multiplies per node than full 4×4 matrices.
 
+use super::simd;
 use super::transform::Transform;
 use glam::Affine3A;
 
@@ -17,6 +18,16 @@ pub const NO_PARENT: u32 = u32::MAX;
 /// slices have one entry per node, and a length mismatch panics. Allocates nothing.
 pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
     assert!(locals.len() == parents.len() && worlds.len() == parents.len());
+    #[cfg(target_arch = "x86_64")]
+    if simd::avx2_fma() {
+        // SAFETY: the CPU has AVX2 and FMA.
+        return unsafe { local_to_world_fma(parents, locals, worlds) };
+    }
+    local_to_world_baseline(parents, locals, worlds);
+}
+
+/// [`local_to_world`] in baseline x86-64 (or the target's own) instructions.
+fn local_to_world_baseline(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
     for i in 0..parents.len() {
         let local = locals[i].to_affine();
         worlds[i] = match parents[i] {
@@ -24,6 +35,26 @@ pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Affin
             p => {
                 debug_assert!((p as usize) < i, "node {i} comes before its parent {p}");
                 worlds[p as usize] * local
+            }
+        };
+    }
+}
+
+/// [`local_to_world`] with AVX2 encodings and the parent product by fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn local_to_world_fma(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
+    for i in 0..parents.len() {
+        let local = locals[i].to_affine();
+        worlds[i] = match parents[i] {
+            NO_PARENT => local,
+            p => {
+                debug_assert!((p as usize) < i, "node {i} comes before its parent {p}");
+                let [x, y, z, t] = simd::mul_affine_fma(
+                    &simd::columns(&worlds[p as usize]),
+                    &simd::columns(&local),
+                );
+                Affine3A::from_cols(x.into(), y.into(), z.into(), t.into())
             }
         };
     }
@@ -60,5 +91,34 @@ mod tests {
         let tip = worlds[2].transform_point3(Vec3::X);
         assert!(tip.abs_diff_eq(Vec3::new(1.0, 5.0, 0.0), 1e-5));
         assert_eq!(worlds[0], locals[0].to_affine());
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_fma_kernel_agrees_with_the_baseline() {
+        if !simd::avx2_fma() {
+            return;
+        }
+        let n = 40;
+        let parents: Vec<u32> = (0..n as u32)
+            .map(|i| if i % 7 == 0 { NO_PARENT } else { i / 2 })
+            .collect();
+        let locals: Vec<Transform> = (0..n)
+            .map(|i| {
+                let f = i as f32;
+                Transform {
+                    translation: Vec3::new(f.sin(), 0.3 * f, -f.cos()),
+                    rotation: Quat::from_euler(glam::EulerRot::XYZ, 0.1 * f, -0.2 * f, 0.05 * f),
+                    scale: Vec3::new(1.0 + 0.01 * f, 0.9, 1.1),
+                }
+            })
+            .collect();
+        let (mut a, mut b) = (vec![Affine3A::ZERO; n], vec![Affine3A::ZERO; n]);
+        local_to_world_baseline(&parents, &locals, &mut a);
+        // SAFETY: checked above.
+        unsafe { local_to_world_fma(&parents, &locals, &mut b) };
+        for (a, b) in a.iter().zip(&b) {
+            assert!(a.abs_diff_eq(*b, 1e-5), "{a} vs {b}");
+        }
     }
 }

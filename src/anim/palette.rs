@@ -1,5 +1,6 @@
 //! The joint palette: one skinning matrix per joint of a skin.
 
+use super::simd;
 use glam::{Affine3A, Mat4};
 
 /// `out[i] = worlds[joints[i]] × inverse_bind[i]` (glTF §3.7.3.2: the skinned mesh node's own
@@ -11,8 +12,31 @@ use glam::{Affine3A, Mat4};
 /// per joint. A length mismatch or a joint outside `worlds` panics. Allocates nothing.
 pub fn palette(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
     assert!(inverse_bind.len() == joints.len() && out.len() == joints.len());
+    #[cfg(target_arch = "x86_64")]
+    if simd::avx2_fma() {
+        // SAFETY: the CPU has AVX2 and FMA.
+        return unsafe { palette_fma(joints, inverse_bind, worlds, out) };
+    }
     for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {
         *out = Mat4::from(worlds[joint as usize] * *ibm);
+    }
+}
+
+/// [`palette`] by fused multiply-adds, the fourth row written as (0, 0, 0, 1) by blends.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn palette_fma(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
+    use std::arch::x86_64::*;
+    let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+    for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {
+        let [x, y, z, t] =
+            simd::mul_affine_fma(&simd::columns(&worlds[joint as usize]), &simd::columns(ibm));
+        *out = Mat4::from_cols(
+            _mm_blend_ps::<0b1000>(x, zero).into(),
+            _mm_blend_ps::<0b1000>(y, zero).into(),
+            _mm_blend_ps::<0b1000>(z, zero).into(),
+            _mm_blend_ps::<0b1000>(t, one).into(),
+        );
     }
 }
 

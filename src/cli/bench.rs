@@ -410,6 +410,8 @@ pub struct AnimationOnlyReport {
     pub clip_index: usize,
     pub instances: u32,
     pub threads: u32,
+    /// The instruction set of the matrix kernels on this CPU (`avx2+fma` or `baseline`).
+    pub kernels: &'static str,
     pub frames: u32,
     pub warmup: u32,
     /// Skin joints (summed over the model's skins): what `ns_per_joint` divides by.
@@ -463,6 +465,7 @@ fn run_animation_only(args: &BenchArgs) -> Result<()> {
         clip_index: clip,
         instances,
         threads,
+        kernels: crate::anim::kernel_isa(),
         frames,
         warmup,
         joints,
@@ -480,12 +483,13 @@ fn run_animation_only(args: &BenchArgs) -> Result<()> {
         r.model, r.clip_index, r.instances, s(r.instances), r.threads, s(r.threads), r.frames, r.warmup
     );
     println!(
-        "{} skin joints, {} nodes, {} channels on {} timeline{}",
+        "{} skin joints, {} nodes, {} channels on {} timeline{}; {} kernels",
         r.joints,
         r.nodes,
         r.channels,
         r.timelines,
-        s(r.timelines as u32)
+        s(r.timelines as u32),
+        r.kernels
     );
     println!("{:>15} {:>10} {:>10} {:>10}", "", "median", "p95", "min");
     for (what, v) in [
