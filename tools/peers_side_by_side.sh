@@ -3,7 +3,8 @@
 # docs/PERFORMANCE.md reports it: Fox (clip 0, Survey) and CesiumMan (clip 0), 1 and 1000
 # characters, one thread, both pinned to the same CPU, the two programs alternating, ROUNDS
 # rounds; the figure is the median over the rounds of each run's median nanoseconds per
-# character (and per skin joint), with marrow / ozz.
+# character (and per skin joint), with marrow / ozz, and the same for the fastest round of each
+# (on a shared machine, the round least disturbed by other work).
 #
 #   tools/peers_side_by_side.sh [ROUNDS] [CPU]   (default 5 rounds on CPU 1)
 #
@@ -75,12 +76,15 @@ for line in open(sys.argv[1]):
     name, n, who, _, char, joints = line.split()
     runs.setdefault((name, int(n)), {}).setdefault(who, []).append((float(char), int(joints)))
 print(f"{'model':<10} {'chars':>5} {'ozz ns/char':>12} {'marrow ns/char':>15} {'ozz ns/joint':>13} "
-      f"{'marrow ns/joint':>16} {'marrow/ozz':>11}   rounds (ozz | marrow)")
+      f"{'marrow ns/joint':>16} {'marrow/ozz':>11} {'fastest: ozz':>13} {'marrow':>7} {'ratio':>6}"
+      "   rounds (ozz | marrow)")
 for (name, n), who in runs.items():
     o = statistics.median(c for c, _ in who["ozz"])
     m = statistics.median(c for c, _ in who["marrow"])
+    fo = min(c for c, _ in who["ozz"])
+    fm = min(c for c, _ in who["marrow"])
     oj, mj = who["ozz"][0][1], who["marrow"][0][1]
     each = lambda w: " ".join(f"{c:.0f}" for c, _ in who[w])
     print(f"{name:<10} {n:>5} {o:>12.1f} {m:>15.1f} {o / oj:>13.2f} {m / mj:>16.2f} {m / o:>11.2f}"
-          f"   {each('ozz')} | {each('marrow')}")
+          f" {fo:>13.1f} {fm:>7.1f} {fm / fo:>6.2f}   {each('ozz')} | {each('marrow')}")
 EOF
