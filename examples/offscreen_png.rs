@@ -55,6 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         times: vec![time],
         looped: false,
         size: (640, 480),
+        msaa: None,
         background: [0.1, 0.1, 0.12, 1.0],
         plain: false,
     };

@@ -10,7 +10,8 @@ use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use crate::output::{prepare_folder, write_png, OutputError};
 use crate::render::{
-    Camera, Framing, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    default_samples, Camera, Framing, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT,
+    OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use glam::Mat4;
@@ -51,6 +52,9 @@ pub struct CaptureJob {
     pub looped: bool,
     /// Image width and height in pixels.
     pub size: (u32, u32),
+    /// Samples per pixel, resolved into each frame (one of [`crate::render::sample_counts`]);
+    /// `None` takes [`crate::render::default_samples`].
+    pub msaa: Option<u32>,
     /// Clear colour, linear RGBA.
     pub background: [f32; 4],
     /// Textures off: materials drawn with their factors alone.
@@ -210,7 +214,20 @@ impl Capture {
         mut warn: impl FnMut(&[String]),
     ) -> Result<Self, GpuError> {
         let (width, height) = job.size;
-        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, job.skinning);
+        let samples = job.msaa.unwrap_or_else(|| default_samples(ctx));
+        let target = Offscreen::new(
+            ctx,
+            vk::Extent2D { width, height },
+            FRAMES_IN_FLIGHT,
+            samples,
+        )?;
+        let mut stage = Stage::new(
+            ctx,
+            OFFSCREEN_FORMAT,
+            target.samples,
+            FRAMES_IN_FLIGHT,
+            job.skinning,
+        );
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {
             clips.push((model.clip, model.clip_duration()));
@@ -225,7 +242,6 @@ impl Capture {
         }
         let bounds = stage.world_bounds().expect("at least one model");
         let camera = job.framing.camera(bounds, width as f32 / height as f32);
-        let target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
         Ok(Self {
             target,
             stage,

@@ -130,7 +130,13 @@ impl<'a> Profiler<'a> {
     ) -> Result<Self, GpuError> {
         let (width, height) = job.size;
         let aspect = width as f32 / height as f32;
-        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, job.skinning);
+        let mut stage = Stage::new(
+            ctx,
+            OFFSCREEN_FORMAT,
+            vk::SampleCountFlags::TYPE_1,
+            FRAMES_IN_FLIGHT,
+            job.skinning,
+        );
         let warnings = stage.add(
             job.model.clone(),
             None,
@@ -148,7 +154,7 @@ impl<'a> Profiler<'a> {
                 plain: job.plain,
                 ..Overlays::default()
             },
-            target: Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?,
+            target: Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT, 1)?,
             duration: job.clip.map_or(0.0, |c| job.model.clips[c].duration()),
             stage,
             ctx: ctx.clone(),

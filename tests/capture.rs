@@ -246,7 +246,9 @@ fn golden_images() {
             &[
                 &[path.to_str().unwrap()][..],
                 &clip,
-                &["--time", time, "--size", "320x240"],
+                // One sample, as the viewer's screenshots draw: the window tests compare
+                // them with captures and these goldens.
+                &["--time", time, "--size", "320x240", "--msaa", "1"],
                 &["--out", out.to_str().unwrap()],
             ]
             .concat(),
@@ -454,6 +456,8 @@ fn a_crowd_looks_the_same_by_every_skinning_path() {
             "0.4",
             "--size",
             "320x240",
+            "--msaa",
+            "1",
             "--out",
             out.to_str().unwrap(),
         ]));

@@ -43,6 +43,7 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         times,
         looped: true,
         size: (64, 48),
+        msaa: None,
         background: [0.0, 0.0, 0.0, 1.0],
         plain: false,
     }

@@ -274,7 +274,13 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         let instances = 5;
         let mut readbacks = Vec::new();
         for skinning in [Skinning::Vertex, Skinning::Compute] {
-            let mut stage = Stage::new(&ctx, OFFSCREEN_FORMAT, 1, skinning);
+            let mut stage = Stage::new(
+                &ctx,
+                OFFSCREEN_FORMAT,
+                ash::vk::SampleCountFlags::TYPE_1,
+                1,
+                skinning,
+            );
             stage
                 .add(model.clone(), None, clip, instances, true)
                 .unwrap();

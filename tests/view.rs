@@ -157,6 +157,8 @@ fn screenshot_matches_capture_of_the_same_moment() {
             "0.25",
             "--size",
             "320x240",
+            "--msaa",
+            "1",
             "--out",
             frames.to_str().unwrap(),
         ])
@@ -386,7 +388,14 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     let frames = dir.join("capture");
     let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
         .arg("capture")
-        .args([&models[..], &timing, &["--out", frames.to_str().unwrap()]].concat())
+        .args(
+            [
+                &models[..],
+                &timing,
+                &["--msaa", "1", "--out", frames.to_str().unwrap()],
+            ]
+            .concat(),
+        )
         .output()
         .unwrap();
     assert!(cap.status.success(), "{}", stderr(&cap));
@@ -818,7 +827,8 @@ fn capture_frame(dir: &std::path::Path, args: &[&str]) -> (u32, u32, Vec<u8>) {
     let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
         .arg("capture")
         .args(args)
-        .args(["--out", out_dir.to_str().unwrap()])
+        // One sample per pixel, as the viewer draws.
+        .args(["--msaa", "1", "--out", out_dir.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(cap.status.success(), "{}", stderr(&cap));

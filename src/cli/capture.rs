@@ -5,7 +5,7 @@
 use super::{choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
 use crate::capture::{Capture, CaptureJob, CaptureModel, PngSequence, Progress};
 use crate::gpu::{Context, ContextOptions};
-use crate::render::Framing;
+use crate::render::{sample_counts, sample_list, Framing};
 use anyhow::{bail, Result};
 use clap::Args;
 use std::io::IsTerminal;
@@ -45,6 +45,10 @@ pub struct CaptureArgs {
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = parse_size)]
     size: (u32, u32),
+    /// Samples per pixel, averaged into each frame's pixels: 1 (aliased), 2, 4 or 8 (default
+    /// 4, or the most the device offers below that)
+    #[arg(long, value_name = "N", value_parser = parse_msaa)]
+    msaa: Option<u32>,
     /// Folder for frame_0000.png, frame_0001.png, … (created if missing)
     #[arg(long, value_name = "DIR", default_value = "frames")]
     out: PathBuf,
@@ -79,6 +83,13 @@ pub(super) fn parse_size(s: &str) -> Result<(u32, u32), String> {
         return Err(bad());
     }
     Ok((w, h))
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s.parse() {
+        Ok(n @ (1 | 2 | 4 | 8)) => Ok(n),
+        _ => Err(format!("'{s}' is not a sample count: 1, 2, 4 or 8")),
+    }
 }
 
 /// `#RRGGBB` in sRGB, as a linear clear colour.
@@ -170,6 +181,13 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         }
     };
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+    if let Some(n) = args.msaa.filter(|n| !sample_counts(&ctx).contains(n)) {
+        bail!(
+            "--msaa {n}: {} offers {} samples per pixel",
+            ctx.info.name,
+            sample_list(&ctx)
+        );
+    }
     let mut sink = PngSequence::new(&args.out)?;
     let framing = Framing::default();
     let job = CaptureJob {
@@ -185,6 +203,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         times,
         looped: args.time.is_none(),
         size: args.size,
+        msaa: args.msaa,
         background: args.background,
         plain: args.plain,
     };

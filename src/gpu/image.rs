@@ -26,9 +26,32 @@ impl Image {
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
     ) -> Result<Self, GpuError> {
-        Self::with_levels(ctx, name, extent, format, usage, aspect, 1)
+        Self::with_levels(
+            ctx,
+            name,
+            extent,
+            format,
+            usage,
+            aspect,
+            1,
+            vk::SampleCountFlags::TYPE_1,
+        )
     }
 
+    /// A device-local 2D render target of `samples` samples per pixel, and a view of it.
+    pub fn new_multisampled(
+        ctx: &Arc<Context>,
+        name: &str,
+        extent: vk::Extent2D,
+        format: vk::Format,
+        samples: vk::SampleCountFlags,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+    ) -> Result<Self, GpuError> {
+        Self::with_levels(ctx, name, extent, format, usage, aspect, 1, samples)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn with_levels(
         ctx: &Arc<Context>,
         name: &str,
@@ -37,6 +60,7 @@ impl Image {
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
         levels: u32,
+        samples: vk::SampleCountFlags,
     ) -> Result<Self, GpuError> {
         let device = &ctx.device;
         let info = vk::ImageCreateInfo::default()
@@ -49,12 +73,13 @@ impl Image {
             })
             .mip_levels(levels)
             .array_layers(1)
-            .samples(vk::SampleCountFlags::TYPE_1)
+            .samples(samples)
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(usage)
             .initial_layout(vk::ImageLayout::UNDEFINED);
-        // SAFETY: `info` is a complete 2D image description (one layer, `levels` levels, one
-        // sample, starting UNDEFINED as vkCreateImage requires) on a live device.
+        // SAFETY: `info` is a complete 2D image description (one layer, `levels` levels,
+        // starting UNDEFINED as vkCreateImage requires) on a live device; callers ask for more
+        // than one sample only of single-level attachments whose format and usage support it.
         let raw =
             unsafe { device.create_image(&info, None) }.check(format!("creating image {name}"))?;
         // SAFETY: `raw` is an image of this device.
@@ -151,6 +176,7 @@ impl Image {
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
             vk::ImageAspectFlags::COLOR,
             levels,
+            vk::SampleCountFlags::TYPE_1,
         )?;
         let mut bytes =
             Vec::with_capacity(rgba.len() + below.iter().map(|l| l.1.len()).sum::<usize>());

@@ -77,6 +77,8 @@ pub struct GraphicsPipelineDesc<'a> {
     pub push_bytes: u32,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
+    /// Samples per pixel of the attachments it draws into.
+    pub samples: vk::SampleCountFlags,
     pub topology: vk::PrimitiveTopology,
     /// Test and write depth; overlays drawn through the scene turn this off.
     pub depth_test: bool,
@@ -205,8 +207,8 @@ impl GraphicsPipeline {
             // y-down clip space) keeps them so in Vulkan's sense.
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
             .line_width(1.0);
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let multisample =
+            vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(desc.samples);
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(desc.depth_test)
             .depth_write_enable(desc.depth_test && !desc.blend)

@@ -31,7 +31,7 @@ mod window;
 
 pub use camera::{animated_bounds, Camera, Framing};
 pub use crowd::{ClipTime, Crowd, StageTimes};
-pub use offscreen::{Offscreen, OFFSCREEN_FORMAT};
+pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
 pub use panel::PanelRenderer;
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};

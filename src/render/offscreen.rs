@@ -1,5 +1,7 @@
 //! Headless rendering: a colour and depth target and a readback buffer per frame in flight, so
-//! one frame is drawn while the previous one is read back and encoded.
+//! one frame is drawn while the previous one is read back and encoded. Multisampled targets
+//! draw into a multisampled colour and depth image and resolve into the colour image read back;
+//! which sample counts a device offers for them is decided here.
 
 use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use crate::gpu::{
@@ -13,8 +15,59 @@ use std::sync::Arc;
 /// The colour format offscreen frames are drawn and written in.
 pub const OFFSCREEN_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 
+/// The sample counts (1, 2, 4, …) `ctx`'s device can draw offscreen frames with: those its
+/// framebuffers and both the colour ([`OFFSCREEN_FORMAT`]) and depth ([`DEPTH_FORMAT`]) formats
+/// support as attachments.
+pub fn sample_counts(ctx: &Context) -> Vec<u32> {
+    let format_samples = |format, usage| {
+        // SAFETY: `ctx.physical` was enumerated from `ctx.instance`; the query only reads.
+        unsafe {
+            ctx.instance.get_physical_device_image_format_properties(
+                ctx.physical,
+                format,
+                vk::ImageType::TYPE_2D,
+                vk::ImageTiling::OPTIMAL,
+                usage,
+                vk::ImageCreateFlags::empty(),
+            )
+        }
+        .map_or(vk::SampleCountFlags::TYPE_1, |p| p.sample_counts)
+    };
+    let supported = ctx.limits.framebuffer_color_sample_counts
+        & ctx.limits.framebuffer_depth_sample_counts
+        & format_samples(OFFSCREEN_FORMAT, MULTISAMPLED_COLOR_USAGE)
+        & format_samples(DEPTH_FORMAT, MULTISAMPLED_DEPTH_USAGE);
+    (0..7)
+        .map(|bit| 1u32 << bit)
+        .filter(|&n| n == 1 || supported.contains(vk::SampleCountFlags::from_raw(n)))
+        .collect()
+}
+
+/// The sample count captures use unless told otherwise: 4 where `ctx`'s device offers it (a
+/// good edge for its cost), else the most it offers.
+pub fn default_samples(ctx: &Context) -> u32 {
+    let counts = sample_counts(ctx);
+    if counts.contains(&4) {
+        4
+    } else {
+        counts.last().copied().unwrap_or(1)
+    }
+}
+
+const MULTISAMPLED_COLOR_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::COLOR_ATTACHMENT.as_raw()
+        | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT.as_raw(),
+);
+const MULTISAMPLED_DEPTH_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT.as_raw()
+        | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT.as_raw(),
+);
+
 struct Target {
+    /// The image read back (the resolve target when multisampled).
     color: Image,
+    /// The multisampled image drawn into, when there is one.
+    multisampled: Option<Image>,
     depth: Image,
     readback: Buffer,
     /// True while a submitted frame's pixels have not been read back.
@@ -25,17 +78,30 @@ struct Target {
 pub struct Offscreen {
     ctx: Arc<Context>,
     pub extent: vk::Extent2D,
+    /// Samples per pixel its frames are drawn with.
+    pub samples: vk::SampleCountFlags,
     commands: FrameCommands,
     targets: PerFrame<Target>,
 }
 
 impl Offscreen {
-    /// Targets of `extent` for `in_flight` frames.
+    /// Targets of `extent` for `in_flight` frames drawn with `samples` samples per pixel (one of
+    /// [`sample_counts`]).
     pub fn new(
         ctx: &Arc<Context>,
         extent: vk::Extent2D,
         in_flight: usize,
+        samples: u32,
     ) -> Result<Self, GpuError> {
+        if !sample_counts(ctx).contains(&samples) {
+            return Err(GpuError::Unsupported(format!(
+                "{} cannot draw {samples} samples per pixel (it offers {})",
+                ctx.info.name,
+                sample_list(ctx)
+            )));
+        }
+        let samples = vk::SampleCountFlags::from_raw(samples);
+        let multi = samples != vk::SampleCountFlags::TYPE_1;
         let targets = PerFrame::new(in_flight, |f| {
             let color = Image::new_2d(
                 ctx,
@@ -45,12 +111,30 @@ impl Offscreen {
                 vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
                 vk::ImageAspectFlags::COLOR,
             )?;
-            let depth = Image::new_2d(
+            let multisampled = multi
+                .then(|| {
+                    Image::new_multisampled(
+                        ctx,
+                        &format!("frame {f} colour samples"),
+                        extent,
+                        OFFSCREEN_FORMAT,
+                        samples,
+                        MULTISAMPLED_COLOR_USAGE,
+                        vk::ImageAspectFlags::COLOR,
+                    )
+                })
+                .transpose()?;
+            let depth = Image::new_multisampled(
                 ctx,
                 &format!("frame {f} depth"),
                 extent,
                 DEPTH_FORMAT,
-                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                samples,
+                if multi {
+                    MULTISAMPLED_DEPTH_USAGE
+                } else {
+                    vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                },
                 vk::ImageAspectFlags::DEPTH,
             )?;
             let bytes = extent.width as u64 * extent.height as u64 * 4;
@@ -63,6 +147,7 @@ impl Offscreen {
             )?;
             Ok::<_, GpuError>(Target {
                 color,
+                multisampled,
                 depth,
                 readback,
                 pending: false,
@@ -71,6 +156,7 @@ impl Offscreen {
         Ok(Self {
             ctx: ctx.clone(),
             extent,
+            samples,
             targets,
             commands: FrameCommands::new(ctx, in_flight as u32)?,
         })
@@ -125,6 +211,7 @@ impl Offscreen {
                 S::COPY | S::COLOR_ATTACHMENT_OUTPUT,
                 A::TRANSFER_READ | A::COLOR_ATTACHMENT_WRITE,
             ),
+            multisampled: target.multisampled.as_ref().map(|m| (m.raw, m.view)),
         };
         begin_pass(&self.ctx, cmd, &color, &target.depth, self.extent, clear);
         draw(cmd, self.extent);
@@ -178,6 +265,15 @@ impl Offscreen {
         target.pending = true;
         Ok(())
     }
+}
+
+/// The sample counts of [`sample_counts`], as "1, 2, 4".
+pub fn sample_list(ctx: &Context) -> String {
+    sample_counts(ctx)
+        .iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl Drop for Offscreen {

@@ -32,13 +32,15 @@ pub struct OverlayBatch {
 
 impl OverlayBatch {
     /// A batch whose pipeline is named `name` and whose per-frame buffers `buffers`, drawing
-    /// `topology` into `color_format` passes, with room for `capacity` vertices in each of
-    /// `in_flight` frames from the start.
+    /// `topology` into `color_format` passes of `samples` samples per pixel, with room for
+    /// `capacity` vertices in each of `in_flight` frames from the start.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         buffers: &str,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         topology: vk::PrimitiveTopology,
         in_flight: usize,
         capacity: usize,
@@ -59,6 +61,7 @@ impl OverlayBatch {
                 push_bytes: std::mem::size_of::<OverlayPush>() as u32,
                 color_format,
                 depth_format: DEPTH_FORMAT,
+                samples,
                 topology,
                 depth_test: false,
                 cull_back: false,

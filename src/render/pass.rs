@@ -1,5 +1,6 @@
 //! The pass every target draws in: a colour and a depth attachment moved into their layouts,
-//! cleared, and rendered to with dynamic rendering. Owns no GPU objects; targets (offscreen
+//! cleared, and rendered to with dynamic rendering; a multisampled colour attachment is
+//! resolved into the target's image as the pass ends. Owns no GPU objects; targets (offscreen
 //! images, swapchain images) belong to their callers.
 
 use crate::gpu::{image_barriers, transition, Context, Image};
@@ -14,6 +15,10 @@ pub struct ColorTarget {
     pub image: vk::Image,
     pub view: vk::ImageView,
     pub last_use: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    /// The multisampled image and view drawn into instead, averaged into `image` as the pass
+    /// ends (its samples are not kept); `None` draws into `image` itself. The depth attachment
+    /// has the same sample count.
+    pub multisampled: Option<(vk::Image, vk::ImageView)>,
 }
 
 /// Moves `color` and `depth` into attachment layouts and begins dynamic rendering into them,
@@ -28,7 +33,7 @@ pub fn begin_pass(
 ) {
     use vk::{AccessFlags2 as A, ImageLayout as L, PipelineStageFlags2 as S};
     let depth_stages = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
-    let to_attachments = [
+    let mut to_attachments = vec![
         transition(
             color.image,
             vk::ImageAspectFlags::COLOR,
@@ -54,15 +59,42 @@ pub fn begin_pass(
             ),
         ),
     ];
-    let (color, depth) = (color.view, depth.view);
-    let color_attachment = [vk::RenderingAttachmentInfo::default()
-        .image_view(color)
-        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+    let attachment = vk::RenderingAttachmentInfo::default()
+        .image_layout(L::COLOR_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
-        .store_op(vk::AttachmentStoreOp::STORE)
         .clear_value(vk::ClearValue {
             color: vk::ClearColorValue { float32: clear },
-        })];
+        });
+    let attachment = match color.multisampled {
+        None => attachment
+            .image_view(color.view)
+            .store_op(vk::AttachmentStoreOp::STORE),
+        Some((image, view)) => {
+            // Only ever an attachment: its last use was the previous pass's drawing.
+            to_attachments.push(transition(
+                image,
+                vk::ImageAspectFlags::COLOR,
+                (
+                    L::UNDEFINED,
+                    S::COLOR_ATTACHMENT_OUTPUT,
+                    A::COLOR_ATTACHMENT_WRITE,
+                ),
+                (
+                    L::COLOR_ATTACHMENT_OPTIMAL,
+                    S::COLOR_ATTACHMENT_OUTPUT,
+                    A::COLOR_ATTACHMENT_WRITE,
+                ),
+            ));
+            attachment
+                .image_view(view)
+                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .resolve_mode(vk::ResolveModeFlags::AVERAGE)
+                .resolve_image_view(color.view)
+                .resolve_image_layout(L::COLOR_ATTACHMENT_OPTIMAL)
+        }
+    };
+    let color_attachment = [attachment];
+    let depth = depth.view;
     let depth_attachment = vk::RenderingAttachmentInfo::default()
         .image_view(depth)
         .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
@@ -81,9 +113,10 @@ pub fn begin_pass(
         .depth_attachment(&depth_attachment);
     image_barriers(ctx, cmd, &to_attachments);
     // SAFETY: `cmd` is recording outside a pass (the recording contract in `gpu`'s module
-    // comment); the barrier left both images in the layouts the attachments name, the views
-    // are of images with attachment usage and at least `extent` in size, and pipelines drawn in
-    // the pass are made for these formats (`DEPTH_FORMAT` and the target's colour format).
+    // comment); the barriers left every image in the layout its attachment names, the views
+    // are of images with attachment usage and at least `extent` in size, a multisampled colour
+    // attachment resolves into a single-sample image of its format (AVERAGE suits every colour
+    // format), and pipelines drawn in the pass are made for these formats and sample count.
     unsafe { ctx.device.cmd_begin_rendering(cmd, &rendering) };
 }
 

@@ -129,12 +129,14 @@ pub struct SceneRenderer {
 }
 
 impl SceneRenderer {
-    /// Uploads `model` to draw `instances` of it by `skinning`, with palettes for `in_flight`
-    /// frames.
+    /// Uploads `model` to draw `instances` of it by `skinning` into `color_format` passes of
+    /// `samples` samples per pixel, with palettes for `in_flight` frames.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         skinning: Skinning,
         instances: u32,
         in_flight: usize,
@@ -181,6 +183,7 @@ impl SceneRenderer {
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
+            samples,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             depth_test: true,
             cull_back,

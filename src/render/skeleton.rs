@@ -55,11 +55,13 @@ fn bind_pose(model: &Model) -> Vec<(Vec3, Option<Vec3>)> {
 }
 
 impl SkeletonOverlay {
-    /// An overlay of `model`'s joints drawn into `color_format` passes.
+    /// An overlay of `model`'s joints drawn into `color_format` passes of `samples` samples per
+    /// pixel.
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
         let joints = model.joint_flags();
@@ -72,6 +74,7 @@ impl SkeletonOverlay {
             "skeleton overlay",
             "skeleton lines",
             color_format,
+            samples,
             vk::PrimitiveTopology::LINE_LIST,
             in_flight,
             capacity,

@@ -272,6 +272,7 @@ impl SceneRenderer {
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
                 color_format: super::OFFSCREEN_FORMAT,
                 depth_format: DEPTH_FORMAT,
+                samples: vk::SampleCountFlags::TYPE_1,
                 topology: vk::PrimitiveTopology::TRIANGLE_LIST,
                 depth_test: true,
                 cull_back: false,
@@ -308,6 +309,7 @@ impl SceneRenderer {
             image: color.raw,
             view: color.view,
             last_use: (S::NONE, A::NONE),
+            multisampled: None,
         };
         let inputs = DrawInputs {
             pipelines: [&pipeline; 8],

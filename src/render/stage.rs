@@ -138,21 +138,27 @@ fn heat_map(n: usize, overlays: Overlays) -> Option<HeatMap> {
 pub struct Stage {
     ctx: Arc<Context>,
     color_format: vk::Format,
+    /// Samples per pixel of the passes it draws into.
+    samples: vk::SampleCountFlags,
     in_flight: usize,
     skinning: Skinning,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
+    /// An empty stage drawing into `color_format` passes of `samples` samples per pixel, with
+    /// `in_flight` frames of palettes.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         in_flight: usize,
         skinning: Skinning,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
+            samples,
             in_flight,
             skinning,
             actors: Vec::new(),
@@ -193,11 +199,18 @@ impl Stage {
             &self.ctx,
             &model,
             self.color_format,
+            self.samples,
             self.skinning,
             crowd.count,
             self.in_flight,
         )?;
-        let skeleton = SkeletonOverlay::new(&self.ctx, &model, self.color_format, self.in_flight)?;
+        let skeleton = SkeletonOverlay::new(
+            &self.ctx,
+            &model,
+            self.color_format,
+            self.samples,
+            self.in_flight,
+        )?;
         let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
         self.actors.push(Actor {
             poses: vec![pose; crowd.count as usize],
@@ -231,14 +244,17 @@ impl Stage {
             .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
     }
 
-    /// A stage of the same models and poses drawing into `color_format` (for screenshots).
+    /// A stage of the same models and poses drawing into single-sampled `color_format` passes
+    /// (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
-        let mut twin = Self::new(&self.ctx, color_format, in_flight, self.skinning);
+        let one = vk::SampleCountFlags::TYPE_1;
+        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.skinning);
         for a in &self.actors {
             let mut renderer = SceneRenderer::new(
                 &self.ctx,
                 &a.model,
                 color_format,
+                one,
                 a.renderer.skinning,
                 a.crowd.count,
                 in_flight,
@@ -247,7 +263,7 @@ impl Stage {
                 .palettes
                 .staging_mut()
                 .copy_from_slice(a.renderer.palettes.staging());
-            let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, in_flight)?;
+            let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, one, in_flight)?;
             twin.actors.push(Actor {
                 model: a.model.clone(),
                 poses: a.poses.clone(),

@@ -29,6 +29,8 @@ impl TextOverlay {
                 "text overlay",
                 "text",
                 color_format,
+                // Text is drawn on screen and in screenshots only, never multisampled.
+                vk::SampleCountFlags::TYPE_1,
                 vk::PrimitiveTopology::TRIANGLE_LIST,
                 in_flight,
                 0,

@@ -176,6 +176,7 @@ impl WindowTarget {
             image,
             view: swapchain.views[frame.image as usize],
             last_use: (S::COLOR_ATTACHMENT_OUTPUT, A::NONE),
+            multisampled: None,
         };
         begin_pass(&self.ctx, cmd, &color, depth, frame.extent, clear);
         draw(cmd, frame.extent);

@@ -101,6 +101,7 @@ impl Viewer {
         let stage = Stage::new(
             ctx,
             target.color_format(),
+            vk::SampleCountFlags::TYPE_1,
             target.in_flight(),
             args.crowd.skinning(),
         );
@@ -587,7 +588,7 @@ impl Viewer {
                 key_scale(extent),
             )?;
         }
-        let mut target = Offscreen::new(self.context(), extent, 1)?;
+        let mut target = Offscreen::new(self.context(), extent, 1, 1)?;
         target.draw(
             0,
             self.background,
