@@ -5,10 +5,10 @@
 //! Without arguments it draws the bundled `assets/Fox.glb` at 0.5 s of its first clip into
 //! `fox.png`. Any Vulkan 1.3 device works, Mesa's lavapipe included.
 
-use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink};
+use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::{write_png, OutputError};
-use marrow::render::{Framing, Skinning};
+use marrow::render::Skinning;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -51,13 +51,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         instances: 1,
         mixed_clips: false,
         skinning: Skinning::Vertex,
-        framing: Framing::default(),
+        camera: Viewpoint::default(),
         times: vec![time],
         looped: false,
         size: (640, 480),
         msaa: None,
         background: [0.1, 0.1, 0.12, 1.0],
         plain: false,
+        annotations: None,
     };
     let capture = Capture::new(&ctx, job, |warnings| {
         for w in warnings {

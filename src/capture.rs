@@ -1,21 +1,24 @@
 //! Headless capture: a job's models posed at each of its clip times, drawn on an offscreen
 //! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files).
 //!
-//! Owns the capture loop: the camera framed on the models, frames in flight over the target's
-//! slots, stopping between frames when asked, frames already drawn delivered whole even when
-//! drawing fails, and the teardown check. Parses no arguments, prints nothing and installs no
-//! signal handler: the caller decides when to stop and how to show progress.
+//! Owns the capture loop: the camera (framed on the models, turning, aimed, or a camera of the
+//! file following its node) at each frame, frames in flight over the target's slots, stopping
+//! between frames when asked, frames already drawn delivered whole even when drawing fails,
+//! the annotations of those frames written whole beside them, and the teardown check. Parses
+//! no arguments, prints nothing and installs no signal handler: the caller decides when to stop
+//! and how to show progress.
 
+use crate::annotate::{camera_record, model_record, Annotations, FrameRecord, ImageSize};
 use crate::gpu::{Context, GpuError};
-use crate::model::Model;
-use crate::output::{prepare_folder, write_png, OutputError};
+use crate::model::{Model, Projection};
+use crate::output::{prepare_folder, write_png, write_whole, OutputError};
 use crate::render::{
-    default_samples, Camera, Framing, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT,
+    default_samples, Camera, Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT,
     OFFSCREEN_FORMAT,
 };
 use ash::vk;
-use glam::Mat4;
-use std::path::Path;
+use glam::{Mat4, Vec3};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 
@@ -35,6 +38,45 @@ impl CaptureModel {
     }
 }
 
+/// Where a capture's camera is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Viewpoint {
+    /// An orbit framed on the models' skinned vertices over their clips; with `turn`, a
+    /// turntable whose yaw advances evenly from `framing.yaw` on the first frame to
+    /// `framing.yaw + turn` degrees on the last, at one distance that keeps the models in view
+    /// all round.
+    Framed { framing: Framing, turn: Option<f32> },
+    /// Through camera `index` of the first model ([`Model::cameras`]), placed by its node as the
+    /// model's clip moves it.
+    ModelCamera(usize),
+    /// From `from` looking at `target`, +Y up, `fov_y` degrees from the image's top to its
+    /// bottom.
+    LookAt {
+        from: Vec3,
+        target: Vec3,
+        fov_y: f32,
+    },
+}
+
+impl Default for Viewpoint {
+    /// The default framing, standing still.
+    fn default() -> Self {
+        Self::Framed {
+            framing: Framing::default(),
+            turn: None,
+        }
+    }
+}
+
+/// Where a capture's annotations go ([`crate::annotate`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnnotationsOut {
+    /// The JSON file, written whole once the frames are.
+    pub path: PathBuf,
+    /// Each model's file as the user typed it, in the job's order.
+    pub names: Vec<String>,
+}
+
 /// Everything a capture draws, and how.
 pub struct CaptureJob {
     /// Side by side unless placed; at least one.
@@ -44,7 +86,7 @@ pub struct CaptureJob {
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
     pub skinning: Skinning,
-    pub framing: Framing,
+    pub camera: Viewpoint,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,
     /// Each model loops its own clip (time t shows t modulo the clip's length); otherwise
@@ -59,6 +101,8 @@ pub struct CaptureJob {
     pub background: [f32; 4],
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
+    /// Record each frame's camera and joints; instance 0 of each model stands for its crowd.
+    pub annotations: Option<AnnotationsOut>,
 }
 
 /// Where a capture's frames go, in order of their index.
@@ -191,7 +235,7 @@ pub struct Capture {
     target: Offscreen,
     stage: Stage,
     ctx: Arc<Context>,
-    camera: Camera,
+    camera: CameraPath,
     /// Each model's clip and that clip's length.
     clips: Vec<(Option<usize>, f32)>,
     times: Vec<f32>,
@@ -199,6 +243,41 @@ pub struct Capture {
     size: (u32, u32),
     background: [f32; 4],
     overlays: Overlays,
+    annotations: Option<(AnnotationsOut, Annotations)>,
+}
+
+/// The camera of each frame.
+enum CameraPath {
+    Still(Shot),
+    /// The orbit camera at yaw `yaws[i]` for frame i.
+    Turntable {
+        camera: Camera,
+        yaws: Vec<f32>,
+    },
+    /// Node `node` of actor 0 places the camera.
+    Node {
+        node: usize,
+        projection: Projection,
+    },
+}
+
+impl CameraPath {
+    /// Frame `i`'s camera, the stage's actors posed for it.
+    fn shot(&self, i: usize, stage: &Stage) -> Shot {
+        match self {
+            CameraPath::Still(shot) => *shot,
+            CameraPath::Turntable { camera, yaws } => Camera {
+                yaw: yaws[i],
+                ..*camera
+            }
+            .shot(),
+            CameraPath::Node { node, projection } => {
+                let actor = &stage.actors[0];
+                let world = actor.model_to_world() * Mat4::from(actor.pose().worlds()[*node]);
+                Shot::placed(world, *projection)
+            }
+        }
+    }
 }
 
 impl Capture {
@@ -240,8 +319,50 @@ impl Capture {
             )?;
             warn(&warnings);
         }
-        let bounds = stage.world_bounds().expect("at least one model");
-        let camera = job.framing.camera(bounds, width as f32 / height as f32);
+        let aspect = width as f32 / height as f32;
+        let camera = match job.camera {
+            Viewpoint::Framed {
+                framing,
+                turn: None,
+            } => CameraPath::Still(framing.camera(&stage.world_points(), aspect).shot()),
+            Viewpoint::Framed {
+                framing,
+                turn: Some(turn),
+            } => {
+                let last = job.times.len().saturating_sub(1).max(1) as f32;
+                let yaws: Vec<f32> = (0..job.times.len())
+                    .map(|i| framing.yaw + turn * i as f32 / last)
+                    .collect();
+                let camera = framing.turntable(&stage.world_points(), aspect, &yaws);
+                CameraPath::Turntable { camera, yaws }
+            }
+            Viewpoint::LookAt {
+                from,
+                target,
+                fov_y,
+            } => CameraPath::Still(Shot::look_at(from, target, Vec3::Y, fov_y)),
+            Viewpoint::ModelCamera(index) => {
+                let model = &stage.actors[0].model;
+                let Some((camera, Some(node))) = model.cameras.get(index).map(|c| (c, c.node))
+                else {
+                    return Err(GpuError::Unsupported(format!(
+                        "{}: no node carries a camera {index}",
+                        model.name
+                    )));
+                };
+                CameraPath::Node {
+                    node: node as usize,
+                    projection: camera.projection,
+                }
+            }
+        };
+        let annotations = job.annotations.map(|out| {
+            let record = Annotations {
+                image: ImageSize { width, height },
+                frames: Vec::with_capacity(job.times.len()),
+            };
+            (out, record)
+        });
         Ok(Self {
             target,
             stage,
@@ -256,6 +377,7 @@ impl Capture {
                 plain: job.plain,
                 ..Overlays::default()
             },
+            annotations,
         })
     }
 
@@ -280,6 +402,11 @@ impl Capture {
         let finished = sink.finish();
         let drawn = drawn?;
         finished?;
+        if let Some((out, mut record)) = self.annotations.take() {
+            record.frames.truncate(drawn);
+            let json = serde_json::to_vec(&record).expect("annotations serialise");
+            write_whole(&out.path, &json)?;
+        }
         progress(Progress::Delivered);
         let ctx = self.ctx.clone();
         drop(self);
@@ -312,8 +439,19 @@ impl Capture {
             for (actor, &(clip, duration)) in self.stage.actors.iter_mut().zip(&self.clips) {
                 actor.animate((clip, clip_time(t, duration, looped)), None);
             }
+            let camera = self.camera.shot(i, &self.stage);
+            if let Some((out, record)) = &mut self.annotations {
+                record.frames.push(annotate(
+                    &self.stage,
+                    &out.names,
+                    &self.clips,
+                    (i, t, looped),
+                    &camera,
+                    self.size,
+                ));
+            }
             self.stage.prepare(slot, overlays)?;
-            let (stage, camera) = (&self.stage, &self.camera);
+            let (stage, camera) = (&self.stage, &camera);
             self.target.draw(
                 slot,
                 self.background,
@@ -329,6 +467,47 @@ impl Capture {
             }
         }
         Ok(drawn)
+    }
+}
+
+/// The record of frame `index` at time `t` of the stage, posed for it and seen by `camera`.
+fn annotate(
+    stage: &Stage,
+    names: &[String],
+    clips: &[(Option<usize>, f32)],
+    (index, t, looped): (usize, f32, bool),
+    camera: &Shot,
+    size: (u32, u32),
+) -> FrameRecord {
+    let models = stage
+        .actors
+        .iter()
+        .zip(clips)
+        .enumerate()
+        .map(|(n, (actor, &(clip, duration)))| {
+            let model = &actor.model;
+            let name = names.get(n).map_or(model.name.as_str(), String::as_str);
+            let clip_name = clip.map(|c| {
+                model.clips[c]
+                    .name()
+                    .map_or_else(|| c.to_string(), str::to_string)
+            });
+            model_record(
+                name,
+                model,
+                actor.pose(),
+                actor.model_to_world(),
+                (clip_name, clip_time(t, duration, looped)),
+                camera,
+                size,
+            )
+        })
+        .collect();
+    FrameRecord {
+        index,
+        time: t,
+        camera: camera_record(camera, size),
+        models,
     }
 }
 

@@ -4,11 +4,13 @@
 //! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
 //! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
 //! skins scene data with it. [`capture`] and [`profile`] run headless frame loops on top of
-//! [`render`] (frames to a sink, timings per frame); [`output`] writes result files whole.
+//! [`render`] (frames to a sink, timings per frame), [`annotate`] records what each captured
+//! frame shows; [`output`] writes result files whole.
 //! [`cli`] only parses arguments, calls the library and prints. No module reaches back up the
 //! chain.
 
 pub mod anim;
+pub mod annotate;
 pub mod capture;
 pub mod cli;
 pub mod evaluate;

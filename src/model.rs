@@ -43,6 +43,8 @@ pub struct Model {
     pub textures: Vec<Texture>,
     /// Images, as [`Texture::image`] indexes them.
     pub images: Vec<Image>,
+    /// The file's cameras, in its order (glTF `cameras`; none from COLLADA or FBX).
+    pub cameras: Vec<SceneCamera>,
     /// What the importer changed on the way in (e.g. influences it dropped), for `inspect`.
     pub notes: Vec<String>,
     /// The format's extensions the file uses that the importer read (glTF: those of
@@ -51,6 +53,45 @@ pub struct Model {
     /// The optional extensions the file uses that the importer does not read: the model is
     /// drawn without them. (A file that requires one is refused.)
     pub extensions_ignored: Vec<String>,
+}
+
+/// A camera of the file: how it projects, and the node that places it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneCamera {
+    /// The camera's name in the file, if any.
+    pub name: Option<String>,
+    /// The first node (in the file's order) that carries it, in marrow's order; `None` when no
+    /// node does. The camera looks down the node's -Z with +Y up; its scale is left out.
+    pub node: Option<u32>,
+    /// How it projects.
+    pub projection: Projection,
+}
+
+/// How a camera maps what it sees onto the image: glTF's two kinds, distances in world units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// A pinhole.
+    Perspective {
+        /// Field of view from the image's top to its bottom, in radians, in (0, π).
+        yfov: f32,
+        /// Width over height as the file gives it (renderers may use the image's own).
+        aspect_ratio: Option<f32>,
+        /// Distance of the near plane, above 0.
+        znear: f32,
+        /// Distance of the far plane, beyond `znear`; `None` is infinitely far.
+        zfar: Option<f32>,
+    },
+    /// Parallel rays.
+    Orthographic {
+        /// Half the width of the view, not 0.
+        xmag: f32,
+        /// Half the height of the view, not 0.
+        ymag: f32,
+        /// Distance of the near plane, 0 or more.
+        znear: f32,
+        /// Distance of the far plane, beyond `znear`.
+        zfar: f32,
+    },
 }
 
 /// One node of the hierarchy; its parent and rest transform are in [`Model::skeleton`] at the

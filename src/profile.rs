@@ -11,7 +11,7 @@ use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Camera, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use std::sync::Arc;
@@ -108,7 +108,7 @@ pub struct Profiler<'a> {
     stage: Stage,
     timer: Option<GpuTimer>,
     target: Offscreen,
-    camera: Camera,
+    camera: Shot,
     overlays: Overlays,
     /// Length of the clip played, in seconds; 0 without one.
     duration: f32,
@@ -146,9 +146,14 @@ impl<'a> Profiler<'a> {
         )?;
         warn(&warnings);
         let texture_upload = stage.actors[0].texture_upload();
-        let (lo, hi) = stage.world_bounds().expect("one actor");
+        let camera = Framing {
+            pitch: 25.0,
+            ..Framing::default()
+        }
+        .camera(&stage.world_points(), aspect)
+        .shot();
         let mut profiler = Self {
-            camera: Camera::framing(lo, hi, aspect, 30.0, 25.0),
+            camera,
             timer: GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?,
             overlays: Overlays {
                 plain: job.plain,

@@ -576,7 +576,7 @@ fn linear(byte: u8) -> f32 {
 #[test]
 fn unlit_surfaces_are_their_base_colour_whatever_the_light() {
     use glam::{Mat4, Vec3, Vec4};
-    use marrow::render::{animated_bounds, Framing};
+    use marrow::render::{animated_points, Framing};
     let path = asset("Unlit.gltf");
     let model = marrow::import::load(&path).unwrap();
     let worlds: Vec<Mat4> = marrow::evaluate::cpu_pose(&model, None, 0.0)
@@ -626,13 +626,13 @@ fn unlit_surfaces_are_their_base_colour_whatever_the_light() {
             out.to_str().unwrap(),
         ]));
         let (_, _, pixels) = decode(&out.join("frame_0000.png"));
-        // The camera capture frames on the model's bounds.
+        // The camera capture frames on the model's vertices.
         let view_proj = Framing {
             yaw,
             pitch,
-            distance: None,
+            ..Framing::default()
         }
-        .camera(animated_bounds(&model, None, 2), aspect)
+        .camera(&animated_points(&model, None, 32), aspect)
         .view_projection(aspect);
         let pixel = |node: usize, local: Vec3| {
             let clip = view_proj * worlds[node] * local.extend(1.0);
@@ -747,7 +747,7 @@ fn transform_uv(extension: &serde_json::Value, uv: [f32; 2], reading: Reading) -
 #[test]
 fn texture_transforms_put_known_texels_at_known_places() {
     use glam::{Mat4, Vec3};
-    use marrow::render::{animated_bounds, Framing};
+    use marrow::render::{animated_points, Framing};
     use serde_json::Value;
     let path = asset("TextureTransform.gltf");
     let gltf: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
@@ -913,13 +913,13 @@ fn texture_transforms_put_known_texels_at_known_places() {
             .map(|n| Mat4::from_cols_array(&n.world))
             .collect();
         let aspect = w as f32 / h as f32;
-        // The camera capture frames on the model's bounds.
+        // The camera capture frames on the model's vertices.
         let view_proj = Framing {
             yaw: 0.0,
             pitch: 0.0,
-            distance: None,
+            ..Framing::default()
         }
-        .camera(animated_bounds(&model, None, 2), aspect)
+        .camera(&animated_points(&model, None, 32), aspect)
         .view_projection(aspect);
         move |node: usize, local: Vec3| {
             let clip = view_proj * worlds[node] * local.extend(1.0);

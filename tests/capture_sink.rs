@@ -4,10 +4,10 @@
 
 mod common;
 use common::*;
-use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress};
+use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::{Framing, Skinning};
+use marrow::render::Skinning;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -39,13 +39,14 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         instances: 1,
         mixed_clips: false,
         skinning: Skinning::Vertex,
-        framing: Framing::default(),
+        camera: Viewpoint::default(),
         times,
         looped: true,
         size: (64, 48),
         msaa: None,
         background: [0.0, 0.0, 0.0, 1.0],
         plain: false,
+        annotations: None,
     }
 }
 

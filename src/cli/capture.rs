@@ -2,12 +2,18 @@
 //! flags onto a [`CaptureJob`], shows progress, stops on Ctrl-C and prints the summary; the
 //! capture itself is [`crate::capture`].
 
-use super::{choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
-use crate::capture::{Capture, CaptureJob, CaptureModel, PngSequence, Progress};
+use super::{
+    choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec, DEFAULT_MODEL_NAME,
+};
+use crate::capture::{
+    AnnotationsOut, Capture, CaptureJob, CaptureModel, PngSequence, Progress, Viewpoint,
+};
 use crate::gpu::{Context, ContextOptions};
+use crate::output::check_writable;
 use crate::render::{sample_counts, sample_list, Framing};
 use anyhow::{bail, Result};
 use clap::Args;
+use glam::Vec3;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -58,9 +64,31 @@ pub struct CaptureArgs {
     /// Camera angle above the horizon in degrees (default 15)
     #[arg(long, allow_negative_numbers = true)]
     pitch: Option<f32>,
-    /// Camera distance from the model's centre (default: the whole clip in view)
+    /// Camera distance from the point it looks at (default: the whole clip in view)
     #[arg(long)]
     distance: Option<f32>,
+    /// Turntable: the yaw advances evenly over the sequence, from --yaw on the first frame to
+    /// --yaw + DEGREES on the last, round the middle of the models
+    #[arg(long, value_name = "DEGREES", allow_negative_numbers = true)]
+    orbit: Option<f32>,
+    /// Vertical field of view in degrees (default 40)
+    #[arg(long, value_name = "DEGREES")]
+    fov: Option<f32>,
+    /// Render through a camera of the (first) model's file, by name or index, following its
+    /// node's animation; its vertical field of view (or ymag) is kept and the width follows
+    /// from --size
+    #[arg(long, value_name = "NAME|INDEX", conflicts_with_all = ["yaw", "pitch", "distance", "orbit", "fov", "look_at"])]
+    camera: Option<String>,
+    /// Look at this world point, from --from (+Y up)
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true, requires = "from", conflicts_with_all = ["yaw", "pitch", "distance", "orbit"])]
+    look_at: Option<Vec3>,
+    /// Where the camera stands for --look-at
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true, requires = "look_at")]
+    from: Option<Vec3>,
+    /// Write each frame's camera (OpenCV convention) and every model's joints and box to this
+    /// JSON file
+    #[arg(long, value_name = "PATH.json")]
+    annotations: Option<PathBuf>,
     /// Background colour, #RRGGBB (sRGB)
     #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
     background: [f32; 4],
@@ -83,6 +111,54 @@ pub(super) fn parse_size(s: &str) -> Result<(u32, u32), String> {
         return Err(bad());
     }
     Ok((w, h))
+}
+
+/// `X,Y,Z`: a point in world space.
+fn parse_point(s: &str) -> Result<Vec3, String> {
+    let bad = || format!("'{s}' is not a point X,Y,Z, e.g. 0,1.5,-2");
+    let values: Vec<f32> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    match values[..] {
+        [x, y, z] if values.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(bad()),
+    }
+}
+
+/// The index of camera `wanted` (a name, else an index) of `model`, which a node must carry.
+fn model_camera(model: &crate::model::Model, wanted: &str) -> Result<usize> {
+    let index = model
+        .cameras
+        .iter()
+        .position(|c| c.name.as_deref() == Some(wanted))
+        .or_else(|| wanted.parse().ok().filter(|&i| i < model.cameras.len()));
+    let Some(index) = index else {
+        let names: Vec<String> = model
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c.name.clone().unwrap_or_else(|| format!("#{i}")))
+            .collect();
+        if names.is_empty() {
+            bail!(
+                "{}: no camera '{wanted}': the file has no cameras",
+                model.name
+            );
+        }
+        bail!(
+            "{}: no camera '{wanted}' (cameras: {})",
+            model.name,
+            names.join(", ")
+        );
+    };
+    if model.cameras[index].node.is_none() {
+        bail!(
+            "{}: camera '{wanted}' is carried by no node, so it stands nowhere",
+            model.name
+        );
+    }
+    Ok(index)
 }
 
 fn parse_msaa(s: &str) -> Result<u32, String> {
@@ -140,6 +216,8 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         ("--yaw", args.yaw),
         ("--pitch", args.pitch),
         ("--distance", args.distance),
+        ("--orbit", args.orbit),
+        ("--fov", args.fov),
     ] {
         if value.is_some_and(|v| !v.is_finite()) {
             bail!("{name} must be a finite number");
@@ -151,11 +229,27 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     if args.distance.is_some_and(|d| d <= 0.0) {
         bail!("--distance must be above 0");
     }
+    if args.fov.is_some_and(|f| !(f > 0.0 && f < 180.0)) {
+        bail!("--fov must be between 0 and 180 degrees");
+    }
+    if args.look_at.is_some() && args.look_at == args.from {
+        bail!("--from must differ from --look-at: the camera needs a direction to look in");
+    }
+    if args.annotations.is_some() && args.crowd.instances > 1 {
+        bail!("--annotations records single models: leave out --instances");
+    }
+    if let Some(path) = &args.annotations {
+        check_writable(path)?;
+    }
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
     let models = load_models(&args.models, None, &args.clips)?;
     let clips = clips_for(&models, args.clip.as_deref())?;
+    let model_camera = match &args.camera {
+        Some(wanted) => Some(model_camera(&models[0].0, wanted)?),
+        None => None,
+    };
     let models: Vec<CaptureModel> = models
         .into_iter()
         .zip(clips)
@@ -190,22 +284,48 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     }
     let mut sink = PngSequence::new(&args.out)?;
     let framing = Framing::default();
+    let fov_y = args.fov.unwrap_or(framing.fov_y);
+    let camera = match (model_camera, args.look_at.zip(args.from)) {
+        (Some(index), _) => Viewpoint::ModelCamera(index),
+        (None, Some((target, from))) => Viewpoint::LookAt {
+            from,
+            target,
+            fov_y,
+        },
+        (None, None) => Viewpoint::Framed {
+            framing: Framing {
+                yaw: args.yaw.unwrap_or(framing.yaw),
+                pitch: args.pitch.unwrap_or(framing.pitch),
+                distance: args.distance,
+                fov_y,
+            },
+            turn: args.orbit,
+        },
+    };
+    let annotations = args.annotations.as_ref().map(|path| AnnotationsOut {
+        path: path.clone(),
+        names: if args.models.is_empty() {
+            vec![DEFAULT_MODEL_NAME.to_string()]
+        } else {
+            args.models
+                .iter()
+                .map(|m| m.path.display().to_string())
+                .collect()
+        },
+    });
     let job = CaptureJob {
         models,
         instances: args.crowd.instances,
         mixed_clips: args.crowd.mixed_clips,
         skinning: args.crowd.skinning(),
-        framing: Framing {
-            yaw: args.yaw.unwrap_or(framing.yaw),
-            pitch: args.pitch.unwrap_or(framing.pitch),
-            distance: args.distance,
-        },
+        camera,
         times,
         looped: args.time.is_none(),
         size: args.size,
         msaa: args.msaa,
         background: args.background,
         plain: args.plain,
+        annotations,
     };
     let capture = Capture::new(&ctx, job, super::warn)?;
     let frames = capture.frames();

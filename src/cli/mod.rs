@@ -328,9 +328,19 @@ pub fn main() -> std::process::ExitCode {
                 };
             }
             let rendered = e.render().to_string();
-            let first = rendered.lines().next().unwrap_or("invalid arguments");
+            let mut lines = rendered.lines();
+            let first = lines.next().unwrap_or("invalid arguments");
             let first = first.strip_prefix("error: ").unwrap_or(first);
-            eprintln!("marrow: {first} (see 'marrow --help')");
+            // clap names missing arguments on the lines after.
+            let missing: Vec<&str> = match e.kind() {
+                ErrorKind::MissingRequiredArgument => lines
+                    .take_while(|l| !l.trim().is_empty())
+                    .map(str::trim)
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let first = [first, &missing.join(", ")].join(" ");
+            eprintln!("marrow: {} (see 'marrow --help')", first.trim_end());
             return std::process::ExitCode::from(2);
         }
     };

@@ -29,7 +29,7 @@ mod stage;
 mod text;
 mod window;
 
-pub use camera::{animated_bounds, Camera, Framing};
+pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};

@@ -2,10 +2,9 @@
 //! instance with its own pose, drawn in one pass. `view`, `capture`, `bench` and screenshots
 //! all draw through it.
 
+use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{
-    animated_bounds, Camera, FrameView, HeatMap, SceneRenderer, SkeletonOverlay, Skinning,
-};
+use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
 use crate::anim::{Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -23,6 +22,9 @@ pub struct Actor {
     pub placement: Mat4,
     /// Bounds of one instance over the clip being played, in model space.
     pub bounds: (Vec3, Vec3),
+    /// One instance's skinned vertices over the clip being played (thinned, see
+    /// [`animated_points`]), in model space: what framing keeps in view.
+    pub points: Vec<Vec3>,
     pub crowd: Crowd,
     /// Morph-target weights set by hand, in place of what the clip gives, on every instance.
     pub weight_overrides: Vec<WeightOverride>,
@@ -85,9 +87,22 @@ impl Actor {
         self.placement * self.crowd.centring()
     }
 
-    /// Re-measures the bounds for `clip` (after a clip change).
+    /// Re-measures the points and bounds for `clip` (after a clip change).
     pub fn measure(&mut self, clip: Option<usize>) {
-        self.bounds = animated_bounds(&self.model, clip, 32);
+        (self.points, self.bounds) = measure(&self.model, clip);
+    }
+
+    /// [`Actor::points`] of every instance, in world space.
+    pub fn world_points(&self) -> Vec<Vec3> {
+        let to_world = self.model_to_world();
+        (0..self.crowd.count)
+            .flat_map(|i| {
+                let offset = self.crowd.offset(i);
+                self.points
+                    .iter()
+                    .map(move |&p| to_world.transform_point3(p + offset))
+            })
+            .collect()
     }
 
     /// World-space bounds of the placed box around every instance.
@@ -106,6 +121,13 @@ impl Actor {
             },
         )
     }
+}
+
+/// Skinned vertices of `model` over `clip`, and their bounds (a unit box without any).
+fn measure(model: &Model, clip: Option<usize>) -> (Vec<Vec3>, (Vec3, Vec3)) {
+    let points = animated_points(model, clip, 32);
+    let bounds = bounds(&points).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    (points, bounds)
 }
 
 /// What the overlays show this frame.
@@ -177,7 +199,7 @@ impl Stage {
         instances: u32,
         mixed_clips: bool,
     ) -> Result<Vec<String>, GpuError> {
-        let bounds = animated_bounds(&model, clip, 32);
+        let (points, bounds) = measure(&model, clip);
         let crowd = Crowd::new(instances, bounds, mixed_clips);
         let placement = placement.unwrap_or_else(|| match self.world_bounds() {
             None => Mat4::IDENTITY,
@@ -217,6 +239,7 @@ impl Stage {
             model,
             placement,
             bounds,
+            points,
             crowd,
             weight_overrides: Vec::new(),
             renderer,
@@ -234,6 +257,11 @@ impl Stage {
     /// Takes actor `n` off the stage (the GPU finishes with its buffers first).
     pub fn remove(&mut self, n: usize) {
         self.actors.remove(n);
+    }
+
+    /// Every actor's [`Actor::world_points`]: what framing the whole stage keeps in view.
+    pub fn world_points(&self) -> Vec<Vec3> {
+        self.actors.iter().flat_map(Actor::world_points).collect()
     }
 
     /// The union of every actor's world bounds.
@@ -269,6 +297,7 @@ impl Stage {
                 poses: a.poses.clone(),
                 placement: a.placement,
                 bounds: a.bounds,
+                points: a.points.clone(),
                 crowd: a.crowd,
                 weight_overrides: a.weight_overrides.clone(),
                 renderer,
@@ -319,7 +348,7 @@ impl Stage {
         cmd: vk::CommandBuffer,
         extent: vk::Extent2D,
         f: usize,
-        camera: &Camera,
+        camera: &Shot,
         overlays: Overlays,
     ) {
         let view_proj = camera.view_projection(extent.width as f32 / extent.height.max(1) as f32);

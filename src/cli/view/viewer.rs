@@ -17,7 +17,7 @@ use crate::render::{
 };
 use anyhow::{anyhow, Result};
 use ash::vk;
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -120,8 +120,8 @@ impl Viewer {
             crowd: args.crowd.clone(),
             stage,
             target,
-            camera: Framing::default().camera((Vec3::splat(-1.0), Vec3::splat(1.0)), 1.0),
-            home: Framing::default().camera((Vec3::splat(-1.0), Vec3::splat(1.0)), 1.0),
+            camera: Framing::default().camera(&[], 1.0),
+            home: Framing::default().camera(&[], 1.0),
             playing: !args.paused,
             last: Instant::now(),
             frames: 0,
@@ -245,11 +245,13 @@ impl Viewer {
 
     /// Frames every model from the current angles.
     fn frame_all(&mut self) {
-        let (lo, hi) = self
-            .stage
-            .world_bounds()
-            .unwrap_or((Vec3::splat(-1.0), Vec3::ONE));
-        self.camera = Camera::framing(lo, hi, self.aspect(), self.camera.yaw, self.camera.pitch);
+        let framing = Framing {
+            yaw: self.camera.yaw,
+            pitch: self.camera.pitch,
+            distance: None,
+            fov_y: self.camera.fov_y,
+        };
+        self.camera = framing.camera(&self.stage.world_points(), self.aspect());
     }
 
     fn overlays(&self) -> Overlays {
@@ -348,7 +350,7 @@ impl Viewer {
             },
             |cmd, extent| {
                 let started = Instant::now();
-                stage.draw(cmd, extent, f, camera, overlays);
+                stage.draw(cmd, extent, f, &camera.shot(), overlays);
                 if show_keys {
                     keys.draw(cmd, f);
                 }
@@ -595,7 +597,7 @@ impl Viewer {
             true,
             |cmd| stage.record_before_pass(cmd, 0, overlays),
             |cmd, extent| {
-                stage.draw(cmd, extent, 0, &camera, overlays);
+                stage.draw(cmd, extent, 0, &camera.shot(), overlays);
                 if show_keys {
                     keys.draw(cmd, 0);
                 }

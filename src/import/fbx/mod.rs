@@ -65,6 +65,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         materials,
         textures,
         images,
+        cameras: Vec::new(),
         notes: meshes.notes,
         extensions_read: Vec::new(),
         extensions_ignored: Vec::new(),

@@ -73,6 +73,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
     let skins = nodes::skins(&document, &data, &hierarchy)?;
     let node_list = nodes::assign(&document, &hierarchy, &meshes, &skins)?;
     let rest_weights = nodes::rest_weights(&document, &hierarchy, &meshes)?;
+    let cameras = nodes::cameras(&document, &hierarchy)?;
     let clips = document
         .animations()
         .map(|a| animation::build(&data, &document, &a, &hierarchy))
@@ -92,6 +93,7 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         materials,
         textures,
         images,
+        cameras,
         notes,
         extensions_read,
         extensions_ignored,

@@ -1,11 +1,12 @@
-//! The node hierarchy (reordered parent before child), rest transforms, scenes and skins.
+//! The node hierarchy (reordered parent before child), rest transforms, scenes, skins and the
+//! cameras nodes carry.
 
 use super::accessor::{accessor_place, Accept, Data};
 use super::mesh::checked_weights;
 use crate::anim::{Skeleton, Skin, Transform, NO_PARENT};
 use crate::import::geometry::decompose;
 use crate::import::{Fault, Result};
-use crate::model::{Mesh, Node};
+use crate::model::{Mesh, Node, Projection, SceneCamera};
 use glam::{Affine3A, Mat4, Quat, Vec3, Vec4};
 
 /// The node order marrow uses, and how it maps to the file's.
@@ -314,6 +315,78 @@ pub(super) fn rest_weights(
                 ),
                 None => Ok(mesh.map_or_else(Vec::new, |m| m.weights.clone())),
             }
+        })
+        .collect()
+}
+
+/// The file's cameras, each placed by the first node that carries it, refusing projections
+/// that cannot draw (a field of view outside (0, π), planes out of order, a zero
+/// magnification).
+pub(super) fn cameras(
+    document: &gltf::Document,
+    hierarchy: &Hierarchy,
+) -> Result<Vec<SceneCamera>> {
+    let mut carrier = vec![None; document.cameras().len()];
+    for node in document.nodes() {
+        if let Some(camera) = node.camera() {
+            carrier[camera.index()].get_or_insert(hierarchy.index_of[node.index()]);
+        }
+    }
+    document
+        .cameras()
+        .map(|camera| {
+            let place = format!("cameras[{}]", camera.index());
+            let projection = match camera.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let (yfov, znear, zfar) = (p.yfov(), p.znear(), p.zfar());
+                    if !(yfov > 0.0 && yfov < std::f32::consts::PI) {
+                        return Err(Fault::new(
+                            format!("{place}.perspective.yfov"),
+                            format!("is {yfov}, not between 0 and π"),
+                        ));
+                    }
+                    if !(znear > 0.0 && znear.is_finite())
+                        || zfar.is_some_and(|f| !(f > znear && f.is_finite()))
+                    {
+                        return Err(Fault::new(
+                            format!("{place}.perspective"),
+                            "needs 0 < znear < zfar",
+                        ));
+                    }
+                    Projection::Perspective {
+                        yfov,
+                        aspect_ratio: p.aspect_ratio().filter(|a| *a > 0.0 && a.is_finite()),
+                        znear,
+                        zfar,
+                    }
+                }
+                gltf::camera::Projection::Orthographic(o) => {
+                    let (xmag, ymag, znear, zfar) = (o.xmag(), o.ymag(), o.znear(), o.zfar());
+                    if !(xmag != 0.0 && ymag != 0.0 && xmag.is_finite() && ymag.is_finite()) {
+                        return Err(Fault::new(
+                            format!("{place}.orthographic"),
+                            "needs finite, non-zero xmag and ymag",
+                        ));
+                    }
+                    if !(znear >= 0.0 && zfar > znear && zfar.is_finite()) {
+                        return Err(Fault::new(
+                            format!("{place}.orthographic"),
+                            "needs 0 <= znear < zfar",
+                        ));
+                    }
+                    Projection::Orthographic {
+                        xmag,
+                        ymag,
+                        znear,
+                        zfar,
+                    }
+                }
+            };
+            Ok(SceneCamera {
+                name: camera.name().map(str::to_string),
+                node: carrier[camera.index()],
+                projection,
+            })
         })
         .collect()
 }
