@@ -1,8 +1,9 @@
 //! Scene data: what a model file becomes once imported and validated, independent of its format.
 //!
 //! Owns the plain data every later stage reads: nodes (parent before child), meshes, skins,
-//! clips, materials and texture references. Holds no file-format types and does no I/O; the
-//! invariants listed on each type are established by the importer and relied on downstream.
+//! clips, materials, texture references and cameras. Holds no file-format types and does no
+//! I/O; the invariants listed on each type are established by the importer and relied on
+//! downstream.
 #![warn(missing_docs)]
 
 use crate::anim::{Clip, Influences, Skeleton, Skin};
