@@ -52,7 +52,7 @@ pub struct CaptureArgs {
     #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = parse_size)]
     size: (u32, u32),
     /// Samples per pixel, averaged into each frame's pixels: 1 (aliased), 2, 4 or 8 (default
-    /// 4, or the most the device offers below that)
+    /// 4 where the device offers it, else the most it offers)
     #[arg(long, value_name = "N", value_parser = parse_msaa)]
     msaa: Option<u32>,
     /// Folder for frame_0000.png, frame_0001.png, … (created if missing)
