@@ -1,26 +1,30 @@
 //! Headless capture: a job's models posed at each of its clip times, drawn on an offscreen
-//! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files).
+//! target and handed frame by frame to a [`FrameSink`] (one of [`crate::encode`]'s, chosen by
+//! [`open_sink`]).
 //!
 //! Owns the capture loop: the camera (framed on the models, turning, aimed, or a camera of the
 //! file following its node) at each frame, frames in flight over the target's slots, stopping
 //! between frames when asked, frames already drawn delivered whole even when drawing fails,
-//! the annotations of those frames written whole beside them, and the teardown check. Parses
-//! no arguments, prints nothing and installs no signal handler: the caller decides when to stop
-//! and how to show progress.
+//! transparent frames turned to straight alpha, the annotations of those frames written whole
+//! beside them, and the teardown check. Parses no arguments, prints nothing and installs no
+//! signal handler: the caller decides when to stop and how to show progress.
 
 use crate::annotate::{camera_record, model_record, Annotations, FrameRecord, ImageSize};
+use crate::encode::{Apng, Format, Gif, GifPalette, Video};
 use crate::gpu::{Context, GpuError};
 use crate::model::{Model, Projection};
-use crate::output::{prepare_folder, write_png, write_whole, OutputError};
+use crate::output::{write_whole, OutputError};
 use crate::render::{
-    default_samples, Camera, Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT,
-    OFFSCREEN_FORMAT,
+    default_samples, premultiplied_to_straight, Camera, Framing, Offscreen, Overlays, Shot,
+    Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use glam::{Mat4, Vec3};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::Arc;
+
+pub use crate::encode::PngSequence;
 
 /// One model of a capture: the model, where it stands and what it plays.
 pub struct CaptureModel {
@@ -97,7 +101,9 @@ pub struct CaptureJob {
     /// Samples per pixel, resolved into each frame (one of [`crate::render::sample_counts`]);
     /// `None` takes [`crate::render::default_samples`].
     pub msaa: Option<u32>,
-    /// Clear colour, linear RGBA.
+    /// Clear colour, linear RGBA, alpha not premultiplied. Below an alpha of 1 the frames are
+    /// transparent there: they carry the coverage in alpha, with straight (unpremultiplied)
+    /// colour, so that (0, 0, 0, 0) gives a model on nothing.
     pub background: [f32; 4],
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
@@ -107,106 +113,61 @@ pub struct CaptureJob {
 
 /// Where a capture's frames go, in order of their index.
 pub trait FrameSink {
-    /// Takes frame `index` of the job: `size` pixels, RGBA8 sRGB, rows top to bottom. Must not
-    /// keep the capture waiting on slow work (encoding, disk).
+    /// Takes frame `index` of the job: `size` pixels, RGBA8 sRGB with straight alpha, rows top
+    /// to bottom. Must not keep the capture waiting on slow work (encoding, disk).
     fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>);
     /// Whether the sink has failed, so that more frames would be wasted; asked before each
     /// frame is drawn.
     fn failed(&self) -> bool;
     /// Waits until every frame taken is stored, and returns the first error.
     fn finish(&mut self) -> Result<(), OutputError>;
-}
-
-/// Frame i as `frame_{i:04}.png` in a folder (`frame_0000.png`, `frame_0001.png`, …), each
-/// file whole or not at all, encoded on worker threads so that drawing never waits for
-/// compression.
-pub struct PngSequence {
-    sender: Option<mpsc::SyncSender<Encode>>,
-    workers: Vec<std::thread::JoinHandle<()>>,
-    error: Arc<Mutex<Option<OutputError>>>,
-}
-
-/// One frame waiting for an encoder.
-struct Encode {
-    index: usize,
-    size: (u32, u32),
-    rgba: Vec<u8>,
-}
-
-impl PngSequence {
-    /// Makes sure `dir` exists and takes files, then starts the encoders.
-    pub fn new(dir: &Path) -> Result<Self, OutputError> {
-        prepare_folder(dir)?;
-        let threads = std::thread::available_parallelism()
-            .map_or(2, |n| n.get())
-            .clamp(1, 4);
-        let (sender, receiver) = mpsc::sync_channel::<Encode>(threads * 2);
-        let receiver = Arc::new(Mutex::new(receiver));
-        let error = Arc::new(Mutex::new(None));
-        let workers = (0..threads)
-            .map(|_| {
-                let receiver = receiver.clone();
-                let error = error.clone();
-                let dir = dir.to_path_buf();
-                std::thread::spawn(move || loop {
-                    let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                    let Ok(Encode { index, size, rgba }) = job else {
-                        break;
-                    };
-                    if let Err(e) =
-                        write_png(&dir.join(format!("frame_{index:04}.png")), size, &rgba)
-                    {
-                        error
-                            .lock()
-                            .unwrap_or_else(|p| p.into_inner())
-                            .get_or_insert(e);
-                    }
-                })
-            })
-            .collect();
-        Ok(Self {
-            sender: Some(sender),
-            workers,
-            error,
-        })
-    }
-
-    /// Closes the queue and waits for the workers to write what is in it.
-    fn join(&mut self) {
-        self.sender = None;
-        for w in self.workers.drain(..) {
-            let _ = w.join();
-        }
+    /// The capture stopped before its last frame (asked to, or because drawing or this sink
+    /// failed): keeps what is whole and throws away what is not, and returns the sink's error,
+    /// if any. By default the same as [`FrameSink::finish`], for sinks whose frames are whole
+    /// on their own; a single file of all the frames is removed instead.
+    fn abandon(&mut self) -> Result<(), OutputError> {
+        self.finish()
     }
 }
 
-impl FrameSink for PngSequence {
-    fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>) {
-        if let Some(s) = &self.sender {
-            let _ = s.send(Encode { index, size, rgba });
-        }
-    }
-
-    fn failed(&self) -> bool {
-        self.error
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .is_some()
-    }
-
-    fn finish(&mut self) -> Result<(), OutputError> {
-        self.join();
-        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
-    }
+/// What [`open_sink`] needs to know of a capture's frames and how to store them.
+#[derive(Clone, Debug)]
+pub struct OutputOptions {
+    /// The format; `None` takes it from the output path (see [`Format::of`]).
+    pub format: Option<Format>,
+    /// Frames per second of the video or animation.
+    pub fps: f32,
+    /// How many frames will come.
+    pub frames: usize,
+    /// Frame width and height in pixels.
+    pub size: (u32, u32),
+    /// The frames carry alpha that must survive (refused by formats without it).
+    pub transparent: bool,
 }
 
-impl Drop for PngSequence {
-    fn drop(&mut self) {
-        self.join();
-    }
+/// The sink that stores frames as `options` says at `out`: a folder for a PNG sequence, else
+/// one file written whole or not at all. Everything that can be checked before a frame is
+/// drawn is: the format, the destination, transparency and, for videos, ffmpeg, which starts
+/// now and waits for frames.
+pub fn open_sink(out: &Path, options: &OutputOptions) -> Result<Box<dyn FrameSink>, OutputError> {
+    let format = Format::of(out, options.format)?;
+    Ok(match format {
+        Format::Png => Box::new(PngSequence::new(out)?),
+        Format::Apng => Box::new(Apng::new(out, options.size, options.frames, options.fps)?),
+        Format::Gif => Box::new(Gif::new(
+            out,
+            options.fps,
+            options.transparent,
+            GifPalette::Global,
+        )?),
+        Format::Mp4 | Format::Webm => Box::new(Video::new(
+            out,
+            format,
+            options.size,
+            options.fps,
+            options.transparent,
+        )?),
+    })
 }
 
 /// How far a capture has come, for a progress display.
@@ -399,7 +360,10 @@ impl Capture {
         mut progress: impl FnMut(Progress),
     ) -> Result<usize, CaptureError> {
         let drawn = self.draw_frames(sink, stop, &mut progress);
-        let finished = sink.finish();
+        let finished = match drawn {
+            Ok(n) if n == self.times.len() => sink.finish(),
+            _ => sink.abandon(),
+        };
         let drawn = drawn?;
         finished?;
         if let Some((out, mut record)) = self.annotations.take() {
@@ -426,11 +390,21 @@ impl Capture {
         let slots = self.target.in_flight();
         let overlays = self.overlays;
         let looped = self.looped;
+        let transparent = self.background[3] < 1.0;
+        let straight = |mut rgba: Vec<u8>| {
+            if transparent {
+                premultiplied_to_straight(&mut rgba);
+            }
+            rgba
+        };
+        // Blending keeps colour premultiplied by coverage, so the clear colour is too.
+        let [r, g, b, a] = self.background;
+        let clear = [r * a, g * a, b * a, a];
         let mut drawn = self.times.len();
         for (i, &t) in self.times.iter().enumerate() {
             let slot = i % slots;
             if let Some(rgba) = self.target.take_pixels(slot)? {
-                sink.frame(i - slots, self.size, rgba);
+                sink.frame(i - slots, self.size, straight(rgba));
             }
             if sink.failed() || stop.load(Ordering::Relaxed) {
                 drawn = i;
@@ -454,7 +428,7 @@ impl Capture {
             let (stage, camera) = (&self.stage, &camera);
             self.target.draw(
                 slot,
-                self.background,
+                clear,
                 true,
                 |cmd| stage.record_before_pass(cmd, slot, overlays),
                 |cmd, extent| stage.draw(cmd, extent, slot, camera, overlays),
@@ -463,7 +437,7 @@ impl Capture {
         }
         for i in drawn.saturating_sub(slots)..drawn {
             if let Some(rgba) = self.target.take_pixels(i % slots)? {
-                sink.frame(i, self.size, rgba);
+                sink.frame(i, self.size, straight(rgba));
             }
         }
         Ok(drawn)

@@ -5,7 +5,8 @@
 //! data (the oracle the tests check against), [`gpu`] wraps Vulkan and [`render`] draws and
 //! skins scene data with it. [`capture`] and [`profile`] run headless frame loops on top of
 //! [`render`] (frames to a sink, timings per frame), [`annotate`] records what each captured
-//! frame shows; [`output`] writes result files whole.
+//! frame shows; [`encode`] turns frames into PNG, GIF and video files, which [`output`] writes
+//! whole.
 //! [`cli`] only parses arguments, calls the library and prints. No module reaches back up the
 //! chain.
 
@@ -13,6 +14,7 @@ pub mod anim;
 pub mod annotate;
 pub mod capture;
 pub mod cli;
+pub mod encode;
 pub mod evaluate;
 pub mod gpu;
 pub mod import;

@@ -1,9 +1,10 @@
 //! Result files on disk: output folders made and probed before any work starts, and files
-//! written whole or not at all (a hidden temporary file beside the target, renamed into place),
-//! so that an interrupted or failed run never leaves a half-written file.
+//! written whole or not at all (a [`PendingFile`]: a hidden temporary file beside the target,
+//! renamed into place), so that an interrupted or failed run never leaves a half-written file.
 //!
-//! Owns the error messages for output paths. Knows nothing of what is written: callers bring
-//! the bytes or the pixels.
+//! Owns the error messages for output paths and formats (every [`OutputError`]). Knows nothing
+//! of how frames are encoded: callers bring the bytes or the pixels, [`crate::encode`] the
+//! formats.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -48,6 +49,53 @@ pub enum OutputError {
     Image {
         path: PathBuf,
         source: png::EncodingError,
+    },
+    /// Encoding or writing a GIF failed.
+    #[error("{}: cannot write the GIF", path.display())]
+    Gif {
+        path: PathBuf,
+        source: gif::EncodingError,
+    },
+    /// The output's extension names another format than the one asked for.
+    #[error("{}: the extension says {named}, not {asked}", path.display())]
+    FormatMismatch {
+        path: PathBuf,
+        named: &'static str,
+        asked: &'static str,
+    },
+    /// A transparent capture asked of a format without an alpha channel.
+    #[error(
+        "{}: {format} cannot carry transparency (WebM, APNG, GIF and PNG sequences can)",
+        path.display()
+    )]
+    NoAlpha { path: PathBuf, format: &'static str },
+    /// A video format needs the `ffmpeg` program, and it is not on `PATH`.
+    #[error(
+        "{}: writing {format} needs the ffmpeg program, which is not on PATH (Debian: apt install ffmpeg)",
+        path.display()
+    )]
+    NoFfmpeg { path: PathBuf, format: &'static str },
+    /// `ffmpeg` could not be started or stopped with an error: its last words.
+    #[error("{}: ffmpeg failed: {message}", path.display())]
+    Ffmpeg { path: PathBuf, message: String },
+    /// A reference image a frame is compared with is missing.
+    #[error("{}: no such reference image", path.display())]
+    NoReference { path: PathBuf },
+    /// A reference image could not be decoded.
+    #[error("{}: cannot read the reference image: {source}", path.display())]
+    Reference {
+        path: PathBuf,
+        source: png::DecodingError,
+    },
+    /// A reference image has another size than the frames.
+    #[error(
+        "{}: the reference image is {}x{}, the frames {}x{}",
+        path.display(), found.0, found.1, expected.0, expected.1
+    )]
+    ReferenceSize {
+        path: PathBuf,
+        found: (u32, u32),
+        expected: (u32, u32),
     },
 }
 
@@ -120,19 +168,58 @@ fn replace_whole<E: From<std::io::Error>>(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> Result<(), E>,
 ) -> Result<(), E> {
-    let temporary = folder_of(path).join(format!(".{}.tmp", file_name(path)));
-    let result = (|| {
-        let mut file = BufWriter::new(File::create(&temporary)?);
-        write(&mut file)?;
-        file.flush()?;
-        drop(file);
-        std::fs::rename(&temporary, path)?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temporary);
+    let pending = PendingFile::new(path);
+    let mut file = pending.create()?;
+    write(&mut file)?;
+    file.flush()?;
+    drop(file);
+    pending.commit()?;
+    Ok(())
+}
+
+/// A file on its way to `target`: written under a hidden temporary name beside it, renamed
+/// into place by [`PendingFile::commit`], and removed when dropped uncommitted, so that the
+/// target is only ever absent, as it was, or whole.
+pub struct PendingFile {
+    target: PathBuf,
+    temporary: PathBuf,
+    committed: bool,
+}
+
+impl PendingFile {
+    /// Names the temporary file for `target` (`.NAME.tmp` in the same folder); creates nothing.
+    pub fn new(target: &Path) -> Self {
+        Self {
+            target: target.to_path_buf(),
+            temporary: folder_of(target).join(format!(".{}.tmp", file_name(target))),
+            committed: false,
+        }
     }
-    result
+
+    /// Where the file is written until it is committed.
+    pub fn temporary(&self) -> &Path {
+        &self.temporary
+    }
+
+    /// Creates (or empties) the temporary file for writing.
+    pub fn create(&self) -> std::io::Result<BufWriter<File>> {
+        Ok(BufWriter::new(File::create(&self.temporary)?))
+    }
+
+    /// Renames the finished temporary file onto the target.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        std::fs::rename(&self.temporary, &self.target)?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temporary);
+        }
+    }
 }
 
 /// Creates and removes the empty file `name` in `dir`.

@@ -1,13 +1,16 @@
-//! `marrow capture`: headless frames of an animated model to PNG files. Checks and maps the
-//! flags onto a [`CaptureJob`], shows progress, stops on Ctrl-C and prints the summary; the
-//! capture itself is [`crate::capture`].
+//! `marrow capture`: headless frames of an animated model to a PNG sequence, an animated PNG,
+//! a GIF or a video. Checks and maps the flags onto a [`CaptureJob`] and [`OutputOptions`],
+//! shows progress, stops on Ctrl-C and prints the summary and the frames that differ from
+//! `--reference`; the capture itself is [`crate::capture`], the formats [`crate::encode`].
 
 use super::{
     choose_clip, load_models, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec, DEFAULT_MODEL_NAME,
 };
 use crate::capture::{
-    AnnotationsOut, Capture, CaptureJob, CaptureModel, PngSequence, Progress, Viewpoint,
+    open_sink, AnnotationsOut, Capture, CaptureJob, CaptureModel, FrameSink, OutputOptions,
+    Progress, Viewpoint,
 };
+use crate::encode::{check_references, Format, ReferenceCheck};
 use crate::gpu::{Context, ContextOptions};
 use crate::output::check_writable;
 use crate::render::{sample_counts, sample_list, Framing};
@@ -55,9 +58,24 @@ pub struct CaptureArgs {
     /// 4 where the device offers it, else the most it offers)
     #[arg(long, value_name = "N", value_parser = parse_msaa)]
     msaa: Option<u32>,
-    /// Folder for frame_0000.png, frame_0001.png, … (created if missing)
-    #[arg(long, value_name = "DIR", default_value = "frames")]
+    /// Where the frames go: a file whose extension names the format (.png or .apng, .gif,
+    /// .mp4, .webm), else a folder for frame_0000.png, frame_0001.png, … (created if missing)
+    #[arg(long, value_name = "DIR|FILE", default_value = "frames")]
     out: PathBuf,
+    /// Output format, instead of the one --out's extension names: png (a folder of PNG
+    /// files), apng, gif, mp4 (H.264) or webm (VP9); mp4 and webm need the ffmpeg program
+    #[arg(long, value_name = "FORMAT", value_parser = Format::from_str_arg)]
+    format: Option<Format>,
+    /// Transparent background: RGBA frames with alpha 0 where no model is (not for mp4)
+    #[arg(long, conflicts_with = "background")]
+    transparent: bool,
+    /// Compare each frame with the same-named PNG in DIR (frame_0000.png, …, as a PNG
+    /// sequence capture writes them) and fail when one differs by more than --threshold
+    #[arg(long, value_name = "DIR")]
+    reference: Option<PathBuf>,
+    /// Largest difference allowed of any channel of any pixel, from 0 to 255, for --reference
+    #[arg(long, value_name = "T", default_value_t = 0, requires = "reference")]
+    threshold: u8,
     /// Camera angle around the vertical axis in degrees (default 30, framed on the clip)
     #[arg(long, allow_negative_numbers = true)]
     yaw: Option<f32>,
@@ -274,6 +292,32 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
                 .collect()
         }
     };
+    let format = Format::of(&args.out, args.format)?;
+    if let Some(reference) = &args.reference {
+        if same_folder(reference, &args.out) {
+            bail!(
+                "{}: --reference must not be the folder the capture writes",
+                reference.display()
+            );
+        }
+        check_references(reference, times.len(), args.size)?;
+    }
+    let options = OutputOptions {
+        format: Some(format),
+        fps: args.fps,
+        frames: times.len(),
+        size: args.size,
+        transparent: args.transparent,
+    };
+    let frames = times.len();
+    // Ctrl-C stops the capture between frames; the frames already drawn are still written
+    // whole, and nothing half-written is left. Caught from before the output is opened, so
+    // that an unfinished file is always removed.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let interrupted = interrupted.clone();
+        let _ = ctrlc::set_handler(move || interrupted.store(true, Ordering::Relaxed));
+    }
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
     if let Some(n) = args.msaa.filter(|n| !sample_counts(&ctx).contains(n)) {
         bail!(
@@ -282,7 +326,19 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
             sample_list(&ctx)
         );
     }
-    let mut sink = PngSequence::new(&args.out)?;
+    let sink = open_sink(&args.out, &options)?;
+    let mut sink = match &args.reference {
+        Some(dir) => Sink::Checked(ReferenceCheck::new(
+            sink,
+            dir,
+            args.threshold,
+            frames,
+            args.size,
+            &args.out,
+            format,
+        )?),
+        None => Sink::Plain(sink),
+    };
     let framing = Framing::default();
     let fov_y = args.fov.unwrap_or(framing.fov_y);
     let camera = match (model_camera, args.look_at.zip(args.from)) {
@@ -323,22 +379,18 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         looped: args.time.is_none(),
         size: args.size,
         msaa: args.msaa,
-        background: args.background,
+        background: if args.transparent {
+            [0.0; 4]
+        } else {
+            args.background
+        },
         plain: args.plain,
         annotations,
     };
     let capture = Capture::new(&ctx, job, super::warn)?;
-    let frames = capture.frames();
     let show_progress = frames > 1 && std::io::stderr().is_terminal();
-    // Ctrl-C stops the capture between frames; the frames already drawn are still written
-    // whole, and nothing half-written is left.
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let interrupted = interrupted.clone();
-        let _ = ctrlc::set_handler(move || interrupted.store(true, Ordering::Relaxed));
-    }
     let started = Instant::now();
-    let written = capture.run(&mut sink, &interrupted, |progress| {
+    let written = capture.run(sink.as_sink(), &interrupted, |progress| {
         if show_progress {
             match progress {
                 Progress::Drawn(n) => eprint!("\rframe {n}/{frames}"),
@@ -347,8 +399,14 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         }
     })?;
     if written < frames {
+        if format.is_sequence() {
+            bail!(
+                "interrupted: {written} of {frames} frames written whole to {}",
+                args.out.display()
+            );
+        }
         bail!(
-            "interrupted: {written} of {frames} frames written whole to {}",
+            "interrupted after {written} of {frames} frames: {} not written",
             args.out.display()
         );
     }
@@ -359,5 +417,67 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         frames as f64 / seconds.max(1e-9),
         args.out.display()
     );
+    if let (Sink::Checked(check), Some(dir)) = (&sink, &args.reference) {
+        report_differences(check, dir, args.threshold, frames)?;
+    }
     Ok(())
+}
+
+/// The sink of a capture, compared with reference images or not.
+enum Sink {
+    Plain(Box<dyn FrameSink>),
+    Checked(ReferenceCheck),
+}
+
+impl Sink {
+    fn as_sink(&mut self) -> &mut dyn FrameSink {
+        match self {
+            Sink::Plain(sink) => sink.as_mut(),
+            Sink::Checked(check) => check,
+        }
+    }
+}
+
+/// A line per frame that differs from its reference image, and an error when one differs by
+/// more than `threshold`.
+fn report_differences(
+    check: &ReferenceCheck,
+    dir: &std::path::Path,
+    threshold: u8,
+    frames: usize,
+) -> Result<()> {
+    let mut over = 0;
+    for d in check.differences() {
+        let share = 100.0 * d.pixels_over as f64 / d.pixels.max(1) as f64;
+        match &d.image {
+            Some(image) => {
+                over += 1;
+                println!(
+                    "frame {}: differs by {}/255 ({share:.2}% of pixels by more than {threshold}), difference image {}",
+                    d.index,
+                    d.largest,
+                    image.display()
+                );
+            }
+            None => println!(
+                "frame {}: differs by {}/255, within --threshold {threshold}",
+                d.index, d.largest
+            ),
+        }
+    }
+    if over > 0 {
+        bail!(
+            "{}: {over} of {frames} frames differ by more than {threshold}/255",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` name the same existing folder.
+fn same_folder(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
 }

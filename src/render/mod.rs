@@ -1,7 +1,8 @@
 //! Draws and evaluates scene data with [`crate::gpu`]: the pass helpers, the mesh pass with
 //! its materials, packed geometry, morph targets and skinning paths (vertex shader or
 //! compute), the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
-//! drawn by egui-ash-renderer), offscreen and window targets, and
+//! drawn by egui-ash-renderer), offscreen and window targets (and turning transparent
+//! readbacks into straight alpha), and
 //! the GPU skinning readbacks that tests check against the CPU reference.
 //!
 //! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
@@ -26,6 +27,7 @@ mod scene;
 mod skeleton;
 mod skin_readback;
 mod stage;
+mod straight_alpha;
 mod text;
 mod window;
 
@@ -39,6 +41,7 @@ pub use scene::{FrameView, HeatMap, SceneRenderer, Skinning};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{gpu_pose, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};
+pub use straight_alpha::premultiplied_to_straight;
 pub use text::TextOverlay;
 pub use window::{Acquire, Surface, WindowFrame, WindowTarget};
 
