@@ -241,3 +241,33 @@ fn file_name(path: &Path) -> String {
     path.file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pending_file_reaches_its_target_only_when_committed() {
+        let dir = std::env::temp_dir().join(format!("marrow-pending-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let target = dir.join("clip.gif");
+        std::fs::write(&target, "old").unwrap();
+        {
+            let pending = PendingFile::new(&target);
+            assert_eq!(pending.temporary(), dir.join(".clip.gif.tmp"));
+            pending.create().unwrap().write_all(b"half").unwrap();
+            assert!(pending.temporary().exists());
+        }
+        assert!(!dir.join(".clip.gif.tmp").exists(), "dropped: removed");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "old");
+        let pending = PendingFile::new(&target);
+        let mut file = pending.create().unwrap();
+        file.write_all(b"new").unwrap();
+        file.flush().unwrap();
+        drop(file);
+        pending.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        assert!(!dir.join(".clip.gif.tmp").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -18,7 +18,7 @@ pub use apng::Apng;
 pub use ffmpeg::Video;
 pub use gif::{Gif, Palette as GifPalette};
 pub use png_sequence::PngSequence;
-pub use reference::{check_references, reference_image, FrameDifference, ReferenceCheck};
+pub use reference::{check_references, FrameDifference, ReferenceCheck};
 
 use crate::output::OutputError;
 use std::path::Path;

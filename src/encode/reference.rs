@@ -136,7 +136,7 @@ pub fn check_references(dir: &Path, frames: usize, size: (u32, u32)) -> Result<(
 }
 
 /// The reference for frame `index`: `frame_0000.png`, … in `dir`.
-pub fn reference_image(dir: &Path, index: usize) -> PathBuf {
+fn reference_image(dir: &Path, index: usize) -> PathBuf {
     dir.join(format!("frame_{index:04}.png"))
 }
 
