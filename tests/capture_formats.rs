@@ -502,36 +502,40 @@ fn an_unwritable_destination_is_one_line_and_nothing_is_written() {
 }
 
 #[test]
-fn an_interrupted_video_leaves_nothing() {
-    let dir = scratch("interrupt_video");
-    let out = dir.join("long.mp4");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_marrow"))
-        .args(["capture", "--frames", "100000", "--size", "64x64"])
-        .args(["--out", path(&out)])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // The temporary file appears once ffmpeg runs, after Ctrl-C is caught.
-    let start = std::time::Instant::now();
-    while !dir.join(".long.mp4.tmp").exists() {
-        assert!(start.elapsed().as_secs() < 30, "ffmpeg never started");
-        std::thread::sleep(std::time::Duration::from_millis(20));
+fn an_interrupted_single_file_capture_leaves_nothing() {
+    for file in ["long.mp4", "long.gif"] {
+        let dir = scratch(&format!("interrupt_{file}"));
+        let out = dir.join(file);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .args(["capture", "--frames", "100000", "--size", "64x64"])
+            .args(["--out", path(&out)])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The temporary file appears once the output is open, after Ctrl-C is caught (for MP4,
+        // once ffmpeg has its first frame).
+        let temporary = dir.join(format!(".{file}.tmp"));
+        let start = std::time::Instant::now();
+        while !temporary.exists() {
+            assert!(start.elapsed().as_secs() < 30, "{file}: no temporary file");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        assert!(Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success());
+        let status = child.wait().unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(1), "{file}: {err}");
+        assert!(
+            err.contains("interrupted after") && err.contains("not written"),
+            "{file}: {err}"
+        );
+        assert!(names(&dir).is_empty(), "{file}: {:?}", names(&dir));
     }
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    assert!(Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success());
-    let status = child.wait().unwrap();
-    let mut err = String::new();
-    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
-    assert_eq!(status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("interrupted after") && err.contains("not written"),
-        "{err}"
-    );
-    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
 }
 
 fn fox_frames(out: &Path, extra: &[&str]) -> Output {

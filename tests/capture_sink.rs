@@ -1,6 +1,6 @@
 //! The capture library with a sink of its own: every frame reaches the sink once, in index
-//! order, whole and at the job's size; a capture stopped before its first frame delivers none
-//! and still tears down cleanly.
+//! order, whole and at the job's size; a capture stopped before its first frame delivers none,
+//! is abandoned rather than finished, and still tears down cleanly.
 
 mod common;
 use common::*;
@@ -11,8 +11,9 @@ use marrow::render::Skinning;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+/// The frames taken, and the calls that ended the capture (finish or abandon).
 #[derive(Default)]
-struct Frames(Vec<(usize, (u32, u32), Vec<u8>)>);
+struct Frames(Vec<(usize, (u32, u32), Vec<u8>)>, Vec<&'static str>);
 
 impl FrameSink for Frames {
     fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>) {
@@ -24,6 +25,12 @@ impl FrameSink for Frames {
     }
 
     fn finish(&mut self) -> Result<(), OutputError> {
+        self.1.push("finish");
+        Ok(())
+    }
+
+    fn abandon(&mut self) -> Result<(), OutputError> {
+        self.1.push("abandon");
         Ok(())
     }
 }
@@ -73,6 +80,7 @@ fn a_stopped_capture_delivers_nothing_and_tears_down_cleanly() {
     let delivered = capture.run(&mut sink, &stop, |p| events.push(p)).unwrap();
     assert_eq!(delivered, 0);
     assert!(sink.0.is_empty());
+    assert_eq!(sink.1, ["abandon"]);
     assert_eq!(events, [Progress::Delivered]);
 }
 
@@ -88,6 +96,7 @@ fn every_frame_reaches_the_sink_once_in_order() {
         .run(&mut sink, &AtomicBool::new(false), |p| events.push(p))
         .unwrap();
     assert_eq!(delivered, 5);
+    assert_eq!(sink.1, ["finish"]);
     let indices: Vec<usize> = sink.0.iter().map(|(i, _, _)| *i).collect();
     assert_eq!(indices, [0, 1, 2, 3, 4]);
     assert!(sink
