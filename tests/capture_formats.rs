@@ -639,3 +639,26 @@ fn reference_passes_against_its_own_output_and_fails_against_a_changed_one() {
         "the reference image is 80x60, the frames 40x30",
     );
 }
+
+#[test]
+fn mistaken_flags_are_one_line_before_anything_is_written() {
+    let dir = scratch("flag_mistakes");
+    let out = dir.join("x");
+    let o = capture(&["--threshold", "3", "--out", path(&out)]);
+    assert_one_line_error(&o, 1, "--threshold", "needs --reference");
+    let o = capture(&[
+        "--transparent",
+        "--background",
+        "#000000",
+        "--out",
+        path(&out),
+    ]);
+    assert_one_line_error(&o, 2, "--transparent", "cannot be used with");
+    let o = capture(&["--format", "avi", "--out", path(&out)]);
+    assert_one_line_error(&o, 2, "'avi'", "is not one of png, apng, gif, mp4, webm");
+    std::fs::create_dir(&out).unwrap();
+    let o = capture(&["--reference", path(&out), "--out", path(&out)]);
+    assert_one_line_error(&o, 1, path(&out), "--reference must not be the folder");
+    assert_eq!(names(&dir), ["x"]);
+    assert!(names(&out).is_empty());
+}

@@ -74,8 +74,9 @@ pub struct CaptureArgs {
     #[arg(long, value_name = "DIR")]
     reference: Option<PathBuf>,
     /// Largest difference allowed of any channel of any pixel, from 0 to 255, for --reference
-    #[arg(long, value_name = "T", default_value_t = 0, requires = "reference")]
-    threshold: u8,
+    /// (default 0: frames must match exactly)
+    #[arg(long, value_name = "T")]
+    threshold: Option<u8>,
     /// Camera angle around the vertical axis in degrees (default 30, framed on the clip)
     #[arg(long, allow_negative_numbers = true)]
     yaw: Option<f32>,
@@ -293,6 +294,10 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         }
     };
     let format = Format::of(&args.out, args.format)?;
+    if args.threshold.is_some() && args.reference.is_none() {
+        bail!("--threshold needs --reference DIR");
+    }
+    let threshold = args.threshold.unwrap_or(0);
     if let Some(reference) = &args.reference {
         if same_folder(reference, &args.out) {
             bail!(
@@ -329,13 +334,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
     let sink = open_sink(&args.out, &options)?;
     let mut sink = match &args.reference {
         Some(dir) => Sink::Checked(ReferenceCheck::new(
-            sink,
-            dir,
-            args.threshold,
-            frames,
-            args.size,
-            &args.out,
-            format,
+            sink, dir, threshold, frames, args.size, &args.out, format,
         )?),
         None => Sink::Plain(sink),
     };
@@ -418,7 +417,7 @@ pub fn run(args: &CaptureArgs) -> Result<()> {
         args.out.display()
     );
     if let (Sink::Checked(check), Some(dir)) = (&sink, &args.reference) {
-        report_differences(check, dir, args.threshold, frames)?;
+        report_differences(check, dir, threshold, frames)?;
     }
     Ok(())
 }
