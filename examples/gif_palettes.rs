@@ -6,11 +6,11 @@
 //!
 //! Without arguments: 24 frames of CesiumMan at 512×512, 30 frames per second.
 
-use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink};
+use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::encode::{Gif, GifPalette};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Framing;
+use marrow::render::Skinning;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -90,8 +90,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: None,
-        framing: Framing::default(),
+        skinning: Skinning::Vertex,
+        camera: Viewpoint::default(),
+        msaa: None,
+        annotations: None,
         times: (0..frames).map(|i| i as f32 / fps).collect(),
         looped: true,
         size,

@@ -307,19 +307,16 @@ fn check_glass(name: &str, width: u32, rgba: &[u8]) {
             }
             127 | 128 if close(p, straight(BLUE), 2) => blue += 1,
             127 | 128 if close(p, straight(GREEN), 2) => green += 1,
-            191 | 192 => {
-                assert!(
-                    close(p, overlap, 2),
-                    "{name}: overlap {p:?}, not {overlap:?}"
-                );
-                both += 1;
-            }
+            // Anti-aliased edges of the opaque quad reach these alphas too: the overlap is
+            // told apart by its colour, and `both` counts that it is there.
+            191 | 192 if close(p, overlap, 2) => both += 1,
             _ => {}
         }
     }
     assert!(
         opaque > 200 && blue > 200 && green > 200 && both > 100,
-        "{name}: {opaque} opaque, {blue} blue, {green} green, {both} overlapping pixels"
+        "{name}: {opaque} opaque, {blue} blue, {green} green, {both} overlapping pixels \
+         (overlap should be {overlap:?})"
     );
     // Partly covered pixels of the opaque quad (anti-aliased edges) keep its colour, straight.
     let left_columns = (0..w)
