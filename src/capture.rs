@@ -1,23 +1,30 @@
 //! Headless capture: a job's models posed at each of its clip times, drawn on an offscreen
-//! target and handed frame by frame to a [`FrameSink`] ([`PngSequence`] writes PNG files;
-//! [`open_sink`] chooses the sink for an output path).
+//! target and handed frame by frame to a [`FrameSink`] (one of [`crate::encode`]'s, chosen by
+//! [`open_sink`]).
 //!
-//! Owns the capture loop: the camera framed on the models, frames in flight over the target's
-//! slots, stopping between frames when asked, frames already drawn delivered whole even when
-//! drawing fails, and the teardown check. Parses no arguments, prints nothing and installs no
+//! Owns the capture loop: the camera (framed on the models, turning, aimed, or a camera of the
+//! file following its node) at each frame, frames in flight over the target's slots, stopping
+//! between frames when asked, frames already drawn delivered whole even when drawing fails,
+//! transparent frames turned to straight alpha, the annotations of those frames written whole
+//! beside them, and the teardown check. Parses no arguments, prints nothing and installs no
 //! signal handler: the caller decides when to stop and how to show progress.
 
+use crate::annotate::{camera_record, model_record, Annotations, FrameRecord, ImageSize};
+use crate::encode::{Apng, Format, Gif, GifPalette, Video};
 use crate::gpu::{Context, GpuError};
-use crate::model::Model;
-use crate::output::{prepare_folder, write_png, OutputError};
+use crate::model::{Model, Projection};
+use crate::output::{write_whole, OutputError};
 use crate::render::{
-    Camera, Framing, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    default_samples, premultiplied_to_straight, Camera, Framing, Offscreen, Overlays, Shot,
+    Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::Arc;
+
+pub use crate::encode::PngSequence;
 
 /// One model of a capture: the model, where it stands and what it plays.
 pub struct CaptureModel {
@@ -35,6 +42,45 @@ impl CaptureModel {
     }
 }
 
+/// Where a capture's camera is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Viewpoint {
+    /// An orbit framed on the models' skinned vertices over their clips; with `turn`, a
+    /// turntable whose yaw advances evenly from `framing.yaw` on the first frame to
+    /// `framing.yaw + turn` degrees on the last, at one distance that keeps the models in view
+    /// all round.
+    Framed { framing: Framing, turn: Option<f32> },
+    /// Through camera `index` of the first model ([`Model::cameras`]), placed by its node as the
+    /// model's clip moves it.
+    ModelCamera(usize),
+    /// From `from` looking at `target`, +Y up, `fov_y` degrees from the image's top to its
+    /// bottom.
+    LookAt {
+        from: Vec3,
+        target: Vec3,
+        fov_y: f32,
+    },
+}
+
+impl Default for Viewpoint {
+    /// The default framing, standing still.
+    fn default() -> Self {
+        Self::Framed {
+            framing: Framing::default(),
+            turn: None,
+        }
+    }
+}
+
+/// Where a capture's annotations go ([`crate::annotate`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnnotationsOut {
+    /// The JSON file, written whole once the frames are.
+    pub path: PathBuf,
+    /// Each model's file as the user typed it, in the job's order.
+    pub names: Vec<String>,
+}
+
 /// Everything a capture draws, and how.
 pub struct CaptureJob {
     /// Side by side unless placed; at least one.
@@ -43,9 +89,8 @@ pub struct CaptureJob {
     pub instances: u32,
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
-    /// The skinning path; `None` lets each model take the fastest on the device for its size.
-    pub skinning: Option<Skinning>,
-    pub framing: Framing,
+    pub skinning: Skinning,
+    pub camera: Viewpoint,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,
     /// Each model loops its own clip (time t shows t modulo the clip's length); otherwise
@@ -53,131 +98,87 @@ pub struct CaptureJob {
     pub looped: bool,
     /// Image width and height in pixels.
     pub size: (u32, u32),
-    /// Clear colour, linear RGBA.
+    /// Samples per pixel, resolved into each frame (one of [`crate::render::sample_counts`]);
+    /// `None` takes [`crate::render::default_samples`].
+    pub msaa: Option<u32>,
+    /// Clear colour, linear RGBA, alpha not premultiplied. Below an alpha of 1 the frames are
+    /// transparent there: they carry the coverage in alpha, with straight (unpremultiplied)
+    /// colour, so that (0, 0, 0, 0) gives a model on nothing.
     pub background: [f32; 4],
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
+    /// Record each frame's camera and joints; instance 0 of each model stands for its crowd.
+    pub annotations: Option<AnnotationsOut>,
 }
 
 /// Where a capture's frames go, in order of their index.
 pub trait FrameSink {
-    /// Takes frame `index` of the job: `size` pixels, RGBA8 sRGB, rows top to bottom. Must not
-    /// keep the capture waiting on slow work (encoding, disk).
+    /// Takes frame `index` of the job: `size` pixels, RGBA8 sRGB with straight alpha, rows top
+    /// to bottom. Must not keep the capture waiting on slow work (encoding, disk).
     fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>);
     /// Whether the sink has failed, so that more frames would be wasted; asked before each
     /// frame is drawn.
     fn failed(&self) -> bool;
     /// Waits until every frame taken is stored, and returns the first error.
     fn finish(&mut self) -> Result<(), OutputError>;
-}
-
-/// Frame i as `frame_{i:04}.png` in a folder (`frame_0000.png`, `frame_0001.png`, …), each
-/// file whole or not at all, encoded on worker threads so that drawing never waits for
-/// compression.
-pub struct PngSequence {
-    sender: Option<mpsc::SyncSender<Encode>>,
-    workers: Vec<std::thread::JoinHandle<()>>,
-    error: Arc<Mutex<Option<OutputError>>>,
-}
-
-/// One frame waiting for an encoder.
-struct Encode {
-    index: usize,
-    size: (u32, u32),
-    rgba: Vec<u8>,
-}
-
-impl PngSequence {
-    /// Makes sure `dir` exists and takes files, then starts the encoders.
-    pub fn new(dir: &Path) -> Result<Self, OutputError> {
-        prepare_folder(dir)?;
-        let threads = std::thread::available_parallelism()
-            .map_or(2, |n| n.get())
-            .clamp(1, 4);
-        let (sender, receiver) = mpsc::sync_channel::<Encode>(threads * 2);
-        let receiver = Arc::new(Mutex::new(receiver));
-        let error = Arc::new(Mutex::new(None));
-        let workers = (0..threads)
-            .map(|_| {
-                let receiver = receiver.clone();
-                let error = error.clone();
-                let dir = dir.to_path_buf();
-                std::thread::spawn(move || loop {
-                    let job = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                    let Ok(Encode { index, size, rgba }) = job else {
-                        break;
-                    };
-                    if let Err(e) = write_png(&Self::file(&dir, index), size, &rgba) {
-                        error
-                            .lock()
-                            .unwrap_or_else(|p| p.into_inner())
-                            .get_or_insert(e);
-                    }
-                })
-            })
-            .collect();
-        Ok(Self {
-            sender: Some(sender),
-            workers,
-            error,
-        })
-    }
-
-    /// The file frame `index` goes to in `dir`.
-    pub fn file(dir: &Path, index: usize) -> PathBuf {
-        dir.join(format!("frame_{index:04}.png"))
-    }
-
-    /// Closes the queue and waits for the workers to write what is in it.
-    fn join(&mut self) {
-        self.sender = None;
-        for w in self.workers.drain(..) {
-            let _ = w.join();
-        }
+    /// The capture stopped before its last frame (asked to, or because drawing or this sink
+    /// failed): keeps what is whole and throws away what is not, and returns the sink's error,
+    /// if any. By default the same as [`FrameSink::finish`], for sinks whose frames are whole
+    /// on their own; a single file of all the frames is removed instead.
+    fn abandon(&mut self) -> Result<(), OutputError> {
+        self.finish()
     }
 }
 
-impl FrameSink for PngSequence {
-    fn frame(&mut self, index: usize, size: (u32, u32), rgba: Vec<u8>) {
-        if let Some(s) = &self.sender {
-            let _ = s.send(Encode { index, size, rgba });
-        }
-    }
-
-    fn failed(&self) -> bool {
-        self.error
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .is_some()
-    }
-
-    fn finish(&mut self) -> Result<(), OutputError> {
-        self.join();
-        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
-    }
+/// What [`open_sink`] needs to know of a capture's frames and how to store them.
+#[derive(Clone, Debug)]
+pub struct OutputOptions {
+    /// The format; `None` takes it from the output path (see [`Format::of`]).
+    pub format: Option<Format>,
+    /// Frames per second of the video or animation.
+    pub fps: f32,
+    /// How many frames will come.
+    pub frames: usize,
+    /// Frame width and height in pixels.
+    pub size: (u32, u32),
+    /// The frames carry alpha that must survive (refused by formats without it).
+    pub transparent: bool,
 }
 
-impl Drop for PngSequence {
-    fn drop(&mut self) {
-        self.join();
-    }
+/// The sink that stores frames as `options` says at `out`: a folder for a PNG sequence, else
+/// one file written whole or not at all. Everything that can be checked before a frame is
+/// drawn is: the format, the destination, transparency and, for videos, ffmpeg, which starts
+/// now and waits for frames.
+pub fn open_sink(out: &Path, options: &OutputOptions) -> Result<Box<dyn FrameSink>, OutputError> {
+    let format = Format::of(out, options.format)?;
+    Ok(match format {
+        Format::Png => Box::new(PngSequence::new(out)?),
+        Format::Apng => Box::new(Apng::new(out, options.size, options.frames, options.fps)?),
+        Format::Gif => Box::new(Gif::new(
+            out,
+            options.fps,
+            options.transparent,
+            GifPalette::Global,
+        )?),
+        Format::Mp4 | Format::Webm => Box::new(Video::new(
+            out,
+            format,
+            options.size,
+            options.fps,
+            options.transparent,
+        )?),
+    })
 }
 
-/// How a capture's frames are stored: what [`open_sink`] needs to choose and set up a sink.
-#[derive(Clone, Debug, Default)]
-pub struct OutputOptions {}
-
-/// The sink for a capture whose output is `out`: a [`PngSequence`] in the folder `out`.
-pub fn open_sink(out: &Path, _options: &OutputOptions) -> Result<Box<dyn FrameSink>, OutputError> {
-    Ok(Box::new(PngSequence::new(out)?))
-}
-
-/// Every file the sink [`open_sink`] opens on `out` writes for `frames` frames.
-pub fn output_files(out: &Path, _options: &OutputOptions, frames: usize) -> Vec<PathBuf> {
-    (0..frames).map(|i| PngSequence::file(out, i)).collect()
+/// Every file the sink [`open_sink`] opens on `out` writes: each frame's PNG in a sequence's
+/// folder, else the one file.
+pub fn output_files(out: &Path, options: &OutputOptions) -> Result<Vec<PathBuf>, OutputError> {
+    Ok(match Format::of(out, options.format)? {
+        Format::Png => (0..options.frames)
+            .map(|i| PngSequence::file(out, i))
+            .collect(),
+        _ => vec![out.to_path_buf()],
+    })
 }
 
 /// How far a capture has come, for a progress display.
@@ -206,7 +207,7 @@ pub struct Capture {
     target: Offscreen,
     stage: Stage,
     ctx: Arc<Context>,
-    camera: Camera,
+    camera: CameraPath,
     /// Each model's clip and that clip's length.
     clips: Vec<(Option<usize>, f32)>,
     times: Vec<f32>,
@@ -214,6 +215,41 @@ pub struct Capture {
     size: (u32, u32),
     background: [f32; 4],
     overlays: Overlays,
+    annotations: Option<(AnnotationsOut, Annotations)>,
+}
+
+/// The camera of each frame.
+enum CameraPath {
+    Still(Shot),
+    /// The orbit camera at yaw `yaws[i]` for frame i.
+    Turntable {
+        camera: Camera,
+        yaws: Vec<f32>,
+    },
+    /// Node `node` of actor 0 places the camera.
+    Node {
+        node: usize,
+        projection: Projection,
+    },
+}
+
+impl CameraPath {
+    /// Frame `i`'s camera, the stage's actors posed for it.
+    fn shot(&self, i: usize, stage: &Stage) -> Shot {
+        match self {
+            CameraPath::Still(shot) => *shot,
+            CameraPath::Turntable { camera, yaws } => Camera {
+                yaw: yaws[i],
+                ..*camera
+            }
+            .shot(),
+            CameraPath::Node { node, projection } => {
+                let actor = &stage.actors[0];
+                let world = actor.model_to_world() * Mat4::from(actor.pose().worlds()[*node]);
+                Shot::placed(world, *projection)
+            }
+        }
+    }
 }
 
 impl Capture {
@@ -229,7 +265,20 @@ impl Capture {
         mut warn: impl FnMut(&[String]),
     ) -> Result<Self, GpuError> {
         let (width, height) = job.size;
-        let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, job.skinning);
+        let samples = job.msaa.unwrap_or_else(|| default_samples(ctx));
+        let target = Offscreen::new(
+            ctx,
+            vk::Extent2D { width, height },
+            FRAMES_IN_FLIGHT,
+            samples,
+        )?;
+        let mut stage = Stage::new(
+            ctx,
+            OFFSCREEN_FORMAT,
+            target.samples,
+            FRAMES_IN_FLIGHT,
+            job.skinning,
+        );
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {
             clips.push((model.clip, model.clip_duration()));
@@ -242,9 +291,50 @@ impl Capture {
             )?;
             warn(&warnings);
         }
-        let bounds = stage.world_bounds().expect("at least one model");
-        let camera = job.framing.camera(bounds, width as f32 / height as f32);
-        let target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
+        let aspect = width as f32 / height as f32;
+        let camera = match job.camera {
+            Viewpoint::Framed {
+                framing,
+                turn: None,
+            } => CameraPath::Still(framing.camera(&stage.world_points(), aspect).shot()),
+            Viewpoint::Framed {
+                framing,
+                turn: Some(turn),
+            } => {
+                let last = job.times.len().saturating_sub(1).max(1) as f32;
+                let yaws: Vec<f32> = (0..job.times.len())
+                    .map(|i| framing.yaw + turn * i as f32 / last)
+                    .collect();
+                let camera = framing.turntable(&stage.world_points(), aspect, &yaws);
+                CameraPath::Turntable { camera, yaws }
+            }
+            Viewpoint::LookAt {
+                from,
+                target,
+                fov_y,
+            } => CameraPath::Still(Shot::look_at(from, target, Vec3::Y, fov_y)),
+            Viewpoint::ModelCamera(index) => {
+                let model = &stage.actors[0].model;
+                let Some((camera, Some(node))) = model.cameras.get(index).map(|c| (c, c.node))
+                else {
+                    return Err(GpuError::Unsupported(format!(
+                        "{}: no node carries a camera {index}",
+                        model.name
+                    )));
+                };
+                CameraPath::Node {
+                    node: node as usize,
+                    projection: camera.projection,
+                }
+            }
+        };
+        let annotations = job.annotations.map(|out| {
+            let record = Annotations {
+                image: ImageSize { width, height },
+                frames: Vec::with_capacity(job.times.len()),
+            };
+            (out, record)
+        });
         Ok(Self {
             target,
             stage,
@@ -259,6 +349,7 @@ impl Capture {
                 plain: job.plain,
                 ..Overlays::default()
             },
+            annotations,
         })
     }
 
@@ -280,9 +371,17 @@ impl Capture {
         mut progress: impl FnMut(Progress),
     ) -> Result<usize, CaptureError> {
         let drawn = self.draw_frames(sink, stop, &mut progress);
-        let finished = sink.finish();
+        let finished = match drawn {
+            Ok(n) if n == self.times.len() => sink.finish(),
+            _ => sink.abandon(),
+        };
         let drawn = drawn?;
         finished?;
+        if let Some((out, mut record)) = self.annotations.take() {
+            record.frames.truncate(drawn);
+            let json = serde_json::to_vec(&record).expect("annotations serialise");
+            write_whole(&out.path, &json)?;
+        }
         progress(Progress::Delivered);
         let ctx = self.ctx.clone();
         drop(self);
@@ -302,11 +401,21 @@ impl Capture {
         let slots = self.target.in_flight();
         let overlays = self.overlays;
         let looped = self.looped;
+        let transparent = self.background[3] < 1.0;
+        let straight = |mut rgba: Vec<u8>| {
+            if transparent {
+                premultiplied_to_straight(&mut rgba);
+            }
+            rgba
+        };
+        // Blending keeps colour premultiplied by coverage, so the clear colour is too.
+        let [r, g, b, a] = self.background;
+        let clear = [r * a, g * a, b * a, a];
         let mut drawn = self.times.len();
         for (i, &t) in self.times.iter().enumerate() {
             let slot = i % slots;
             if let Some(rgba) = self.target.take_pixels(slot)? {
-                sink.frame(i - slots, self.size, rgba);
+                sink.frame(i - slots, self.size, straight(rgba));
             }
             if sink.failed() || stop.load(Ordering::Relaxed) {
                 drawn = i;
@@ -315,11 +424,22 @@ impl Capture {
             for (actor, &(clip, duration)) in self.stage.actors.iter_mut().zip(&self.clips) {
                 actor.animate((clip, clip_time(t, duration, looped)), None);
             }
+            let camera = self.camera.shot(i, &self.stage);
+            if let Some((out, record)) = &mut self.annotations {
+                record.frames.push(annotate(
+                    &self.stage,
+                    &out.names,
+                    &self.clips,
+                    (i, t, looped),
+                    &camera,
+                    self.size,
+                ));
+            }
             self.stage.prepare(slot, overlays)?;
-            let (stage, camera) = (&self.stage, &self.camera);
+            let (stage, camera) = (&self.stage, &camera);
             self.target.draw(
                 slot,
-                self.background,
+                clear,
                 true,
                 |cmd| stage.record_before_pass(cmd, slot, overlays),
                 |cmd, extent| stage.draw(cmd, extent, slot, camera, overlays),
@@ -328,10 +448,51 @@ impl Capture {
         }
         for i in drawn.saturating_sub(slots)..drawn {
             if let Some(rgba) = self.target.take_pixels(i % slots)? {
-                sink.frame(i, self.size, rgba);
+                sink.frame(i, self.size, straight(rgba));
             }
         }
         Ok(drawn)
+    }
+}
+
+/// The record of frame `index` at time `t` of the stage, posed for it and seen by `camera`.
+fn annotate(
+    stage: &Stage,
+    names: &[String],
+    clips: &[(Option<usize>, f32)],
+    (index, t, looped): (usize, f32, bool),
+    camera: &Shot,
+    size: (u32, u32),
+) -> FrameRecord {
+    let models = stage
+        .actors
+        .iter()
+        .zip(clips)
+        .enumerate()
+        .map(|(n, (actor, &(clip, duration)))| {
+            let model = &actor.model;
+            let name = names.get(n).map_or(model.name.as_str(), String::as_str);
+            let clip_name = clip.map(|c| {
+                model.clips[c]
+                    .name()
+                    .map_or_else(|| c.to_string(), str::to_string)
+            });
+            model_record(
+                name,
+                model,
+                actor.pose(),
+                actor.model_to_world(),
+                (clip_name, clip_time(t, duration, looped)),
+                camera,
+                size,
+            )
+        })
+        .collect();
+    FrameRecord {
+        index,
+        time: t,
+        camera: camera_record(camera, size),
+        models,
     }
 }
 

@@ -1,14 +1,17 @@
 //! Frame profiling: a crowd of one model drawn offscreen by one skinning path, warm-up frames
-//! first, frames in flight overlapping as in a real frame loop, with every measured frame's
-//! animation stages timed on the CPU and its passes timed on the GPU.
+//! first, then timed batches of frames in flight overlapping as in a real frame loop, with
+//! every timed frame's animation stages timed on the CPU and its passes timed on the GPU
+//! (several configurations live side by side so that their batches can take turns); and the
+//! animation step alone ([`animation_step`]), which needs no device.
 //!
-//! Owns the measurement loop and what one frame's samples are. Summarises, reports and prints
+//! Owns the measurement loops and what one frame's samples are. Summarises, reports and prints
 //! nothing: the caller turns the samples into statistics.
 
+use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Camera, Offscreen, Overlays, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use std::sync::Arc;
@@ -92,112 +95,272 @@ pub struct Profile {
     /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload: Duration,
     pub samples: FrameSamples,
+    /// How many of `samples.frame` each measured batch added, in the order they ran.
+    pub batches: Vec<usize>,
 }
 
-/// Draws `job.warmup + job.frames` frames of `job`'s crowd and times the last `job.frames`.
-/// `warn` hears the model's warnings (images it could not use) before the first frame; `step`
-/// is called after each frame is drawn, warm-up included. Checks for validation errors once
-/// everything it created is gone.
-pub fn measure(
-    ctx: &Arc<Context>,
-    job: &ProfileJob,
-    warn: impl FnOnce(&[String]),
-    mut step: impl FnMut(),
-) -> Result<Profile, GpuError> {
-    let (width, height) = job.size;
-    let aspect = width as f32 / height as f32;
-    let mut stage = Stage::new(ctx, OFFSCREEN_FORMAT, FRAMES_IN_FLIGHT, Some(job.skinning));
-    let warnings = stage.add(
-        job.model.clone(),
-        None,
-        job.clip,
-        job.instances,
-        job.mixed_clips,
-    )?;
-    warn(&warnings);
-    let texture_upload = stage.actors[0].texture_upload();
-    let (lo, hi) = stage.world_bounds().expect("one actor");
-    let camera = Camera::framing(lo, hi, aspect, 30.0, 25.0);
-    let timer = GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?;
-    let overlays = Overlays {
-        plain: job.plain,
-        ..Overlays::default()
-    };
-    let mut target = Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT)?;
-    let duration = job.clip.map_or(0.0, |c| job.model.clips[c].duration());
-    let total = job.warmup + job.frames;
-    let mut samples = FrameSamples::with_capacity(job.frames as usize);
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let mut frame_start = Instant::now();
-    // Frames i and i + 1 are in flight together; frame i's GPU times are read when its slot
-    // comes round again.
-    for i in 0..total + FRAMES_IN_FLIGHT as u32 {
-        let slot = i as usize % FRAMES_IN_FLIGHT;
-        target.wait(slot)?;
-        // The frame that last used this slot was frame i - FRAMES_IN_FLIGHT.
-        if i >= FRAMES_IN_FLIGHT as u32 {
-            let previous = i - FRAMES_IN_FLIGHT as u32;
-            let marks = timer.as_ref().map(|t| t.read(slot)).transpose()?.flatten();
-            if let (Some(marks), true) = (marks, previous >= job.warmup) {
-                // Other paths record nothing between the first two marks.
-                let compute = if job.skinning == Skinning::Compute {
-                    marks[1]
-                } else {
-                    0.0
-                };
-                samples.gpu_compute.push(compute * 1e-6);
-                samples.gpu_pass.push((marks[2] - marks[1]) * 1e-6);
-                samples.gpu_total.push(marks[2] * 1e-6);
+/// One configuration set up to be measured: its crowd uploaded, its camera framed and its own
+/// offscreen target, so that several can be measured in turn, a batch of frames each, and drift
+/// of the machine's speed falls on all of them alike.
+pub struct Profiler<'a> {
+    ctx: Arc<Context>,
+    job: ProfileJob<'a>,
+    stage: Stage,
+    timer: Option<GpuTimer>,
+    target: Offscreen,
+    camera: Shot,
+    overlays: Overlays,
+    /// Length of the clip played, in seconds; 0 without one.
+    duration: f32,
+    /// Frames drawn so far, warm-up included: the clip time of the next one.
+    drawn: u32,
+    texture_upload: Duration,
+    samples: FrameSamples,
+    batches: Vec<usize>,
+}
+
+impl<'a> Profiler<'a> {
+    /// Uploads `job`'s crowd and draws its `job.warmup` frames. `warn` hears the model's
+    /// warnings (images it could not use); `step` is called after each warm-up frame.
+    pub fn new(
+        ctx: &Arc<Context>,
+        job: ProfileJob<'a>,
+        warn: impl FnOnce(&[String]),
+        step: impl FnMut(),
+    ) -> Result<Self, GpuError> {
+        let (width, height) = job.size;
+        let aspect = width as f32 / height as f32;
+        let mut stage = Stage::new(
+            ctx,
+            OFFSCREEN_FORMAT,
+            vk::SampleCountFlags::TYPE_1,
+            FRAMES_IN_FLIGHT,
+            job.skinning,
+        );
+        let warnings = stage.add(
+            job.model.clone(),
+            None,
+            job.clip,
+            job.instances,
+            job.mixed_clips,
+        )?;
+        warn(&warnings);
+        let texture_upload = stage.actors[0].texture_upload();
+        let camera = Framing {
+            pitch: 25.0,
+            ..Framing::default()
+        }
+        .camera(&stage.world_points(), aspect)
+        .shot();
+        let mut profiler = Self {
+            camera,
+            timer: GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?,
+            overlays: Overlays {
+                plain: job.plain,
+                ..Overlays::default()
+            },
+            target: Offscreen::new(ctx, vk::Extent2D { width, height }, FRAMES_IN_FLIGHT, 1)?,
+            duration: job.clip.map_or(0.0, |c| job.model.clips[c].duration()),
+            stage,
+            ctx: ctx.clone(),
+            job,
+            drawn: 0,
+            texture_upload,
+            samples: FrameSamples::with_capacity(job.frames as usize),
+            batches: Vec::new(),
+        };
+        profiler.draw(job.warmup, false, step)?;
+        Ok(profiler)
+    }
+
+    /// Draws and times a batch of `frames` frames. The batch starts with the GPU idle, so its
+    /// first frames in flight fill the queue untimed; it ends with every frame finished.
+    /// `step` is called after each timed frame is drawn.
+    pub fn measure(&mut self, frames: u32, step: impl FnMut()) -> Result<(), GpuError> {
+        let before = self.samples.frame.len();
+        self.draw(frames, true, step)?;
+        self.batches.push(self.samples.frame.len() - before);
+        Ok(())
+    }
+
+    /// Every measured frame's samples, with what it created gone and the validation checked.
+    pub fn finish(self) -> Result<Profile, GpuError> {
+        let ctx = self.ctx.clone();
+        let profile = Profile {
+            texture_upload: self.texture_upload,
+            samples: self.samples,
+            batches: self.batches,
+        };
+        drop((self.target, self.timer, self.stage));
+        ctx.check_validation()?;
+        Ok(profile)
+    }
+
+    /// Draws `frames` frames, frames in flight overlapping, then waits for the last. Timed
+    /// (`measured`), it first draws as many untimed frames as are in flight, so that every
+    /// timed frame waits for an earlier one as in a running frame loop.
+    fn draw(
+        &mut self,
+        frames: u32,
+        measured: bool,
+        mut step: impl FnMut(),
+    ) -> Result<(), GpuError> {
+        let in_flight = FRAMES_IN_FLIGHT as u32;
+        let lead = if measured && frames > 0 { in_flight } else { 0 };
+        let total = lead + frames;
+        let base = self.drawn;
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let mut frame_start = Instant::now();
+        // Frame j of the batch draws in slot (base + j) % in_flight; its GPU times are read when
+        // that slot comes round again, at step j + in_flight, which the last frames reach after
+        // the loop has stopped drawing.
+        for j in 0..total + in_flight {
+            let slot = ((base + j) % in_flight) as usize;
+            self.target.wait(slot)?;
+            if measured && j >= in_flight + lead {
+                let marks = self
+                    .timer
+                    .as_ref()
+                    .map(|t| t.read(slot))
+                    .transpose()?
+                    .flatten();
+                if let Some(marks) = marks {
+                    // Other paths record nothing between the first two marks.
+                    let compute = if self.job.skinning == Skinning::Compute {
+                        marks[1]
+                    } else {
+                        0.0
+                    };
+                    self.samples.gpu_compute.push(compute * 1e-6);
+                    self.samples.gpu_pass.push((marks[2] - marks[1]) * 1e-6);
+                    self.samples.gpu_total.push(marks[2] * 1e-6);
+                }
+            }
+            let now = Instant::now();
+            if measured && j > lead && j <= total {
+                self.samples.frame.push(ms(now - frame_start));
+            }
+            frame_start = now;
+            if j >= total {
+                continue;
+            }
+            let t = (base + j) as f32 / CLIP_FPS;
+            let t = if self.duration > 0.0 {
+                t % self.duration
+            } else {
+                0.0
+            };
+            let times = self.stage.actors[0].animate((self.job.clip, t), None);
+            let upload = self.stage.prepare(slot, self.overlays)?;
+            let recording = Instant::now();
+            let (stage, timer, camera, overlays) =
+                (&self.stage, &self.timer, &self.camera, self.overlays);
+            self.target.draw(
+                slot,
+                BACKGROUND,
+                false,
+                |cmd| {
+                    if let Some(timer) = timer {
+                        timer.reset(cmd, slot);
+                        timer.mark(cmd, slot, 0);
+                    }
+                    stage.record_before_pass(cmd, slot, overlays);
+                    if let Some(timer) = timer {
+                        timer.mark(cmd, slot, 1);
+                    }
+                },
+                |cmd, extent| {
+                    stage.draw(cmd, extent, slot, camera, overlays);
+                    if let Some(timer) = timer {
+                        timer.mark(cmd, slot, 2);
+                    }
+                },
+            )?;
+            if measured && j >= lead {
+                self.samples.sample.push(ms(times.sample));
+                self.samples.hierarchy.push(ms(times.hierarchy));
+                self.samples.palette.push(ms(times.palette));
+                self.samples.animate_wall.push(ms(times.wall));
+                self.samples.upload.push(ms(upload));
+                self.samples.record.push(ms(recording.elapsed()));
+            }
+            if !measured || j >= lead {
+                step();
             }
         }
-        let now = Instant::now();
-        if i > job.warmup && i <= total {
-            samples.frame.push(ms(now - frame_start));
-        }
-        frame_start = now;
-        if i >= total {
-            continue;
-        }
-        let t = i as f32 / CLIP_FPS;
-        let t = if duration > 0.0 { t % duration } else { 0.0 };
-        let times = stage.actors[0].animate((job.clip, t), None);
-        let upload = stage.prepare(slot, overlays)?;
-        let recording = Instant::now();
-        target.draw(
-            slot,
-            BACKGROUND,
-            false,
-            |cmd| {
-                if let Some(timer) = &timer {
-                    timer.reset(cmd, slot);
-                    timer.mark(cmd, slot, 0);
-                }
-                stage.record_before_pass(cmd, slot, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 1);
-                }
-            },
-            |cmd, extent| {
-                stage.draw(cmd, extent, slot, &camera, overlays);
-                if let Some(timer) = &timer {
-                    timer.mark(cmd, slot, 2);
-                }
-            },
-        )?;
-        if i >= job.warmup {
-            samples.sample.push(ms(times.sample));
-            samples.hierarchy.push(ms(times.hierarchy));
-            samples.palette.push(ms(times.palette));
-            samples.animate_wall.push(ms(times.wall));
-            samples.upload.push(ms(upload));
-            samples.record.push(ms(recording.elapsed()));
-        }
-        step();
+        self.drawn = base + total;
+        Ok(())
     }
-    drop((target, timer, stage));
-    ctx.check_validation()?;
-    Ok(Profile {
-        texture_upload,
-        samples,
-    })
+}
+
+/// The animation step alone, as the CPU runs it for a crowd: no device, no drawing.
+#[derive(Clone, Copy, Debug)]
+pub struct AnimationJob<'a> {
+    pub model: &'a Model,
+    /// Index of the clip every character plays in `model.clips`.
+    pub clip: usize,
+    /// Characters, each with its own [`Pose`] and [`Playback`] clock.
+    pub characters: u32,
+    /// Threads the characters are split over each frame; 1 runs them on the calling thread.
+    pub threads: usize,
+    /// Frames run before measuring (caches, branch predictors, cursors settled).
+    pub warmup: u32,
+    /// Frames measured.
+    pub frames: u32,
+}
+
+/// Runs `job.warmup + job.frames` frames of `job` and returns the wall time of each of the last
+/// `job.frames`, in nanoseconds, for all characters together. Per frame every character
+/// advances its own looping clock by 1/60 s and evaluates its pose at the clock's time: sample,
+/// local to world, palette ([`Pose::evaluate`]). Character i starts at the fraction
+/// `frac(i × 0.618…)` of the clip (the golden-ratio sequence), so the characters sit at spread
+/// phases and read different keys. Allocates only before the first frame.
+pub fn animation_step(job: &AnimationJob) -> Result<Vec<f64>, rayon::ThreadPoolBuildError> {
+    use rayon::prelude::*;
+    let model = job.model;
+    let duration = model.clips[job.clip].duration();
+    let mut characters: Vec<(Pose, Playback)> = (0..job.characters)
+        .map(|i| {
+            let mut clock = Playback::new(duration, LoopMode::Loop);
+            clock.seek((i as f64 * 0.618_033_988_7).fract() as f32 * duration);
+            let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+            (pose, clock)
+        })
+        .collect();
+    let step = |(pose, clock): &mut (Pose, Playback)| {
+        clock.advance(1.0 / CLIP_FPS);
+        pose.evaluate(
+            &model.skeleton,
+            &model.skins,
+            &model.clips,
+            Some(job.clip),
+            clock.clip_time(),
+        );
+    };
+    let pool = (job.threads > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(job.threads)
+                .build()
+        })
+        .transpose()?;
+    let per_thread = characters.len().div_ceil(job.threads.max(1)).max(1);
+    let mut frame_ns = Vec::with_capacity(job.frames as usize);
+    for i in 0..job.warmup + job.frames {
+        let start = Instant::now();
+        match &pool {
+            None => characters.iter_mut().for_each(step),
+            Some(pool) => pool.install(|| {
+                characters
+                    .par_chunks_mut(per_thread)
+                    .for_each(|chunk| chunk.iter_mut().for_each(step))
+            }),
+        }
+        let elapsed = start.elapsed();
+        if i >= job.warmup {
+            frame_ns.push(elapsed.as_secs_f64() * 1e9);
+        }
+    }
+    std::hint::black_box(&characters);
+    Ok(frame_ns)
 }

@@ -481,3 +481,46 @@ fn the_shards_of_a_batch_cover_every_job_exactly_once() {
         assert!(seen.values().all(|&n| n == 1), "{count} shards: {seen:?}");
     }
 }
+
+#[test]
+fn a_template_naming_files_writes_one_animation_per_job_in_folders_it_makes() {
+    let dir = scratch("batch_files");
+    let template = dir.join("anim/{model}/{clip}.gif");
+    let listed = dir.join("m.jsonl");
+    let args = [
+        "--each",
+        FOX,
+        "--all-clips",
+        "--frames",
+        "3",
+        "--size",
+        "48x32",
+        "--out",
+        s(&template),
+        "--manifest",
+        s(&listed),
+    ];
+    let first = capture(&args);
+    no_validation_errors(&first);
+    assert!(first.status.success(), "{}", stderr(&first));
+    assert_eq!(
+        files_under(&dir.join("anim")),
+        ["Fox/Run.gif", "Fox/Survey.gif", "Fox/Walk.gif"]
+    );
+    for job in manifest(&listed) {
+        let outputs = job["outputs"].as_array().unwrap();
+        assert_eq!(outputs.len(), 1, "{job}");
+        let gif = std::fs::read(outputs[0].as_str().unwrap()).unwrap();
+        assert!(gif.starts_with(b"GIF89a"), "{job}");
+    }
+    let again = capture(&[&args[..], &["--skip-existing"]].concat());
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert!(
+        stdout(&again).contains(&format!(
+            "skipped: {} exists",
+            dir.join("anim/Fox/Walk.gif").display()
+        )),
+        "{}",
+        stdout(&again)
+    );
+}

@@ -6,7 +6,7 @@ use super::capture::parse_size;
 use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
-use crate::profile::{self, Profile, ProfileJob};
+use crate::profile::{self, Profile, ProfileJob, Profiler};
 use crate::render::Skinning;
 use anyhow::Result;
 use clap::Args;
@@ -21,7 +21,7 @@ pub struct BenchArgs {
     model: ModelArg,
     #[command(flatten)]
     clips: ClipsArg,
-    /// One crowd size (default: the sweep 1,10,100)
+    /// One crowd size (default: the sweep 1,10,100; with --animation-only, 1)
     #[arg(long, value_name = "N", conflicts_with = "sweep",
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     instances: Option<u32>,
@@ -29,14 +29,30 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N,N,...", value_delimiter = ',',
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     sweep: Vec<u32>,
-    /// Frames measured per configuration
-    #[arg(long, value_name = "F", default_value_t = 60,
+    /// Frames measured per configuration [default: 60; with --animation-only, 100000 for one
+    /// character, else the larger of 2000 and 2,000,000 / N]
+    #[arg(long, value_name = "F",
+          value_parser = clap::value_parser!(u32).range(1..=100_000_000))]
+    frames: Option<u32>,
+    /// Frames each configuration draws in one turn: the configurations take turns, a batch
+    /// each, so that the machine's drift falls on all of them alike
+    #[arg(long, value_name = "F", default_value_t = 10,
           value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-    frames: u32,
-    /// Frames drawn before measuring (shader compilation, caches)
-    #[arg(long, value_name = "W", default_value_t = 10,
-          value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
-    warmup: u32,
+    batch: u32,
+    /// Frames drawn before measuring (shader compilation, caches) [default: 10; with
+    /// --animation-only, a tenth of the frames and at least 30]
+    #[arg(long, value_name = "W",
+          value_parser = clap::value_parser!(u32).range(0..=100_000_000))]
+    warmup: Option<u32>,
+    /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
+    /// no drawing; per character and per skin joint
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "mixed_clips", "plain", "csv", "plot", "device"])]
+    animation_only: bool,
+    /// With --animation-only: threads the characters are split over (pins nothing: run it
+    /// under `taskset -c CPU` to hold it to one core)
+    #[arg(long, value_name = "T", requires = "animation_only",
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
     size: (u32, u32),
@@ -64,6 +80,16 @@ pub struct BenchArgs {
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
+}
+
+impl BenchArgs {
+    fn gpu_frames(&self) -> u32 {
+        self.frames.unwrap_or(60)
+    }
+
+    fn gpu_warmup(&self) -> u32 {
+        self.warmup.unwrap_or(10)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -144,7 +170,49 @@ pub struct Ratios {
     pub instances: u32,
     /// Median frame time of the vertex path over the unskinned draw.
     pub vertex_over_none: Option<f64>,
+    /// The same ratio turn by turn (each path's median over one batch): its lowest and highest.
+    pub vertex_over_none_spread: Option<Spread>,
     pub compute_over_none: Option<f64>,
+    pub compute_over_none_spread: Option<Spread>,
+}
+
+/// The lowest and highest a ratio of two configurations took over the turns they were
+/// measured in: a difference whose spread holds 1 is within the machine's drift.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Spread {
+    pub low: f64,
+    pub high: f64,
+}
+
+impl Spread {
+    /// The spread of `a[k] / b[k]` over turns k; `None` without a turn.
+    fn of_ratios(a: &[f64], b: &[f64]) -> Option<Self> {
+        a.iter().zip(b).map(|(a, b)| a / b).fold(None, |spread, r| {
+            Some(match spread {
+                None => Spread { low: r, high: r },
+                Some(Spread { low, high }) => Spread {
+                    low: low.min(r),
+                    high: high.max(r),
+                },
+            })
+        })
+    }
+
+    fn contains(self, value: f64) -> bool {
+        self.low <= value && value <= self.high
+    }
+}
+
+/// The second-fastest skinning path at the largest crowd, against the fastest.
+#[derive(Debug, Serialize)]
+pub struct RunnerUp {
+    pub path: &'static str,
+    /// Its median frame time over the fastest's.
+    pub ratio: f64,
+    /// That ratio turn by turn.
+    pub spread: Spread,
+    /// Whether the spread holds 1: then neither path is measurably faster.
+    pub within_spread: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -178,9 +246,17 @@ pub struct BenchReport {
     pub skinning_overhead_ratio: Option<f64>,
     /// Which path had the lowest median frame time at the largest crowd.
     pub fastest: Option<&'static str>,
+    pub runner_up: Option<RunnerUp>,
+    /// How many turns each configuration took, and the frames of each.
+    pub turns: usize,
+    pub batch: u32,
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.animation_only {
+        return run_animation_only(args);
+    }
+    let (frames, warmup) = (args.gpu_frames(), args.gpu_warmup());
     let sizes: Vec<u32> = match (args.instances, args.sweep.is_empty()) {
         (Some(n), _) => vec![n],
         (None, true) => vec![1, 10, 100],
@@ -195,41 +271,71 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
-    let total_frames = (sizes.len() * paths.len()) as u64 * (args.warmup + args.frames) as u64;
+    let configs: Vec<(u32, Skinning)> = sizes
+        .iter()
+        .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
+        .collect();
+    let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
-    let mut configs = Vec::new();
-    for &n in &sizes {
-        for &path in &paths {
-            let report = measure(&ctx, args, &model, clip, n, path, &mut progress)?;
-            configs.push(report);
-        }
-    }
+    let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
     progress.finish();
     ctx.check_teardown()?;
+    let turns: Vec<Vec<f64>> = profiles.iter().map(turn_medians).collect();
+    let configs: Vec<ConfigReport> = configs
+        .iter()
+        .zip(profiles)
+        .map(|(&(n, path), profile)| report(&model, n, path, profile))
+        .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
+    let find = |n: u32, path: Skinning| {
+        configs
+            .iter()
+            .position(|c| c.instances == n && c.skinning == path.name())
+    };
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
-            let median = |s: Skinning| {
-                configs
-                    .iter()
-                    .find(|c| c.instances == n && c.skinning == s.name())
-                    .map(|c| c.frame_ms.median)
+            let over = |path| {
+                let (a, b) = (find(n, path)?, find(n, Skinning::None)?);
+                Some((
+                    configs[a].frame_ms.median / configs[b].frame_ms.median,
+                    Spread::of_ratios(&turns[a], &turns[b])?,
+                ))
             };
-            let over = |s| Some(median(s)? / median(Skinning::None)?);
+            let (vertex, compute) = (over(Skinning::Vertex), over(Skinning::Compute));
             Ratios {
                 instances: n,
-                vertex_over_none: over(Skinning::Vertex),
-                compute_over_none: over(Skinning::Compute),
+                vertex_over_none: vertex.map(|r| r.0),
+                vertex_over_none_spread: vertex.map(|r| r.1),
+                compute_over_none: compute.map(|r| r.0),
+                compute_over_none_spread: compute.map(|r| r.1),
             }
         })
         .collect();
     let largest = sizes.iter().copied().max().unwrap_or(1);
-    let fastest = configs
-        .iter()
-        .filter(|c| c.instances == largest && c.skinning != Skinning::None.name())
-        .min_by(|a, b| a.frame_ms.median.total_cmp(&b.frame_ms.median))
-        .map(|c| c.skinning);
+    let mut skinned: Vec<usize> = (0..configs.len())
+        .filter(|&i| {
+            configs[i].instances == largest && configs[i].skinning != Skinning::None.name()
+        })
+        .collect();
+    skinned.sort_by(|&a, &b| {
+        configs[a]
+            .frame_ms
+            .median
+            .total_cmp(&configs[b].frame_ms.median)
+    });
+    let fastest = skinned.first().map(|&i| configs[i].skinning);
+    let runner_up = match skinned[..] {
+        [first, second, ..] => {
+            Spread::of_ratios(&turns[second], &turns[first]).map(|spread| RunnerUp {
+                path: configs[second].skinning,
+                ratio: configs[second].frame_ms.median / configs[first].frame_ms.median,
+                within_spread: spread.contains(1.0),
+                spread,
+            })
+        }
+        _ => None,
+    };
     let report = BenchReport {
         marrow_version: env!("CARGO_PKG_VERSION"),
         device: DeviceReport {
@@ -251,13 +357,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         plain: args.plain,
         width: args.size.0,
         height: args.size.1,
-        frames: args.frames,
-        warmup: args.warmup,
+        frames,
+        warmup,
         gpu_timestamps: configs.iter().any(|c| c.gpu_total_ms.max > 0.0),
         skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
         ratios,
         configs,
         fastest,
+        runner_up,
+        turns: turns.first().map_or(0, Vec::len),
+        batch: args.batch,
     };
     print_table(&report);
     if let Some(path) = &args.json {
@@ -273,43 +382,215 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn measure(
+/// Median, 95th percentile and minimum of one per-frame figure, in nanoseconds.
+#[derive(Debug, Serialize)]
+pub struct NsStats {
+    pub median: f64,
+    pub p95: f64,
+    pub min: f64,
+}
+
+impl NsStats {
+    fn of(stats: Stats, per: f64) -> Self {
+        Self {
+            median: stats.median / per,
+            p95: stats.p95 / per,
+            min: stats.min / per,
+        }
+    }
+}
+
+/// `--animation-only`: what one frame of the animation step costs per character.
+#[derive(Debug, Serialize)]
+pub struct AnimationOnlyReport {
+    pub marrow_version: &'static str,
+    pub model: String,
+    /// The clip's name, or its index where it has none.
+    pub clip: String,
+    pub clip_index: usize,
+    pub instances: u32,
+    pub threads: u32,
+    /// The instruction set of the matrix kernels on this CPU (`avx2+fma` or `baseline`).
+    pub kernels: &'static str,
+    pub frames: u32,
+    pub warmup: u32,
+    /// Skin joints (summed over the model's skins): what `ns_per_joint` divides by.
+    pub joints: usize,
+    /// Nodes posed each frame (local to world runs over every node, joints or not).
+    pub nodes: usize,
+    /// Channels the clip samples into node transforms (translation, rotation and scale tracks).
+    pub channels: usize,
+    /// Distinct key-time sets of the clip: each is searched once per frame.
+    pub timelines: usize,
+    pub ns_per_character: NsStats,
+    pub ns_per_joint: NsStats,
+}
+
+fn run_animation_only(args: &BenchArgs) -> Result<()> {
+    let mut model = args.model.load()?;
+    args.clips.add_to(&mut model)?;
+    let Some(clip) = choose_clip(&model, args.clip.as_deref())? else {
+        anyhow::bail!(
+            "{}: no clip to play: the model has no animations",
+            model.name
+        );
+    };
+    if let Some(path) = &args.json {
+        output::check_writable(path)?;
+    }
+    let instances = args.instances.unwrap_or(1);
+    let threads = args.threads.unwrap_or(1);
+    // As many frames as the ozz-animation harness in the peer comparison measures.
+    let frames = args.frames.unwrap_or(if instances <= 1 {
+        100_000
+    } else {
+        (2_000_000 / instances).max(2000)
+    });
+    let warmup = args.warmup.unwrap_or((frames / 10).max(30));
+    let mut frame_ns = profile::animation_step(&profile::AnimationJob {
+        model: &model,
+        clip,
+        characters: instances,
+        threads: threads as usize,
+        warmup,
+        frames,
+    })?;
+    let per_frame = Stats::of(&mut frame_ns);
+    let joints: usize = model.skins.iter().map(|s| s.joints.len()).sum();
+    let c = &model.clips[clip];
+    let report = AnimationOnlyReport {
+        marrow_version: env!("CARGO_PKG_VERSION"),
+        model: model.name.clone(),
+        clip: c.name().map_or_else(|| clip.to_string(), str::to_string),
+        clip_index: clip,
+        instances,
+        threads,
+        kernels: crate::anim::kernel_isa(),
+        frames,
+        warmup,
+        joints,
+        nodes: model.skeleton.len(),
+        channels: c.translations().len() + c.rotations().len() + c.scales().len(),
+        timelines: c.timelines().len(),
+        ns_per_character: NsStats::of(per_frame, instances as f64),
+        ns_per_joint: NsStats::of(per_frame, instances as f64 * joints.max(1) as f64),
+    };
+    let r = &report;
+    let s = |n: u32| if n == 1 { "" } else { "s" };
+    let name = c.name().map_or_else(String::new, |n| format!(" ({n})"));
+    println!(
+        "{}, clip {}{name}: animation step alone, {} character{} on {} thread{}, {} frames after {} warm-up",
+        r.model, r.clip_index, r.instances, s(r.instances), r.threads, s(r.threads), r.frames, r.warmup
+    );
+    println!(
+        "{} skin joints, {} nodes, {} channels on {} timeline{}; {} kernels",
+        r.joints,
+        r.nodes,
+        r.channels,
+        r.timelines,
+        s(r.timelines as u32),
+        r.kernels
+    );
+    println!("{:>15} {:>10} {:>10} {:>10}", "", "median", "p95", "min");
+    for (what, v) in [
+        ("ns / character", &r.ns_per_character),
+        ("ns / joint", &r.ns_per_joint),
+    ] {
+        println!(
+            "{what:>15} {:>10.2} {:>10.2} {:>10.2}",
+            v.median, v.p95, v.min
+        );
+    }
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({ "animation_only": report });
+        let text = serde_json::to_string_pretty(&json)? + "\n";
+        output::write_whole(path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Sets every configuration up (its warm-up drawn), then lets them take turns, a batch of
+/// frames each, in an order that reverses every turn, until each has drawn its frames.
+fn measure_in_turns(
     ctx: &std::sync::Arc<Context>,
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
+    configs: &[(u32, Skinning)],
+    progress: &mut Progress,
+) -> Result<Vec<Profile>> {
+    let mut profilers = Vec::with_capacity(configs.len());
+    for (i, &(instances, skinning)) in configs.iter().enumerate() {
+        let job = ProfileJob {
+            model,
+            clip,
+            instances,
+            mixed_clips: args.mixed_clips,
+            skinning,
+            size: args.size,
+            warmup: args.gpu_warmup(),
+            frames: args.gpu_frames(),
+            plain: args.plain,
+        };
+        let label = format!("{} ×{instances}", skinning.name());
+        let warn = |warnings: &[String]| {
+            // Said once, for the first configuration.
+            if i == 0 {
+                super::warn(warnings);
+            }
+        };
+        profilers.push(Profiler::new(ctx, job, warn, || progress.step(&label))?);
+    }
+    for (turn, frames) in turns(args.gpu_frames(), args.batch).enumerate() {
+        let mut order: Vec<usize> = (0..profilers.len()).collect();
+        if turn % 2 == 1 {
+            order.reverse();
+        }
+        for i in order {
+            let (instances, skinning) = configs[i];
+            let label = format!("{} ×{instances}", skinning.name());
+            profilers[i].measure(frames, || progress.step(&label))?;
+        }
+    }
+    let mut profiles = Vec::with_capacity(profilers.len());
+    for profiler in profilers {
+        profiles.push(profiler.finish()?);
+    }
+    Ok(profiles)
+}
+
+/// How many frames each turn draws: `batch` at a time until `frames` are drawn.
+fn turns(frames: u32, batch: u32) -> impl Iterator<Item = u32> {
+    (0..frames.div_ceil(batch)).map(move |t| batch.min(frames - t * batch))
+}
+
+/// The median frame time of each turn a configuration took.
+fn turn_medians(profile: &Profile) -> Vec<f64> {
+    let mut start = 0;
+    profile
+        .batches
+        .iter()
+        .map(|&n| {
+            let mut batch = profile.samples.frame[start..start + n].to_vec();
+            start += n;
+            Stats::of(&mut batch).median
+        })
+        .collect()
+}
+
+fn report(
+    model: &crate::model::Model,
     instances: u32,
     skinning: Skinning,
-    progress: &mut Progress,
-) -> Result<ConfigReport> {
-    let job = ProfileJob {
-        model,
-        clip,
-        instances,
-        mixed_clips: args.mixed_clips,
-        skinning,
-        size: args.size,
-        warmup: args.warmup,
-        frames: args.frames,
-        plain: args.plain,
-    };
-    // Said once, for the first configuration.
-    let first = progress.done == 0;
+    profile: Profile,
+) -> ConfigReport {
     let Profile {
         texture_upload,
         samples: mut s,
-    } = profile::measure(
-        ctx,
-        &job,
-        |warnings| {
-            if first {
-                super::warn(warnings);
-            }
-        },
-        || progress.step(&format!("{} ×{instances}", skinning.name())),
-    )?;
+        ..
+    } = profile;
     let frame = Stats::of(&mut s.frame);
-    Ok(ConfigReport {
+    ConfigReport {
         instances,
         skinning: skinning.name(),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
@@ -329,7 +610,7 @@ fn measure(
         gpu_compute_ms: Stats::of(&mut s.gpu_compute),
         gpu_pass_ms: Stats::of(&mut s.gpu_pass),
         gpu_total_ms: Stats::of(&mut s.gpu_total),
-    })
+    }
 }
 
 fn print_table(r: &BenchReport) {
@@ -345,7 +626,7 @@ fn print_table(r: &BenchReport) {
         r.vertices_per_instance
     );
     println!(
-        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
         "frame ms",
@@ -365,13 +646,16 @@ fn print_table(r: &BenchReport) {
             .iter()
             .find(|x| x.instances == c.instances)
             .and_then(|x| match c.skinning {
-                "vertex" => x.vertex_over_none,
-                "compute" => x.compute_over_none,
+                "vertex" => x.vertex_over_none.zip(x.vertex_over_none_spread),
+                "compute" => x.compute_over_none.zip(x.compute_over_none_spread),
                 _ => None,
             })
-            .map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+            .map_or_else(
+                || "-".to_string(),
+                |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
+            );
         println!(
-            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8}",
+            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
             c.frame_ms.median,
@@ -386,12 +670,27 @@ fn print_table(r: &BenchReport) {
             ratio
         );
     }
-    println!("(medians; ratio: frame time over the unskinned draw of the same crowd)");
+    println!(
+        "(medians over {} turns of up to {} frames each, the configurations taking turns; ratio: \
+         frame time over the unskinned draw of the same crowd, with its lowest and highest turn)",
+        r.turns, r.batch
+    );
     if let Some(ratio) = r.skinning_overhead_ratio {
         println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
     }
-    if let Some(fastest) = r.fastest {
-        println!("fastest skinning path at the largest crowd: {fastest}");
+    match (r.fastest, &r.runner_up) {
+        (Some(fastest), Some(other)) if other.within_spread => println!(
+            "fastest skinning path at the largest crowd: none measurably; {} / {fastest} is \
+             {:.2}, within its spread {:.2}-{:.2} over the turns",
+            other.path, other.ratio, other.spread.low, other.spread.high
+        ),
+        (Some(fastest), Some(other)) => println!(
+            "fastest skinning path at the largest crowd: {fastest}; {} / {fastest} is {:.2} \
+             ({:.2}-{:.2} over the turns)",
+            other.path, other.ratio, other.spread.low, other.spread.high
+        ),
+        (Some(fastest), None) => println!("fastest skinning path at the largest crowd: {fastest}"),
+        (None, _) => {}
     }
 }
 
@@ -484,6 +783,29 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spread_holds_every_turn_and_says_when_it_crosses_one() {
+        let spread = Spread::of_ratios(&[2.0, 3.0, 1.8], &[2.0, 2.0, 2.0]).unwrap();
+        assert_eq!(
+            spread,
+            Spread {
+                low: 0.9,
+                high: 1.5
+            }
+        );
+        assert!(spread.contains(1.0));
+        let spread = Spread::of_ratios(&[3.0, 4.0], &[2.0, 2.0]).unwrap();
+        assert!(!spread.contains(1.0));
+        assert_eq!(Spread::of_ratios(&[], &[]), None);
+    }
+
+    #[test]
+    fn turns_share_out_the_frames() {
+        assert_eq!(turns(5, 2).collect::<Vec<_>>(), [2, 2, 1]);
+        assert_eq!(turns(6, 3).collect::<Vec<_>>(), [3, 3]);
+        assert_eq!(turns(3, 10).collect::<Vec<_>>(), [3]);
+    }
 
     #[test]
     fn statistics_use_nearest_rank() {

@@ -1,19 +1,28 @@
-//! `marrow capture`: headless frames of animated models to PNG files, one capture or a batch
-//! of them (`--each`). Checks the flags, turns them into a list of jobs (the single capture is
-//! a batch of one), runs each on one shared [`Context`] with one progress bar, stops on Ctrl-C
-//! and prints a line per job and the summary. The capture itself is [`crate::capture`]; the
-//! job list, templates, shards and manifest lines are [`crate::batch`].
+//! `marrow capture`: headless frames of animated models to a PNG sequence, an animated PNG,
+//! a GIF or a video, one capture or a batch of them (`--each`). Checks the flags, turns them
+//! into a list of jobs (the single capture is a batch of one), runs each on one shared
+//! [`Context`] with one progress bar, stops on Ctrl-C and prints a line per job, the summary and
+//! the frames that differ from `--reference`. The capture itself is [`crate::capture`], the
+//! formats [`crate::encode`]; the job list, templates, shards and manifest lines are
+//! [`crate::batch`].
 
-use super::{choose_clip, load_models, one_line, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec};
+use super::{
+    choose_clip, load_models, one_line, parse_model_spec, ClipsArg, CrowdArgs, ModelSpec,
+    DEFAULT_MODEL_NAME,
+};
 use crate::batch::{Batch, ClipRef, JobSpec, ManifestLine, Outcome, Shard, Template};
 use crate::capture::{
-    open_sink, output_files, Capture, CaptureJob, CaptureModel, OutputOptions, Progress,
+    open_sink, output_files, AnnotationsOut, Capture, CaptureJob, CaptureModel, FrameSink,
+    OutputOptions, Progress, Viewpoint,
 };
+use crate::encode::{check_references, Format, ReferenceCheck};
 use crate::gpu::{Context, ContextOptions};
 use crate::model::Model;
-use crate::render::Framing;
+use crate::output::check_writable;
+use crate::render::{sample_counts, sample_list, Framing};
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
+use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -70,20 +79,62 @@ pub struct CaptureArgs {
     /// Image size
     #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = parse_size)]
     size: (u32, u32),
-    /// Folder for frame_0000.png, frame_0001.png, … (created if missing); with --each a
-    /// template naming a folder per job with {model} (file stem), {clip} (name, else index),
-    /// {clip_index}, {index} (job number), e.g. 'renders/{model}/{clip}'
-    #[arg(long, value_name = "DIR", default_value = "frames")]
+    /// Samples per pixel, averaged into each frame's pixels: 1 (aliased), 2, 4 or 8 (default
+    /// 4 where the device offers it, else the most it offers)
+    #[arg(long, value_name = "N", value_parser = parse_msaa)]
+    msaa: Option<u32>,
+    /// Where the frames go: a file whose extension names the format (.png or .apng, .gif,
+    /// .mp4, .webm), else a folder for frame_0000.png, frame_0001.png, … (created if missing);
+    /// with --each a template naming each job's output with {model} (file stem), {clip} (name,
+    /// else index), {clip_index}, {index} (job number), e.g. 'renders/{model}/{clip}.mp4'
+    #[arg(long, value_name = "DIR|FILE", default_value = "frames")]
     out: PathBuf,
+    /// Output format, instead of the one --out's extension names: png (a folder of PNG
+    /// files), apng, gif, mp4 (H.264) or webm (VP9); mp4 and webm need the ffmpeg program
+    #[arg(long, value_name = "FORMAT", value_parser = Format::from_str_arg)]
+    format: Option<Format>,
+    /// Transparent background: RGBA frames with alpha 0 where no model is (not for mp4)
+    #[arg(long, conflicts_with = "background")]
+    transparent: bool,
+    /// Compare each frame with the same-named PNG in DIR (frame_0000.png, …, as a PNG
+    /// sequence capture writes them) and fail when one differs by more than --threshold
+    #[arg(long, value_name = "DIR")]
+    reference: Option<PathBuf>,
+    /// Largest difference allowed of any channel of any pixel, from 0 to 255, for --reference
+    /// (default 0: frames must match exactly)
+    #[arg(long, value_name = "T")]
+    threshold: Option<u8>,
     /// Camera angle around the vertical axis in degrees (default 30, framed on the clip)
     #[arg(long, allow_negative_numbers = true)]
     yaw: Option<f32>,
     /// Camera angle above the horizon in degrees (default 15)
     #[arg(long, allow_negative_numbers = true)]
     pitch: Option<f32>,
-    /// Camera distance from the model's centre (default: the whole clip in view)
+    /// Camera distance from the point it looks at (default: the whole clip in view)
     #[arg(long)]
     distance: Option<f32>,
+    /// Turntable: the yaw advances evenly over the sequence, from --yaw on the first frame to
+    /// --yaw + DEGREES on the last, round the middle of the models
+    #[arg(long, value_name = "DEGREES", allow_negative_numbers = true)]
+    orbit: Option<f32>,
+    /// Vertical field of view in degrees (default 40)
+    #[arg(long, value_name = "DEGREES")]
+    fov: Option<f32>,
+    /// Render through a camera of the (first) model's file, by name or index, following its
+    /// node's animation; its vertical field of view (or ymag) is kept and the width follows
+    /// from --size
+    #[arg(long, value_name = "NAME|INDEX", conflicts_with_all = ["yaw", "pitch", "distance", "orbit", "fov", "look_at"])]
+    camera: Option<String>,
+    /// Look at this world point, from --from (+Y up)
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true, requires = "from", conflicts_with_all = ["yaw", "pitch", "distance", "orbit"])]
+    look_at: Option<Vec3>,
+    /// Where the camera stands for --look-at
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true, requires = "look_at")]
+    from: Option<Vec3>,
+    /// Write each frame's camera (OpenCV convention) and every model's joints and box to this
+    /// JSON file
+    #[arg(long, value_name = "PATH.json")]
+    annotations: Option<PathBuf>,
     /// Background colour, #RRGGBB (sRGB)
     #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
     background: [f32; 4],
@@ -127,6 +178,61 @@ pub(super) fn parse_color(s: &str) -> Result<[f32; 4], String> {
     Ok([linear(byte(0)?), linear(byte(2)?), linear(byte(4)?), 1.0])
 }
 
+/// `X,Y,Z`: a point in world space.
+fn parse_point(s: &str) -> Result<Vec3, String> {
+    let bad = || format!("'{s}' is not a point X,Y,Z, e.g. 0,1.5,-2");
+    let values: Vec<f32> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    match values[..] {
+        [x, y, z] if values.iter().all(|v| v.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(bad()),
+    }
+}
+
+/// The index of camera `wanted` (a name, else an index) of `model`, which a node must carry.
+fn model_camera(model: &crate::model::Model, wanted: &str) -> Result<usize> {
+    let index = model
+        .cameras
+        .iter()
+        .position(|c| c.name.as_deref() == Some(wanted))
+        .or_else(|| wanted.parse().ok().filter(|&i| i < model.cameras.len()));
+    let Some(index) = index else {
+        let names: Vec<String> = model
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c.name.clone().unwrap_or_else(|| format!("#{i}")))
+            .collect();
+        if names.is_empty() {
+            bail!(
+                "{}: no camera '{wanted}': the file has no cameras",
+                model.name
+            );
+        }
+        bail!(
+            "{}: no camera '{wanted}' (cameras: {})",
+            model.name,
+            names.join(", ")
+        );
+    };
+    if model.cameras[index].node.is_none() {
+        bail!(
+            "{}: camera '{wanted}' is carried by no node, so it stands nowhere",
+            model.name
+        );
+    }
+    Ok(index)
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s.parse() {
+        Ok(n @ (1 | 2 | 4 | 8)) => Ok(n),
+        _ => Err(format!("'{s}' is not a sample count: 1, 2, 4 or 8")),
+    }
+}
+
 /// Each model's clip for `--clip`: the named one where a model has it, else its first; an error
 /// when no model has it.
 fn clips_for(
@@ -165,6 +271,8 @@ fn check_numbers(args: &CaptureArgs) -> Result<()> {
         ("--yaw", args.yaw),
         ("--pitch", args.pitch),
         ("--distance", args.distance),
+        ("--orbit", args.orbit),
+        ("--fov", args.fov),
     ] {
         if value.is_some_and(|v| !v.is_finite()) {
             bail!("{name} must be a finite number");
@@ -179,7 +287,73 @@ fn check_numbers(args: &CaptureArgs) -> Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
+    if args.fov.is_some_and(|f| !(f > 0.0 && f < 180.0)) {
+        bail!("--fov must be between 0 and 180 degrees");
+    }
+    if args.look_at.is_some() && args.look_at == args.from {
+        bail!("--from must differ from --look-at: the camera needs a direction to look in");
+    }
+    if args.annotations.is_some() && args.crowd.instances > 1 {
+        bail!("--annotations records single models: leave out --instances");
+    }
+    if args.threshold.is_some() && args.reference.is_none() {
+        bail!("--threshold needs --reference DIR");
+    }
     Ok(())
+}
+
+/// The camera the flags ask for; `model_camera`: the index of the file's camera `--camera`
+/// names.
+fn viewpoint(args: &CaptureArgs, model_camera: Option<usize>) -> Viewpoint {
+    let framing = Framing::default();
+    let fov_y = args.fov.unwrap_or(framing.fov_y);
+    match (model_camera, args.look_at.zip(args.from)) {
+        (Some(index), _) => Viewpoint::ModelCamera(index),
+        (None, Some((target, from))) => Viewpoint::LookAt {
+            from,
+            target,
+            fov_y,
+        },
+        (None, None) => Viewpoint::Framed {
+            framing: Framing {
+                yaw: args.yaw.unwrap_or(framing.yaw),
+                pitch: args.pitch.unwrap_or(framing.pitch),
+                distance: args.distance,
+                fov_y,
+            },
+            turn: args.orbit,
+        },
+    }
+}
+
+/// How the frames of a job of `frames` frames are stored.
+fn output_options(args: &CaptureArgs, frames: usize) -> OutputOptions {
+    OutputOptions {
+        format: args.format,
+        fps: args.fps,
+        frames,
+        size: args.size,
+        transparent: args.transparent,
+    }
+}
+
+/// Why a capture that stopped early left what it left.
+fn interrupted(done: &Captured, out: &Path) -> String {
+    if done.sequence {
+        format!(
+            "interrupted: {} of {} frames written whole to {}",
+            done.written,
+            done.frames,
+            out.display()
+        )
+    } else {
+        format!(
+            "interrupted after {} of {} frames: {} not written",
+            done.written,
+            done.frames,
+            out.display()
+        )
+    }
 }
 
 /// The clip time of each frame, for models whose longest clip lasts `longest` seconds.
@@ -210,7 +384,14 @@ fn run_single(args: &CaptureArgs) -> Result<()> {
             bail!("{flag} is for batches: give the models with --each");
         }
     }
+    if let Some(path) = &args.annotations {
+        check_writable(path)?;
+    }
     let models = load_models(&args.models, None, &args.clips)?;
+    let model_camera = match &args.camera {
+        Some(wanted) => Some(model_camera(&models[0].0, wanted)?),
+        None => None,
+    };
     let clips = clips_for(&models, args.clip.as_deref())?;
     let models: Vec<CaptureModel> = models
         .into_iter()
@@ -226,16 +407,39 @@ fn run_single(args: &CaptureArgs) -> Result<()> {
         .map(CaptureModel::clip_duration)
         .fold(0.0, f32::max);
     let times = frame_times(args, longest);
+    Format::of(&args.out, args.format)?;
+    let threshold = args.threshold.unwrap_or(0);
+    if let Some(reference) = &args.reference {
+        if same_folder(reference, &args.out) {
+            bail!(
+                "{}: --reference must not be the folder the capture writes",
+                reference.display()
+            );
+        }
+        check_references(reference, times.len(), args.size)?;
+    }
+    let annotations = args.annotations.as_ref().map(|path| AnnotationsOut {
+        path: path.clone(),
+        names: if args.models.is_empty() {
+            vec![DEFAULT_MODEL_NAME.to_string()]
+        } else {
+            args.models
+                .iter()
+                .map(|m| m.path.display().to_string())
+                .collect()
+        },
+    });
     let mut runner = Runner::new(args, times.len());
-    let done = runner.capture(models, times, &args.out)?;
+    let done = runner.capture(
+        models,
+        times,
+        &args.out,
+        viewpoint(args, model_camera),
+        annotations,
+    )?;
     runner.bar.finish_and_clear();
     if done.written < done.frames {
-        bail!(
-            "interrupted: {} of {} frames written whole to {}",
-            done.written,
-            done.frames,
-            args.out.display()
-        );
+        bail!("{}", interrupted(&done, &args.out));
     }
     let (width, height) = args.size;
     println!(
@@ -245,6 +449,9 @@ fn run_single(args: &CaptureArgs) -> Result<()> {
         done.frames as f64 / done.seconds.max(1e-9),
         args.out.display()
     );
+    if let (Some(check), Some(dir)) = (&done.check, &args.reference) {
+        report_differences(check, dir, threshold, done.frames)?;
+    }
     Ok(())
 }
 
@@ -308,6 +515,15 @@ fn list_jobs(args: &CaptureArgs) -> Vec<JobSpec> {
 /// `capture --each`: the batch's jobs listed and checked before anything renders, this shard's
 /// share run one after another on one device, a line per job, the manifest and a summary.
 fn run_batch(args: &CaptureArgs) -> Result<()> {
+    for (flag, given) in [
+        ("--camera", args.camera.is_some()),
+        ("--annotations", args.annotations.is_some()),
+        ("--reference", args.reference.is_some()),
+    ] {
+        if given {
+            bail!("{flag} is for a single capture: leave out --each");
+        }
+    }
     let template = Template::parse(&args.out.to_string_lossy())?;
     let shard = args
         .shard
@@ -319,17 +535,18 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
         crate::output::check_writable(manifest)?;
     }
     let batch = Batch::new(list_jobs(args), &template)?;
-    let options = OutputOptions::default();
     let jobs: Vec<_> = batch.shard(shard).collect();
     // What each job writes, and what is known of its fate before anything renders.
     let planned: Vec<(Vec<PathBuf>, Option<Outcome>)> = jobs
         .iter()
         .map(|job| match (&job.output, &job.spec.error) {
-            (Some(out), None) => {
-                let files = output_files(out, &options, job.spec.frames);
-                let done = args.skip_existing && files.iter().all(|f| f.is_file());
-                (files, done.then_some(Outcome::Skipped))
-            }
+            (Some(out), None) => match output_files(out, &output_options(args, job.spec.frames)) {
+                Ok(files) => {
+                    let done = args.skip_existing && files.iter().all(|f| f.is_file());
+                    (files, done.then_some(Outcome::Skipped))
+                }
+                Err(e) => (Vec::new(), Some(Outcome::Failed(e.to_string()))),
+            },
             (_, error) => (
                 Vec::new(),
                 Some(Outcome::Failed(error.clone().unwrap_or_default())),
@@ -345,12 +562,12 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
     let mut runner = Runner::new(args, to_draw);
     let started = Instant::now();
     let mut lines = Vec::with_capacity(jobs.len());
-    let mut interrupted = false;
+    let mut stopped = false;
     for (job, (files, known)) in jobs.iter().zip(planned) {
         let label = format!("job {}: {}", job.index, job.spec.describe());
         let outcome = match known {
             Some(outcome) => outcome,
-            None if interrupted => Outcome::Failed("not run: interrupted".into()),
+            None if stopped => Outcome::Failed("not run: interrupted".into()),
             None => {
                 let out = job
                     .output
@@ -359,13 +576,8 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
                 runner.bar.set_message(label.clone());
                 match runner.capture_job(job, out) {
                     Ok(done) if done.written < done.frames => {
-                        interrupted = true;
-                        Outcome::Failed(format!(
-                            "interrupted: {} of {} frames written whole to {}",
-                            done.written,
-                            done.frames,
-                            out.display()
-                        ))
+                        stopped = true;
+                        Outcome::Failed(interrupted(&done, out))
                     }
                     Ok(done) => {
                         runner.bar.suspend(|| {
@@ -384,13 +596,20 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
         };
         match &outcome {
             Outcome::Written => {}
-            Outcome::Skipped => runner.bar.suspend(|| {
-                println!(
-                    "{label}: skipped: its {} frames are in {}",
-                    files.len(),
-                    job.output.as_deref().unwrap_or(Path::new("")).display()
-                )
-            }),
+            Outcome::Skipped => {
+                let out = job.output.as_deref().unwrap_or(Path::new(""));
+                runner.bar.suspend(|| {
+                    if files.as_slice() == [out] {
+                        println!("{label}: skipped: {} exists", out.display())
+                    } else {
+                        println!(
+                            "{label}: skipped: its {} frames are in {}",
+                            files.len(),
+                            out.display()
+                        )
+                    }
+                })
+            }
             // The model's own error names the file already.
             Outcome::Failed(e) if job.spec.error.is_some() => runner
                 .bar
@@ -430,6 +649,10 @@ struct Captured {
     /// Frames written whole: all of them unless interrupted.
     written: usize,
     seconds: f64,
+    /// The output is a folder of frames, each whole on its own.
+    sequence: bool,
+    /// The comparison with `--reference`, when asked for.
+    check: Option<ReferenceCheck>,
 }
 
 /// Runs jobs one after another on one device, all under one progress bar, until Ctrl-C.
@@ -474,9 +697,13 @@ impl<'a> Runner<'a> {
         }
     }
 
-    /// Loads a batch job's model again and captures it alone.
+    /// Loads a batch job's model again and captures it alone. The folders the template names
+    /// above a single-file output are made, as a PNG sequence makes its own.
     fn capture_job(&mut self, job: &crate::batch::Job, out: &Path) -> Result<Captured> {
         let args = self.args;
+        if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+            crate::output::prepare_folder(parent)?;
+        }
         let model = load_one(&job.spec.model, &args.clips)?;
         let clip = job.spec.clip.as_ref().map(|c| c.index);
         let model = CaptureModel {
@@ -486,52 +713,76 @@ impl<'a> Runner<'a> {
         };
         let times = frame_times(args, model.clip_duration());
         let frames = times.len() as u64;
-        let captured = self.capture(vec![model], times, out);
+        let captured = self.capture(vec![model], times, out, viewpoint(args, None), None);
         // A failed job's frames will not be drawn; the bar moves past them.
         self.drawn_before += frames;
         self.bar.set_position(self.drawn_before);
         captured
     }
 
-    /// Draws `models` at `times` into the output `out`.
+    /// Draws `models` at `times` into the output `out`, through `camera`, with `annotations`
+    /// and the `--reference` check when asked for.
     fn capture(
         &mut self,
         models: Vec<CaptureModel>,
         times: Vec<f32>,
         out: &Path,
+        camera: Viewpoint,
+        annotations: Option<AnnotationsOut>,
     ) -> Result<Captured> {
         let args = self.args;
         let ctx = match &self.ctx {
             Some(ctx) => ctx.clone(),
-            None => self
-                .ctx
-                .insert(Context::new(&ContextOptions::from_env(args.device))?)
-                .clone(),
+            None => {
+                let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+                if let Some(n) = args.msaa.filter(|n| !sample_counts(&ctx).contains(n)) {
+                    bail!(
+                        "--msaa {n}: {} offers {} samples per pixel",
+                        ctx.info.name,
+                        sample_list(&ctx)
+                    );
+                }
+                self.ctx.insert(ctx).clone()
+            }
         };
-        let mut sink = open_sink(out, &OutputOptions::default())?;
-        let framing = Framing::default();
+        let format = Format::of(out, args.format)?;
+        let frames = times.len();
+        let sink = open_sink(out, &output_options(args, frames))?;
+        let mut sink = match &args.reference {
+            Some(dir) => Sink::Checked(ReferenceCheck::new(
+                sink,
+                dir,
+                args.threshold.unwrap_or(0),
+                frames,
+                args.size,
+                out,
+                format,
+            )?),
+            None => Sink::Plain(sink),
+        };
         let job = CaptureJob {
             models,
             instances: args.crowd.instances,
             mixed_clips: args.crowd.mixed_clips,
             skinning: args.crowd.skinning(),
-            framing: Framing {
-                yaw: args.yaw.unwrap_or(framing.yaw),
-                pitch: args.pitch.unwrap_or(framing.pitch),
-                distance: args.distance,
-            },
+            camera,
             times,
             looped: args.time.is_none(),
             size: args.size,
-            background: args.background,
+            msaa: args.msaa,
+            background: if args.transparent {
+                [0.0; 4]
+            } else {
+                args.background
+            },
             plain: args.plain,
+            annotations,
         };
         let bar = &self.bar;
         let capture = Capture::new(&ctx, job, |w| bar.suspend(|| super::warn(w)))?;
-        let frames = capture.frames();
         let started = Instant::now();
         let before = self.drawn_before;
-        let written = capture.run(sink.as_mut(), &self.interrupted, |progress| {
+        let written = capture.run(sink.as_sink(), &self.interrupted, |progress| {
             if let Progress::Drawn(n) = progress {
                 bar.set_position(before + n as u64);
             }
@@ -540,6 +791,70 @@ impl<'a> Runner<'a> {
             frames,
             written,
             seconds: started.elapsed().as_secs_f64(),
+            sequence: format.is_sequence(),
+            check: match sink {
+                Sink::Checked(check) => Some(check),
+                Sink::Plain(_) => None,
+            },
         })
+    }
+}
+
+/// The sink of a capture, compared with reference images or not.
+enum Sink {
+    Plain(Box<dyn FrameSink>),
+    Checked(ReferenceCheck),
+}
+
+impl Sink {
+    fn as_sink(&mut self) -> &mut dyn FrameSink {
+        match self {
+            Sink::Plain(sink) => sink.as_mut(),
+            Sink::Checked(check) => check,
+        }
+    }
+}
+
+/// A line per frame that differs from its reference image, and an error when one differs by
+/// more than `threshold`.
+fn report_differences(
+    check: &ReferenceCheck,
+    dir: &std::path::Path,
+    threshold: u8,
+    frames: usize,
+) -> Result<()> {
+    let mut over = 0;
+    for d in check.differences() {
+        let share = 100.0 * d.pixels_over as f64 / d.pixels.max(1) as f64;
+        match &d.image {
+            Some(image) => {
+                over += 1;
+                println!(
+                    "frame {}: differs by {}/255 ({share:.2}% of pixels by more than {threshold}), difference image {}",
+                    d.index,
+                    d.largest,
+                    image.display()
+                );
+            }
+            None => println!(
+                "frame {}: differs by {}/255, within --threshold {threshold}",
+                d.index, d.largest
+            ),
+        }
+    }
+    if over > 0 {
+        bail!(
+            "{}: {over} of {frames} frames differ by more than {threshold}/255",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` name the same existing folder.
+fn same_folder(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
     }
 }

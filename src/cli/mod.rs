@@ -45,7 +45,7 @@ enum Command {
     Capture(capture::CaptureArgs),
     /// Compare the poses of two files of one character (say, before and after an optimiser)
     Diff(diff::DiffArgs),
-    /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage
+    /// Measure what GPU skinning costs: crowds drawn by each skinning path, timed per stage (or, with --animation-only, the CPU animation step alone)
     Bench(bench::BenchArgs),
     /// List the Vulkan devices and which one marrow would use
     Devices,
@@ -98,19 +98,19 @@ pub struct CrowdArgs {
     /// In a crowd, instance i plays the clip i places after the chosen one
     #[arg(long)]
     pub mixed_clips: bool,
-    /// Where vertices are skinned (default: the fastest path on the device; see 'marrow bench')
-    #[arg(long, value_enum, value_name = "PATH")]
-    skinning: Option<SkinningArg>,
+    /// Where vertices are skinned; 'marrow bench' measures each path on the device
+    #[arg(long, value_enum, value_name = "PATH", default_value = "vertex")]
+    skinning: SkinningArg,
 }
 
 impl CrowdArgs {
-    /// The skinning path asked for; `None` leaves the choice to the device.
-    pub fn skinning(&self) -> Option<Skinning> {
-        self.skinning.map(|s| match s {
+    /// The skinning path asked for.
+    pub fn skinning(&self) -> Skinning {
+        match self.skinning {
             SkinningArg::Vertex => Skinning::Vertex,
             SkinningArg::Compute => Skinning::Compute,
             SkinningArg::None => Skinning::None,
-        })
+        }
     }
 }
 
@@ -331,9 +331,19 @@ pub fn main() -> std::process::ExitCode {
                 };
             }
             let rendered = e.render().to_string();
-            let first = rendered.lines().next().unwrap_or("invalid arguments");
+            let mut lines = rendered.lines();
+            let first = lines.next().unwrap_or("invalid arguments");
             let first = first.strip_prefix("error: ").unwrap_or(first);
-            eprintln!("marrow: {first} (see 'marrow --help')");
+            // clap names missing arguments on the lines after.
+            let missing: Vec<&str> = match e.kind() {
+                ErrorKind::MissingRequiredArgument => lines
+                    .take_while(|l| !l.trim().is_empty())
+                    .map(str::trim)
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let first = [first, &missing.join(", ")].join(" ");
+            eprintln!("marrow: {} (see 'marrow --help')", first.trim_end());
             return std::process::ExitCode::from(2);
         }
     };

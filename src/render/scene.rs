@@ -20,9 +20,12 @@ use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
 /// Where vertices are skinned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Skinning {
-    /// The vertex shader skins from the palette storage buffer as it draws.
+    /// The vertex shader skins from the palette as it draws: the default, since it is never
+    /// far behind the compute pass on CPU devices and well ahead of it when their cores are
+    /// busy (docs/PERFORMANCE.md).
+    #[default]
     Vertex,
     /// A compute pass skins every instance into a vertex buffer first; the draw only places.
     Compute,
@@ -32,18 +35,6 @@ pub enum Skinning {
 }
 
 impl Skinning {
-    /// The path `marrow bench` measured fastest on devices like `ctx`'s for `vertices` skinned
-    /// vertices a frame (docs/PERFORMANCE.md): on CPU devices, which shade vertices on one
-    /// thread, the compute pass (spread over every core) from about a hundred Foxes up.
-    pub fn fastest_on(ctx: &Context, vertices: u64) -> Self {
-        const CPU_COMPUTE_FROM: u64 = 150_000;
-        if ctx.info.kind == "CPU" && vertices >= CPU_COMPUTE_FROM {
-            Skinning::Compute
-        } else {
-            Skinning::Vertex
-        }
-    }
-
     /// The path's name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -77,6 +68,14 @@ pub struct Draw {
     /// The `morph_entry` and `morph_origin` of the shaders (`morphing.glsl`).
     pub morph_entry: i32,
     pub morph_origin: i32,
+}
+
+impl Draw {
+    /// Which of [`SceneRenderer`]'s pipelines draws it: double-sided, blended and own texture
+    /// coordinates as bits 0, 1 and 2.
+    pub fn pipeline(&self) -> usize {
+        self.double_sided as usize | (self.blend as usize) << 1 | (self.own_uv as usize) << 2
+    }
 }
 
 /// The bone-weight view of a model: its vertices coloured by one joint's weights instead of
@@ -114,11 +113,12 @@ pub(super) struct DrawInputs<'a> {
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
     pub skinning: Skinning,
-    /// Indexed by `double_sided + 2 × blend + 4 × own_uv`: back faces culled or not, opaque or
-    /// blended, textures on set 0 as stored or each on its own coordinates (`mesh.frag`'s
-    /// `OWN_UV`; the last four are made only for a model with a material that needs them).
-    /// Their layouts are identical, so the same sets bind to all of them.
-    pipelines: Vec<GraphicsPipeline>,
+    /// Indexed by [`Draw::pipeline`]: back faces culled or not, opaque or blended, textures on
+    /// set 0 as stored or each on its own coordinates (`mesh.frag`'s `OWN_UV`). The first is
+    /// always made, since the sets are made with its layouts; the others only when a draw uses
+    /// them, since on a CPU device each costs a shader compilation at start-up. Their layouts
+    /// are identical, so the same sets bind to all of them.
+    pipelines: [Option<GraphicsPipeline>; 8],
     materials: Materials,
     pub(super) geometry: Geometry,
     /// Opaque before blended, single-sided before double-sided within each.
@@ -129,12 +129,14 @@ pub struct SceneRenderer {
 }
 
 impl SceneRenderer {
-    /// Uploads `model` to draw `instances` of it by `skinning`, with palettes for `in_flight`
-    /// frames.
+    /// Uploads `model` to draw `instances` of it by `skinning` into `color_format` passes of
+    /// `samples` samples per pixel, with palettes for `in_flight` frames.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         skinning: Skinning,
         instances: u32,
         in_flight: usize,
@@ -181,48 +183,31 @@ impl SceneRenderer {
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
             color_format,
             depth_format: DEPTH_FORMAT,
+            samples,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             depth_test: true,
             cull_back,
         };
-        // (name, with own texture coordinates), cull back faces, blend
-        let kinds = [
-            (["mesh", "mesh, own uv"], true, false),
-            (
-                ["mesh, double-sided", "mesh, double-sided, own uv"],
-                false,
-                false,
-            ),
-            (["mesh, blended", "mesh, blended, own uv"], true, true),
-            (
-                [
-                    "mesh, blended, double-sided",
-                    "mesh, blended, double-sided, own uv",
-                ],
-                false,
-                true,
-            ),
+        // Pipeline i: double-sided = bit 0, blended = bit 1, own texture coordinates = bit 2.
+        const NAMES: [&str; 8] = [
+            "mesh",
+            "mesh, double-sided",
+            "mesh, blended",
+            "mesh, blended, double-sided",
+            "mesh, own uv",
+            "mesh, double-sided, own uv",
+            "mesh, blended, own uv",
+            "mesh, blended, double-sided, own uv",
         ];
-        let make = |own_uv: bool| -> Result<Vec<GraphicsPipeline>, GpuError> {
-            kinds
-                .iter()
-                .map(|&(names, cull_back, blend)| {
-                    let name = names[own_uv as usize];
-                    GraphicsPipeline::new(ctx, &desc(name, cull_back, blend, own_uv))
-                })
-                .collect()
+        let make = |i: usize| {
+            let (double_sided, blend, own_uv) = (i & 1 != 0, i & 2 != 0, i & 4 != 0);
+            GraphicsPipeline::new(ctx, &desc(NAMES[i], !double_sided, blend, own_uv))
         };
-        let mut pipelines = make(false)?;
-        let materials = Materials::new(ctx, model, pipelines[0].fragment_set_layout)?;
+        let mut pipelines: [Option<GraphicsPipeline>; 8] = Default::default();
+        let first = pipelines[0].insert(make(0)?);
+        let (set_layout, fragment_set_layout) = (first.set_layout, first.fragment_set_layout);
+        let materials = Materials::new(ctx, model, fragment_set_layout)?;
         let own_uv = |m: Option<u32>| materials.own_uv(m);
-        if model
-            .meshes
-            .iter()
-            .flat_map(|m| &m.primitives)
-            .any(|p| own_uv(p.material))
-        {
-            pipelines.extend(make(true)?);
-        }
         let drawn = super::drawn_nodes(model);
         let palette = PaletteLayout::new(model, &drawn);
         let geometry = Geometry::new(ctx, model)?;
@@ -269,13 +254,17 @@ impl SceneRenderer {
         // Opaque before blended, and single-sided first within each, so the pipeline changes
         // at most seven times per model.
         draws.sort_by_key(|d| (d.blend, d.double_sided, d.own_uv));
+        for d in &draws {
+            if pipelines[d.pipeline()].is_none() {
+                pipelines[d.pipeline()] = Some(make(d.pipeline())?);
+            }
+        }
         let palettes = PaletteRing::new(
             ctx,
             palette.len,
             instances,
             in_flight,
-            (skinning == Skinning::Vertex)
-                .then_some((pipelines[0].set_layout, geometry.morph_deltas.raw)),
+            (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw)),
         )?;
         let compute = match skinning {
             Skinning::Compute => Some(ComputeSkinning::new(
@@ -356,8 +345,9 @@ impl SceneRenderer {
             Some(c) => c.output(f).raw,
             None => self.geometry.vertices.raw,
         };
-        // Without own-coordinate pipelines no draw asks for one.
-        let pipeline = |i: usize| self.pipelines.get(i).unwrap_or(&self.pipelines[i % 4]);
+        // No draw asks for a pipeline that was not made.
+        let first = self.pipelines[0].as_ref().expect("always made");
+        let pipeline = |i: usize| self.pipelines[i].as_ref().unwrap_or(first);
         let inputs = DrawInputs {
             pipelines: std::array::from_fn(pipeline),
             set: self.palettes.set(f),
@@ -434,8 +424,7 @@ impl SceneRenderer {
         let mut bound = 0;
         for d in order {
             let draw = &self.draws[d];
-            let which =
-                draw.double_sided as usize + 2 * draw.blend as usize + 4 * draw.own_uv as usize;
+            let which = draw.pipeline();
             if which != bound {
                 bound = which;
                 // SAFETY: the pipelines share one layout, so the sets and push constants bound

@@ -2,10 +2,9 @@
 //! instance with its own pose, drawn in one pass. `view`, `capture`, `bench` and screenshots
 //! all draw through it.
 
+use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{
-    animated_bounds, Camera, FrameView, HeatMap, SceneRenderer, SkeletonOverlay, Skinning,
-};
+use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
 use crate::anim::{Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -23,6 +22,9 @@ pub struct Actor {
     pub placement: Mat4,
     /// Bounds of one instance over the clip being played, in model space.
     pub bounds: (Vec3, Vec3),
+    /// One instance's skinned vertices over the clip being played (thinned, see
+    /// [`animated_points`]), in model space: what framing keeps in view.
+    pub points: Vec<Vec3>,
     pub crowd: Crowd,
     /// Morph-target weights set by hand, in place of what the clip gives, on every instance.
     pub weight_overrides: Vec<WeightOverride>,
@@ -85,9 +87,22 @@ impl Actor {
         self.placement * self.crowd.centring()
     }
 
-    /// Re-measures the bounds for `clip` (after a clip change).
+    /// Re-measures the points and bounds for `clip` (after a clip change).
     pub fn measure(&mut self, clip: Option<usize>) {
-        self.bounds = animated_bounds(&self.model, clip, 32);
+        (self.points, self.bounds) = measure(&self.model, clip);
+    }
+
+    /// [`Actor::points`] of every instance, in world space.
+    pub fn world_points(&self) -> Vec<Vec3> {
+        let to_world = self.model_to_world();
+        (0..self.crowd.count)
+            .flat_map(|i| {
+                let offset = self.crowd.offset(i);
+                self.points
+                    .iter()
+                    .map(move |&p| to_world.transform_point3(p + offset))
+            })
+            .collect()
     }
 
     /// World-space bounds of the placed box around every instance.
@@ -106,6 +121,13 @@ impl Actor {
             },
         )
     }
+}
+
+/// Skinned vertices of `model` over `clip`, and their bounds (a unit box without any).
+fn measure(model: &Model, clip: Option<usize>) -> (Vec<Vec3>, (Vec3, Vec3)) {
+    let points = animated_points(model, clip, 32);
+    let bounds = bounds(&points).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    (points, bounds)
 }
 
 /// What the overlays show this frame.
@@ -138,22 +160,27 @@ fn heat_map(n: usize, overlays: Overlays) -> Option<HeatMap> {
 pub struct Stage {
     ctx: Arc<Context>,
     color_format: vk::Format,
+    /// Samples per pixel of the passes it draws into.
+    samples: vk::SampleCountFlags,
     in_flight: usize,
-    /// `None`: each actor by the path fastest for its size on this device.
-    skinning: Option<Skinning>,
+    skinning: Skinning,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
+    /// An empty stage drawing into `color_format` passes of `samples` samples per pixel, with
+    /// `in_flight` frames of palettes.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
+        samples: vk::SampleCountFlags,
         in_flight: usize,
-        skinning: Option<Skinning>,
+        skinning: Skinning,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
+            samples,
             in_flight,
             skinning,
             actors: Vec::new(),
@@ -172,7 +199,7 @@ impl Stage {
         instances: u32,
         mixed_clips: bool,
     ) -> Result<Vec<String>, GpuError> {
-        let bounds = animated_bounds(&model, clip, 32);
+        let (points, bounds) = measure(&model, clip);
         let crowd = Crowd::new(instances, bounds, mixed_clips);
         let placement = placement.unwrap_or_else(|| match self.world_bounds() {
             None => Mat4::IDENTITY,
@@ -190,25 +217,29 @@ impl Stage {
                 Mat4::from_translation(Vec3::new(hi.x + gap - lo.x, 0.0, 0.0))
             }
         });
-        let skinning = self.skinning.unwrap_or_else(|| {
-            let vertices = super::drawn_vertices(&model) * crowd.count as u64;
-            Skinning::fastest_on(&self.ctx, vertices)
-        });
         let renderer = SceneRenderer::new(
             &self.ctx,
             &model,
             self.color_format,
-            skinning,
+            self.samples,
+            self.skinning,
             crowd.count,
             self.in_flight,
         )?;
-        let skeleton = SkeletonOverlay::new(&self.ctx, &model, self.color_format, self.in_flight)?;
+        let skeleton = SkeletonOverlay::new(
+            &self.ctx,
+            &model,
+            self.color_format,
+            self.samples,
+            self.in_flight,
+        )?;
         let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
         self.actors.push(Actor {
             poses: vec![pose; crowd.count as usize],
             model,
             placement,
             bounds,
+            points,
             crowd,
             weight_overrides: Vec::new(),
             renderer,
@@ -228,6 +259,11 @@ impl Stage {
         self.actors.remove(n);
     }
 
+    /// Every actor's [`Actor::world_points`]: what framing the whole stage keeps in view.
+    pub fn world_points(&self) -> Vec<Vec3> {
+        self.actors.iter().flat_map(Actor::world_points).collect()
+    }
+
     /// The union of every actor's world bounds.
     pub fn world_bounds(&self) -> Option<(Vec3, Vec3)> {
         self.actors
@@ -236,14 +272,17 @@ impl Stage {
             .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
     }
 
-    /// A stage of the same models and poses drawing into `color_format` (for screenshots).
+    /// A stage of the same models and poses drawing into single-sampled `color_format` passes
+    /// (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
-        let mut twin = Self::new(&self.ctx, color_format, in_flight, self.skinning);
+        let one = vk::SampleCountFlags::TYPE_1;
+        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.skinning);
         for a in &self.actors {
             let mut renderer = SceneRenderer::new(
                 &self.ctx,
                 &a.model,
                 color_format,
+                one,
                 a.renderer.skinning,
                 a.crowd.count,
                 in_flight,
@@ -252,12 +291,13 @@ impl Stage {
                 .palettes
                 .staging_mut()
                 .copy_from_slice(a.renderer.palettes.staging());
-            let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, in_flight)?;
+            let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, one, in_flight)?;
             twin.actors.push(Actor {
                 model: a.model.clone(),
                 poses: a.poses.clone(),
                 placement: a.placement,
                 bounds: a.bounds,
+                points: a.points.clone(),
                 crowd: a.crowd,
                 weight_overrides: a.weight_overrides.clone(),
                 renderer,
@@ -308,7 +348,7 @@ impl Stage {
         cmd: vk::CommandBuffer,
         extent: vk::Extent2D,
         f: usize,
-        camera: &Camera,
+        camera: &Shot,
         overlays: Overlays,
     ) {
         let view_proj = camera.view_projection(extent.width as f32 / extent.height.max(1) as f32);
