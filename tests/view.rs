@@ -732,7 +732,6 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
         &display,
         &[
             &common[..],
-            &["--exit-after-frames", "100000"],
             &["--panel-layout", report.to_str().unwrap()],
             &["--screenshot-at-exit", dragged.to_str().unwrap()],
         ]
@@ -785,22 +784,70 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
     let share = differing(&pixels(&still).2, &pixels(&dragged).2, 0);
     assert_eq!(share, 0.0, "{:.2}% of pixels differ", share * 100.0);
     // --no-panel starts without it.
-    let mut child = view(
-        &display,
-        &[
-            &common[..],
-            &["--exit-after-frames", "100000", "--no-panel"],
-        ]
-        .concat(),
-    )
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
+    let mut child = view(&display, &[&common[..], &["--no-panel"]].concat())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     let id = window_of(&display, &mut child);
     std::thread::sleep(Duration::from_millis(1500));
     let none = panel_share(&on_screen(&display, &id), panel);
     assert!(none < 0.05, "--no-panel showed the panel ({none:.2})");
     close(&display, &id, &mut child);
+}
+
+/// A paused viewer that nothing changes draws nothing: over two seconds of waiting it presents
+/// no more frames than its start and the input below need (the panel's first layouts ask egui
+/// for about twenty; a viewer drawing all the time presents hundreds here even on a loaded
+/// machine), yet a key still reaches it and is drawn.
+#[test]
+fn an_idle_viewer_draws_only_when_something_changes() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_idle");
+    let report = dir.join("layout.json");
+    let mut child = view(
+        &display,
+        &[
+            "--clip",
+            "Walk",
+            "--time",
+            "0.2",
+            "--paused",
+            "--size",
+            "320x240",
+            "--panel-layout",
+            report.to_str().unwrap(),
+        ],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let id = window_of(&display, &mut child);
+    layout(&report, &mut child);
+    xdotool(&display, &["windowfocus", &id]);
+    std::thread::sleep(Duration::from_millis(300));
+    let still = on_screen(&display, &id);
+    std::thread::sleep(Duration::from_millis(2000));
+    xdotool(&display, &["key", "k"]);
+    std::thread::sleep(Duration::from_millis(500));
+    let skeleton = on_screen(&display, &id);
+    close(&display, &id, &mut child);
+    let mut out = String::new();
+    std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out).unwrap();
+    let frames: u64 = out
+        .split_whitespace()
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no frame count in {out:?}"));
+    assert!(frames <= 40, "an idle viewer drew {frames} frames");
+    let cyan = skeleton
+        .2
+        .iter()
+        .zip(&still.2)
+        .filter(|(p, q)| p != q && p[2] > 220 && p[1] > 190 && p[0] < 170)
+        .count();
+    assert!(cyan > 30, "K was not drawn ({cyan} new skeleton pixels)");
 }
 
 /// The panel layout written to `path` once `ready` holds for it.
@@ -845,7 +892,8 @@ impl Drop for Running {
     }
 }
 
-/// A viewer started with `args` and `--panel-layout` into `dir`, with its window and layout.
+/// A viewer started with `args` and `--panel-layout` into `dir`, with its window and layout; with
+/// no frame count, it draws only when something changes, as a user's viewer does.
 fn panel_viewer(
     display: &Display,
     dir: &std::path::Path,
@@ -855,12 +903,7 @@ fn panel_viewer(
     let _ = std::fs::remove_file(&report);
     let mut child = view(
         display,
-        &[
-            args,
-            &["--exit-after-frames", "100000"],
-            &["--panel-layout", report.to_str().unwrap()],
-        ]
-        .concat(),
+        &[args, &["--panel-layout", report.to_str().unwrap()]].concat(),
     )
     .stderr(Stdio::piped())
     .spawn()

@@ -1,6 +1,7 @@
 //! `marrow view`: a native window (winit) showing one or more animated models side by side,
 //! with an orbit camera, playback keys and a panel. This module parses the flags and runs the
-//! window's event loop; [`viewer`] draws and applies what [`input`] and [`panel`] make of the
+//! window's event loop, which asks for a frame only when the viewer says one is due (an idle
+//! viewer sleeps); [`viewer`] draws and applies what [`input`] and [`panel`] make of the
 //! events.
 
 mod input;
@@ -16,10 +17,11 @@ use clap::Args;
 use glam::Mat4;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Instant;
 use viewer::Viewer;
 use winit::application::ApplicationHandler;
 use winit::event::WindowEvent;
-use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
 #[derive(Args, Debug)]
@@ -41,7 +43,7 @@ pub struct ViewArgs {
         allow_negative_numbers = true
     )]
     time: f32,
-    /// Start paused
+    /// Start paused (a paused viewer draws only when something changes)
     #[arg(long)]
     paused: bool,
     /// Window size
@@ -53,7 +55,8 @@ pub struct ViewArgs {
     /// Background colour, #RRGGBB (sRGB)
     #[arg(long, value_name = "#RRGGBB", default_value = "#303038", value_parser = parse_color)]
     background: [f32; 4],
-    /// Close after this many frames (for scripts and tests)
+    /// Close after this many frames (for scripts and tests); the viewer then draws every frame,
+    /// even paused, where it would otherwise wait for something to change
     #[arg(long, value_name = "N")]
     exit_after_frames: Option<u64>,
     /// Write the last frame's view to this PNG when the window closes
@@ -150,6 +153,9 @@ impl ApplicationHandler for App {
         let Some(viewer) = self.viewer.as_mut() else {
             return;
         };
+        if !matches!(event, WindowEvent::RedrawRequested) {
+            viewer.touch();
+        }
         let result = match event {
             WindowEvent::CloseRequested => {
                 event_loop.exit();
@@ -189,10 +195,21 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _: &ActiveEventLoop) {
-        if let Some(v) = &self.viewer {
-            v.window.request_redraw();
-        }
+    /// Asks for the next frame when it is due; otherwise sleeps until an event or the time the
+    /// panel asked for, so that an idle viewer keeps no core busy.
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(v) = &self.viewer else {
+            return;
+        };
+        let flow = match v.next_frame() {
+            Some(at) if at <= Instant::now() => {
+                v.window.request_redraw();
+                ControlFlow::Wait
+            }
+            Some(at) => ControlFlow::WaitUntil(at),
+            None => ControlFlow::Wait,
+        };
+        event_loop.set_control_flow(flow);
     }
 }
 

@@ -152,6 +152,9 @@ pub struct PanelFrame {
     pub primitives: Vec<ClippedPrimitive>,
     pub textures: TexturesDelta,
     pub pixels_per_point: f32,
+    /// How soon egui wants to be laid out again with no new input (an animation, a blinking
+    /// cursor, a layout it must redo); none when it waits for input.
+    pub repaint_after: Option<Duration>,
 }
 
 /// The panel's egui context, its window input and whether it is shown.
@@ -257,10 +260,16 @@ impl Panel {
             .handle_platform_output(window, output.platform_output);
         let pixels_per_point = output.pixels_per_point;
         self.report(&places, pixels_per_point);
+        let repaint_after = output
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .map(|v| v.repaint_delay)
+            .filter(|&d| d != Duration::MAX);
         PanelFrame {
             primitives: self.egui.tessellate(output.shapes, pixels_per_point),
             textures: output.textures_delta,
             pixels_per_point,
+            repaint_after,
         }
     }
 

@@ -81,6 +81,13 @@ pub struct Viewer {
     /// after the pass's draws. None between the scene's and the panel's draws: on lavapipe a
     /// timestamp flushes the rasteriser, which mid-pass costs a second pass over the image.
     timer: Option<GpuTimer>,
+    /// What the frame shows may have changed since the last frame was drawn (an input, a
+    /// resize, a panel request): an idle viewer draws only then.
+    changed: bool,
+    /// The last frame found a clock playing or a cross-fade running: the next frame differs.
+    moving: bool,
+    /// When the panel asked to be laid out again without new input.
+    panel_due: Option<Instant>,
 }
 
 impl Viewer {
@@ -142,6 +149,9 @@ impl Viewer {
             panel_textures: egui::TexturesDelta::default(),
             history: FrameHistory::default(),
             timer,
+            changed: true,
+            moving: false,
+            panel_due: None,
         };
         for (model, placement) in models {
             if let Err(e) = viewer.add(
@@ -233,6 +243,22 @@ impl Viewer {
         self.target.context()
     }
 
+    /// Notes that what the frame shows may have changed: an input, a resize, a dropped file.
+    pub fn touch(&mut self) {
+        self.changed = true;
+    }
+
+    /// When the next frame is due: at once while a clock plays or a cross-fade runs, after a
+    /// change, and always under `--exit-after-frames` (which counts frames, and a paused viewer
+    /// would never reach its count); at the time the panel asked for; otherwise not until an
+    /// event (none), so an idle viewer draws nothing and waits.
+    pub fn next_frame(&self) -> Option<Instant> {
+        if self.moving || self.changed || self.exit_after_frames.is_some() {
+            return Some(Instant::now());
+        }
+        self.panel_due.filter(|_| self.panel.shown)
+    }
+
     /// True once the window is gone or `--exit-after-frames` frames have been shown.
     pub fn done(&self) -> bool {
         self.window_gone || self.exit_after_frames.is_some_and(|n| self.frames >= n)
@@ -265,37 +291,52 @@ impl Viewer {
     }
 
     /// Moves every clock on by the wall time since the last frame and poses the models; returns
-    /// that time and what the animation stages took.
+    /// that time and what the animation stages took. After a frame that left nothing moving the
+    /// clocks stood still while the viewer waited, so they move by nothing.
     fn advance(&mut self) -> (Duration, StageTimes) {
         let now = Instant::now();
-        let dt = (now - self.last).as_secs_f32().min(0.25);
+        let wall = (now - self.last).as_secs_f32().min(0.25);
         self.last = now;
         self.fps = if self.fps == 0.0 {
-            1.0 / dt.max(1e-4)
+            1.0 / wall.max(1e-4)
         } else {
-            self.fps * 0.9 + 0.1 / dt.max(1e-4)
+            self.fps * 0.9 + 0.1 / wall.max(1e-4)
         };
+        let dt = if self.moving { wall } else { 0.0 };
+        let mut moving = self.playing;
         let mut times = StageTimes::default();
         for (clock, actor) in self.clocks.iter_mut().zip(&mut self.stage.actors) {
             let sample = clock.advance(dt, self.playing);
+            moving |= sample.from.is_some_and(|(_, weight)| weight < 1.0);
             let t = actor.animate(sample.to, sample.from);
             times.sample += t.sample;
             times.hierarchy += t.hierarchy;
             times.palette += t.palette;
         }
-        (Duration::from_secs_f32(dt), times)
+        self.moving = moving;
+        (Duration::from_secs_f32(wall), times)
     }
 
     /// Draws and presents one frame; minimised windows draw nothing.
     pub fn draw(&mut self) -> Result<()> {
+        self.changed = false;
         let panel = match self.panel.shown {
             true => Some(self.lay_out_panel()?),
             false => None,
         };
+        self.panel_due = panel
+            .as_ref()
+            .and_then(|p| p.repaint_after)
+            .and_then(|after| Instant::now().checked_add(after));
         let (dt, stages) = self.advance();
         let frame = match self.target.acquire()? {
             Acquire::Frame(frame) => frame,
-            Acquire::Skip => return Ok(()),
+            Acquire::Skip => {
+                // A recreated swapchain is drawn next; a minimised window waits for its resize.
+                let size = self.target.size();
+                self.changed |= size.width > 0 && size.height > 0;
+                return Ok(());
+            }
             Acquire::Lost => {
                 self.window_gone = true;
                 return Ok(());
@@ -419,6 +460,8 @@ impl Viewer {
         );
         self.panel_textures
             .append(std::mem::take(&mut frame.textures));
+        // The panel was laid out from the state before its requests: it shows them next frame.
+        self.changed |= !requests.is_empty();
         for request in requests {
             self.request(request)?;
         }
