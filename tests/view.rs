@@ -969,6 +969,38 @@ fn clicking_a_clip_in_the_panel_plays_it() {
     assert!(share < 0.005, "{:.2}% of pixels differ", share * 100.0);
 }
 
+/// The panel is drawn into an image of its own, redrawn where it changes and copied onto every
+/// frame: while the clip plays, the timeline on screen follows it (its playhead moves), and the
+/// rest of the panel stays drawn.
+#[test]
+fn the_panel_on_screen_follows_the_playing_clip() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_panel_playing");
+    let (mut child, id, report) =
+        panel_viewer(&display, &dir, &["--clip", "Walk", "--size", "640x720"]);
+    let l = layout(&report, &mut child.0);
+    let (bar, panel) = (place(&l, "scrubber"), place(&l, "panel"));
+    assert!(bar.3 < 720.0, "the timeline is off the window: {bar:?}");
+    let changed_in = |a: &(u32, u32, Vec<[u8; 3]>), b: &(u32, u32, Vec<[u8; 3]>), r| {
+        let (x0, y0, x1, y1): (f64, f64, f64, f64) = r;
+        (y0 as u32..y1 as u32)
+            .flat_map(|y| (x0 as u32..x1 as u32).map(move |x| (y * a.0 + x) as usize))
+            .filter(|&i| a.2[i] != b.2[i])
+            .count()
+    };
+    let before = on_screen(&display, &id);
+    std::thread::sleep(Duration::from_millis(250));
+    let after = on_screen(&display, &id);
+    close(&display, &id, &mut child.0);
+    assert!(
+        changed_in(&before, &after, bar) > 10,
+        "the timeline did not move on screen"
+    );
+    let shown = panel_share(&after, panel);
+    assert!(shown > 0.5, "the panel is not on screen ({shown:.2})");
+}
+
 #[test]
 fn dragging_the_scrubber_seeks_to_the_time_under_the_pointer() {
     let _one_at_a_time = serial();

@@ -48,6 +48,8 @@ pub struct Swapchain {
     pub render_finished: Vec<vk::Semaphore>,
     pub format: vk::Format,
     pub extent: vk::Extent2D,
+    /// Its images take transfer writes (copies), where the surface allows them.
+    pub copy_target: bool,
 }
 
 impl Swapchain {
@@ -112,6 +114,13 @@ impl Swapchain {
         if caps.max_image_count > 0 {
             count = count.min(caps.max_image_count);
         }
+        let copy_target = caps
+            .supported_usage_flags
+            .contains(vk::ImageUsageFlags::TRANSFER_DST);
+        let usage = match copy_target {
+            true => vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_DST,
+            false => vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        };
         let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
         let info = vk::SwapchainCreateInfoKHR::default()
             .surface(*surface)
@@ -120,7 +129,7 @@ impl Swapchain {
             .image_color_space(format.color_space)
             .image_extent(extent)
             .image_array_layers(1)
-            .image_usage(vk::ImageUsageFlags::COLOR_ATTACHMENT)
+            .image_usage(usage)
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(vk::CompositeAlphaFlagsKHR::OPAQUE)
@@ -147,6 +156,7 @@ impl Swapchain {
             render_finished: Vec::new(),
             format: format.format,
             extent,
+            copy_target,
         };
         // SAFETY: `raw` is a swapchain of this device.
         me.images =

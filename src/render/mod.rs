@@ -35,7 +35,7 @@ pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot}
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
-pub use panel::PanelRenderer;
+pub use panel::{DrawnImage, PanelDraw, PanelRenderer};
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 pub use scene::{FrameView, HeatMap, SceneRenderer, Skinning};
 pub use skeleton::SkeletonOverlay;

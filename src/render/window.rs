@@ -5,7 +5,7 @@
 //! date, and the barrier that hands each drawn image to presentation. Takes the window through
 //! raw-window-handle: knows nothing of winit, of events, or of what is drawn.
 
-use super::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT, FRAMES_IN_FLIGHT};
+use super::{begin_pass, end_pass, ColorTarget, DrawnImage, DEPTH_FORMAT, FRAMES_IN_FLIGHT};
 use crate::gpu::{
     image_barriers, transition, Acquired, Check, Context, ContextOptions, FrameCommands, GpuError,
     Image, NativeWindow, PresentMode, Swapchain,
@@ -113,6 +113,11 @@ impl WindowTarget {
         FRAMES_IN_FLIGHT
     }
 
+    /// Whether the swapchain's images take copies (none yet: assume they will).
+    pub fn takes_copies(&self) -> bool {
+        self.swapchain.as_ref().is_none_or(|s| s.copy_target)
+    }
+
     /// The window's size in pixels, as last given.
     pub fn size(&self) -> vk::Extent2D {
         self.size
@@ -155,14 +160,17 @@ impl WindowTarget {
     }
 
     /// Draws `frame` and presents it: lets `before_pass` record what precedes the pass, clears
-    /// to `clear`, lets `draw` record the pass's draws, then submits once the image is ready
-    /// and presents it. Recreates the swapchain when presenting found it stale or suboptimal.
+    /// to `clear`, lets `draw` record the pass's draws, lets `after_pass` record what follows
+    /// on the drawn image (which it finds, and must leave, in COLOR_ATTACHMENT_OPTIMAL, last
+    /// written as a colour attachment), then submits once the image is ready and presents it.
+    /// Recreates the swapchain when presenting found it stale or suboptimal.
     pub fn present(
         &mut self,
         frame: WindowFrame,
         clear: [f32; 4],
         before_pass: impl FnOnce(vk::CommandBuffer),
         draw: impl FnOnce(vk::CommandBuffer, vk::Extent2D),
+        after_pass: impl FnOnce(vk::CommandBuffer, &DrawnImage),
     ) -> Result<Surface, GpuError> {
         let swapchain = self.swapchain.as_ref().expect("the frame came from it");
         let depth = self.depth.as_ref().expect("made with the swapchain");
@@ -181,6 +189,15 @@ impl WindowTarget {
         begin_pass(&self.ctx, cmd, &color, depth, frame.extent, clear);
         draw(cmd, frame.extent);
         end_pass(&self.ctx, cmd);
+        after_pass(
+            cmd,
+            &DrawnImage {
+                image,
+                view: color.view,
+                extent: frame.extent,
+                copy_target: swapchain.copy_target,
+            },
+        );
         let to_present = [transition(
             image,
             vk::ImageAspectFlags::COLOR,

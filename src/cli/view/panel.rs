@@ -7,8 +7,10 @@ use super::input::{route, Action, Routing};
 use super::viewer::{clip_name, morphing_nodes};
 use crate::anim::{CrossFadeClock, LoopMode, WeightOverride, NO_PARENT};
 use crate::cli::Placement;
+use crate::render::PanelDraw;
 use crate::render::Stage;
-use egui::{ClippedPrimitive, TexturesDelta};
+use egui::epaint::ClippedShape;
+use egui::TexturesDelta;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -147,14 +149,19 @@ impl FrameHistory {
     }
 }
 
-/// One frame of the panel, to be drawn over the scene.
+/// One frame of the panel as laid out, for [`Panel::tessellate`].
 pub struct PanelFrame {
-    pub primitives: Vec<ClippedPrimitive>,
+    /// egui's shapes, in paint order.
+    pub shapes: Vec<ClippedShape>,
     pub textures: TexturesDelta,
     pub pixels_per_point: f32,
     /// How soon egui wants to be laid out again with no new input (an animation, a blinking
     /// cursor, a layout it must redo); none when it waits for input.
     pub repaint_after: Option<Duration>,
+    /// The docked panel's rectangle, in points, and its background (linear RGBA), which egui
+    /// leaves to the renderer: the panel's frame is laid out without a fill.
+    pub dock: egui::Rect,
+    pub fill: [f32; 4],
 }
 
 /// The panel's egui context, its window input and whether it is shown.
@@ -170,6 +177,8 @@ pub struct Panel {
     path: String,
     /// egui's clock starts here.
     started: Instant,
+    /// The dock's shapes as last tessellated for its image, to find what changed.
+    drawn: Vec<ClippedShape>,
 }
 
 impl Panel {
@@ -192,6 +201,7 @@ impl Panel {
             last_report: String::new(),
             path: String::new(),
             started: Instant::now(),
+            drawn: Vec::new(),
         }
     }
 
@@ -238,10 +248,14 @@ impl Panel {
             .native_pixels_per_point = Some(native);
         let input = raw.take();
         let mut places = Vec::new();
+        let (mut fill, mut dock) = (egui::Color32::TRANSPARENT, egui::Rect::NOTHING);
         let output = self.egui.run_ui(input, |ui| {
+            fill = ui.style().visuals.panel_fill;
+            let frame = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
             // Docked at a width that leaves most of a small window to the scene.
             let width = (0.4 * points.x).clamp(120.0, 320.0);
             let panel = egui::Panel::right("marrow panel")
+                .frame(frame)
                 .resizable(false)
                 .exact_size(width)
                 .show(ui, |ui| {
@@ -254,7 +268,8 @@ impl Panel {
                             sections(ui, view, &mut self.path, requests, &mut places);
                         });
                 });
-            places.push(("panel".to_string(), panel.response.rect));
+            dock = panel.response.rect;
+            places.push(("panel".to_string(), dock));
         });
         self.input
             .handle_platform_output(window, output.platform_output);
@@ -266,10 +281,91 @@ impl Panel {
             .map(|v| v.repaint_delay)
             .filter(|&d| d != Duration::MAX);
         PanelFrame {
-            primitives: self.egui.tessellate(output.shapes, pixels_per_point),
+            shapes: output.shapes,
             textures: output.textures_delta,
             pixels_per_point,
             repaint_after,
+            dock,
+            fill: egui::Rgba::from(fill).to_array(),
+        }
+    }
+
+    /// Tessellates `frame` for the renderer: the shapes of the dock (those that come before any
+    /// reaching beyond it) that reach into what changed since the dock was last tessellated,
+    /// clipped to that, or all of them where the dock is drawn `whole`; and everything after
+    /// them. Without `dockable` (the window cannot take the dock's copy) all of it is drawn
+    /// over the frame.
+    pub fn tessellate(&mut self, frame: &mut PanelFrame, whole: bool, dockable: bool) -> PanelDraw {
+        let ppp = frame.pixels_per_point;
+        let mut shapes = std::mem::take(&mut frame.shapes);
+        // What a shape may touch, its anti-aliased edge included.
+        let reach = |s: &ClippedShape| {
+            s.shape
+                .visual_bounding_rect()
+                .expand(1.0 / ppp)
+                .intersect(s.clip_rect)
+        };
+        let dock = frame.dock;
+        let in_dock = match dockable {
+            true => shapes
+                .iter()
+                .take_while(|s| {
+                    let r = reach(s);
+                    !r.is_positive() || dock.expand(1.0 / ppp).contains_rect(r)
+                })
+                .count(),
+            false => 0,
+        };
+        let beyond = shapes.split_off(in_dock);
+        let mut changed = egui::Rect::NOTHING;
+        if whole {
+            changed = dock;
+        } else {
+            for i in 0..shapes.len().max(self.drawn.len()) {
+                let (now, before) = (shapes.get(i), self.drawn.get(i));
+                if now != before {
+                    for s in now.into_iter().chain(before) {
+                        changed = changed.union(reach(s));
+                    }
+                }
+            }
+        }
+        // On whole pixels, so that what is cleared is what is redrawn.
+        let changed = changed.intersect(dock);
+        let dirty = changed.is_positive().then(|| {
+            egui::Rect::from_min_max(
+                ((changed.min.to_vec2() * ppp).floor() / ppp).to_pos2(),
+                ((changed.max.to_vec2() * ppp).ceil() / ppp).to_pos2(),
+            )
+        });
+        let docked = match dirty {
+            Some(d) if dockable => {
+                // A quarter pixel in from the first edge and three quarters past the last, so that the
+                // renderer's scissor, truncated to whole pixels, is the dirty rectangle.
+                let clip = egui::Rect::from_min_max(
+                    d.min + egui::Vec2::splat(0.25 / ppp),
+                    d.max + egui::Vec2::splat(0.75 / ppp),
+                );
+                let touched = shapes
+                    .iter()
+                    .filter(|s| reach(s).intersects(d))
+                    .map(|s| ClippedShape {
+                        clip_rect: s.clip_rect.intersect(clip),
+                        shape: s.shape.clone(),
+                    })
+                    .collect();
+                self.egui.tessellate(touched, ppp)
+            }
+            _ => Vec::new(),
+        };
+        self.drawn = shapes;
+        PanelDraw {
+            dock,
+            dirty: dirty.filter(|_| dockable),
+            docked,
+            beyond: self.egui.tessellate(beyond, ppp),
+            pixels_per_point: ppp,
+            fill: frame.fill,
         }
     }
 

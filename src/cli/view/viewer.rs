@@ -8,7 +8,7 @@ use super::ViewArgs;
 use crate::anim::{CrossFadeClock, LoopMode, Playback, Pose};
 use crate::cli::{choose_clip, warn, CrowdArgs, Placement};
 use crate::gpu::GpuTimer;
-use crate::gpu::{Context, ContextOptions};
+use crate::gpu::{Context, ContextOptions, GpuError};
 use crate::model::{Mesh, Model};
 use crate::output::write_png;
 use crate::render::{
@@ -18,7 +18,7 @@ use crate::render::{
 use anyhow::{anyhow, Result};
 use ash::vk;
 use glam::Mat4;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -77,9 +77,10 @@ pub struct Viewer {
     panel_textures: egui::TexturesDelta,
     /// The frames of the last seconds, kept while the panel is shown.
     history: FrameHistory,
-    /// Timestamps of each frame drawn with the panel: start, after the work before the pass,
-    /// after the pass's draws. None between the scene's and the panel's draws: on lavapipe a
-    /// timestamp flushes the rasteriser, which mid-pass costs a second pass over the image.
+    /// Timestamps of each frame drawn with the panel: start, after the scene's work before the
+    /// pass, after the pass and the panel's redraw and copy. None between the scene's and the
+    /// panel's draws: on lavapipe a timestamp flushes the rasteriser, which mid-pass costs a
+    /// second pass over the image.
     timer: Option<GpuTimer>,
     /// What the frame shows may have changed since the last frame was drawn (an input, a
     /// resize, a panel request): an idle viewer draws only then.
@@ -343,8 +344,9 @@ impl Viewer {
             }
         };
         let f = frame.slot;
+        let shows_panel = panel.is_some();
         // The slot's last frame is done (acquire waited for it), so its timestamps are there.
-        let timer = self.timer.as_ref().filter(|_| panel.is_some());
+        let timer = self.timer.as_ref().filter(|_| shows_panel);
         let gpu = match timer {
             Some(t) => t
                 .read(f)?
@@ -362,14 +364,25 @@ impl Viewer {
                 key_scale(frame.extent),
             )?;
         }
-        if panel.is_some() {
+        let mut panel_draw = None;
+        if let Some(mut p) = panel {
             let textures = std::mem::take(&mut self.panel_textures);
             self.panel_renderer.prepare(f, &textures)?;
+            let whole = self
+                .panel_renderer
+                .needs_whole(p.dock, p.pixels_per_point, frame.extent);
+            let dockable = self.target.takes_copies();
+            panel_draw = Some(self.panel.tessellate(&mut p, whole, dockable));
         }
         let (stage, keys, camera, show_keys) =
             (&self.stage, &self.keys, &self.camera, self.show_keys);
-        let panel_renderer = &mut self.panel_renderer;
-        let mut panel_drawn = Ok(());
+        let (extent, panel_renderer) = (frame.extent, RefCell::new(&mut self.panel_renderer));
+        let panel_drawn = Cell::new(Ok(()));
+        let panel_failed = |r: Result<(), GpuError>| {
+            if r.is_err() {
+                panel_drawn.set(r);
+            }
+        };
         let recording = Cell::new(Duration::ZERO);
         let mark = |cmd, k| {
             if let Some(t) = timer {
@@ -387,6 +400,9 @@ impl Viewer {
                 mark(cmd, 0);
                 stage.record_before_pass(cmd, f, overlays);
                 mark(cmd, 1);
+                if let Some(p) = panel_draw {
+                    panel_failed(panel_renderer.borrow_mut().update(cmd, extent, p));
+                }
                 recording.set(recording.get() + started.elapsed());
             },
             |cmd, extent| {
@@ -395,16 +411,19 @@ impl Viewer {
                 if show_keys {
                     keys.draw(cmd, f);
                 }
-                if let Some(p) = &panel {
-                    panel_drawn =
-                        panel_renderer.draw(cmd, extent, p.pixels_per_point, &p.primitives);
+                recording.set(recording.get() + started.elapsed());
+            },
+            |cmd, drawn| {
+                let started = Instant::now();
+                if shows_panel {
+                    panel_failed(panel_renderer.borrow_mut().composite(cmd, drawn));
                 }
                 mark(cmd, 2);
                 recording.set(recording.get() + started.elapsed());
             },
         )?;
-        panel_drawn?;
-        if panel.is_some() {
+        panel_drawn.into_inner()?;
+        if shows_panel {
             let ms = |d: Duration| d.as_secs_f32() * 1e3;
             self.history.push(
                 Instant::now(),
