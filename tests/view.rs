@@ -796,15 +796,14 @@ fn the_panel_toggles_with_f1_and_keeps_its_drags_from_the_scene() {
 }
 
 /// A paused viewer that nothing changes draws nothing: over two seconds of waiting it presents
-/// no more frames than its start and the input below need (the panel's first layouts ask egui
-/// for about twenty; a viewer drawing all the time presents hundreds here even on a loaded
-/// machine), yet a key still reaches it and is drawn.
+/// no more frames than its start and the input below need (a viewer drawing all the time
+/// presents hundreds here even on a loaded machine), yet a key still reaches it and is drawn.
+/// Without the panel: after start egui's scroll area asks for frames of its own while its bars
+/// settle (some tens of frames, then none), so a count with it open would measure egui.
 #[test]
 fn an_idle_viewer_draws_only_when_something_changes() {
     let _one_at_a_time = serial();
     let display = Display::get();
-    let dir = scratch("view_idle");
-    let report = dir.join("layout.json");
     let mut child = view(
         &display,
         &[
@@ -815,8 +814,7 @@ fn an_idle_viewer_draws_only_when_something_changes() {
             "--paused",
             "--size",
             "320x240",
-            "--panel-layout",
-            report.to_str().unwrap(),
+            "--no-panel",
         ],
     )
     .stdout(Stdio::piped())
@@ -824,9 +822,8 @@ fn an_idle_viewer_draws_only_when_something_changes() {
     .spawn()
     .unwrap();
     let id = window_of(&display, &mut child);
-    layout(&report, &mut child);
     xdotool(&display, &["windowfocus", &id]);
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(800));
     let still = on_screen(&display, &id);
     std::thread::sleep(Duration::from_millis(2000));
     xdotool(&display, &["key", "k"]);
@@ -840,7 +837,7 @@ fn an_idle_viewer_draws_only_when_something_changes() {
         .next()
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no frame count in {out:?}"));
-    assert!(frames <= 40, "an idle viewer drew {frames} frames");
+    assert!(frames <= 12, "an idle viewer drew {frames} frames");
     let cyan = skeleton
         .2
         .iter()

@@ -77,10 +77,12 @@ pub struct Viewer {
     panel_textures: egui::TexturesDelta,
     /// The frames of the last seconds, kept while the panel is shown.
     history: FrameHistory,
-    /// Timestamps of each frame drawn with the panel: start, after the scene's work before the
-    /// pass, after the pass and the panel's redraw and copy. None between the scene's and the
-    /// panel's draws: on lavapipe a timestamp flushes the rasteriser, which mid-pass costs a
-    /// second pass over the image.
+    /// Timestamps of each frame: start, after the scene's work before the pass, after the pass
+    /// and the panel's redraw and copy; the panel's Frame section reads them. Taken with the
+    /// panel closed too: on lavapipe a timestamp hands the commands before it to the rasteriser
+    /// at once, and taking them made frames 1.3× faster (docs/PERFORMANCE.md). None
+    /// between the scene's and the panel's draws: mid-pass, that flush costs a second pass over
+    /// the image.
     timer: Option<GpuTimer>,
     /// What the frame shows may have changed since the last frame was drawn (an input, a
     /// resize, a panel request): an idle viewer draws only then.
@@ -346,8 +348,8 @@ impl Viewer {
         let f = frame.slot;
         let shows_panel = panel.is_some();
         // The slot's last frame is done (acquire waited for it), so its timestamps are there.
-        let timer = self.timer.as_ref().filter(|_| shows_panel);
-        let gpu = match timer {
+        let timer = self.timer.as_ref();
+        let gpu = match timer.filter(|_| shows_panel) {
             Some(t) => t
                 .read(f)?
                 .map(|m| [m[1], m[2] - m[1]].map(|ns| (ns * 1e-6) as f32)),
