@@ -208,17 +208,16 @@ impl Image {
             &bytes,
         )?;
         let all = Self::range(vk::ImageAspectFlags::COLOR).level_count(levels);
-        super::submit_once(ctx, |cmd| {
+        let copied = (L::TRANSFER_DST_OPTIMAL, S::COPY, A::TRANSFER_WRITE);
+        let transition = |cmd, from, to| {
             super::image_barriers(
                 ctx,
                 cmd,
-                &[super::transition_range(
-                    image.raw,
-                    all,
-                    (L::UNDEFINED, S::NONE, A::NONE),
-                    (L::TRANSFER_DST_OPTIMAL, S::COPY, A::TRANSFER_WRITE),
-                )],
-            );
+                &[super::transition_range(image.raw, all, from, to)],
+            )
+        };
+        super::submit_once(ctx, |cmd| {
+            transition(cmd, (L::UNDEFINED, S::NONE, A::NONE), copied);
             // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); after the
             // barrier every level is in TRANSFER_DST_OPTIMAL, the layout the copy names, and
             // each region reads its level's width × height × 4 bytes of `staging`.
@@ -231,20 +230,12 @@ impl Image {
                     &copies,
                 );
             }
-            super::image_barriers(
-                ctx,
-                cmd,
-                &[super::transition_range(
-                    image.raw,
-                    all,
-                    (L::TRANSFER_DST_OPTIMAL, S::COPY, A::TRANSFER_WRITE),
-                    (
-                        L::SHADER_READ_ONLY_OPTIMAL,
-                        S::FRAGMENT_SHADER,
-                        A::SHADER_SAMPLED_READ,
-                    ),
-                )],
+            let sampled = (
+                L::SHADER_READ_ONLY_OPTIMAL,
+                S::FRAGMENT_SHADER,
+                A::SHADER_SAMPLED_READ,
             );
+            transition(cmd, copied, sampled);
         })?;
         Ok(image)
     }
