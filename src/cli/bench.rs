@@ -519,6 +519,10 @@ fn measure_in_turns(
     configs: &[(u32, Skinning)],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
+    let labels: Vec<String> = configs
+        .iter()
+        .map(|&(instances, skinning)| format!("{} ×{instances}", skinning.name()))
+        .collect();
     let mut profilers = Vec::with_capacity(configs.len());
     for (i, &(instances, skinning)) in configs.iter().enumerate() {
         let job = ProfileJob {
@@ -532,14 +536,13 @@ fn measure_in_turns(
             frames: args.gpu_frames(),
             plain: args.plain,
         };
-        let label = format!("{} ×{instances}", skinning.name());
         let warn = |warnings: &[String]| {
             // Said once, for the first configuration.
             if i == 0 {
                 super::warn(warnings);
             }
         };
-        profilers.push(Profiler::new(ctx, job, warn, || progress.step(&label))?);
+        profilers.push(Profiler::new(ctx, job, warn, || progress.step(&labels[i]))?);
     }
     for (turn, frames) in turns(args.gpu_frames(), args.batch).enumerate() {
         let mut order: Vec<usize> = (0..profilers.len()).collect();
@@ -547,9 +550,7 @@ fn measure_in_turns(
             order.reverse();
         }
         for i in order {
-            let (instances, skinning) = configs[i];
-            let label = format!("{} ×{instances}", skinning.name());
-            profilers[i].measure(frames, || progress.step(&label))?;
+            profilers[i].measure(frames, || progress.step(&labels[i]))?;
         }
     }
     let mut profiles = Vec::with_capacity(profilers.len());

@@ -241,6 +241,28 @@ impl Image {
     }
 }
 
+/// Linear light in 1/65535 steps to the nearest byte, sRGB-encoded or as is: exact to the byte
+/// at every mip level. Made once per process, not per texture.
+fn encoding_table(srgb: bool) -> &'static [u8] {
+    static TABLES: [std::sync::OnceLock<Vec<u8>>; 2] =
+        [std::sync::OnceLock::new(), std::sync::OnceLock::new()];
+    TABLES[srgb as usize].get_or_init(|| {
+        (0..=u16::MAX as u32)
+            .map(|i| {
+                let c = i as f32 / 65535.0;
+                let e = if !srgb {
+                    c
+                } else if c <= 0.003_130_8 {
+                    c * 12.92
+                } else {
+                    1.055 * c.powf(1.0 / 2.4) - 0.055
+                };
+                (e * 255.0).round() as u8
+            })
+            .collect()
+    })
+}
+
 /// The levels below the base of an RGBA8 image of `size` pixels, each half the size of the one
 /// above (rounded down, at least 1), down to 1×1: every texel the mean of the 2×2 texels above
 /// it (the last row or column of an odd size folded into its neighbour's), what a linear blit
@@ -259,20 +281,7 @@ fn mip_chain(size: (u32, u32), rgba: &[u8], srgb: bool) -> Vec<((u32, u32), Vec<
             c
         }
     });
-    // Linear light in 1/65535 steps to the nearest sRGB byte: exact to the byte at every level.
-    let encode: Vec<u8> = (0..=u16::MAX as u32)
-        .map(|i| {
-            let c = i as f32 / 65535.0;
-            let e = if !srgb {
-                c
-            } else if c <= 0.003_130_8 {
-                c * 12.92
-            } else {
-                1.055 * c.powf(1.0 / 2.4) - 0.055
-            };
-            (e * 255.0).round() as u8
-        })
-        .collect();
+    let encode = encoding_table(srgb);
     let (mut w, mut h) = (size.0 as usize, size.1 as usize);
     let mut above = vec![0.0f32; rgba.len()];
     for (linear, texel) in above.chunks_exact_mut(4).zip(rgba.chunks_exact(4)) {

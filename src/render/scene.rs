@@ -20,12 +20,11 @@ use glam::{Mat4, Vec3};
 use std::sync::Arc;
 
 /// Where vertices are skinned.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Skinning {
-    /// The vertex shader skins from the palette as it draws: the default, since it is never
-    /// far behind the compute pass on CPU devices and well ahead of it when their cores are
-    /// busy (docs/PERFORMANCE.md).
-    #[default]
+    /// The vertex shader skins from the palette as it draws: `--skinning`'s default, since it
+    /// is never far behind the compute pass on CPU devices and well ahead of it when their
+    /// cores are busy (docs/PERFORMANCE.md).
     Vertex,
     /// A compute pass skins every instance into a vertex buffer first; the draw only places.
     Compute,
