@@ -425,7 +425,7 @@ fn malformed_fbx_files_are_refused_in_one_line() {
         (
             "truncated_ascii.fbx",
             ascii.as_bytes()[..ascii.len() / 2].to_vec(),
-            "not a readable FBX file: Failed to load",
+            "not a readable FBX file: Failed to load (expected '}', reading an ASCII node, in Objects)",
         ),
     ];
     // An array that claims 2^28 doubles: refused before it is allocated.
@@ -437,7 +437,30 @@ fn malformed_fbx_files_are_refused_in_one_line() {
         huge,
         "not a readable FBX file: Memory limit exceeded",
     ));
-    let edits: [(&str, String, &str); 5] = [
+    let curve = "AnimationCurve: 448782061, \"AnimCurve::\", \"\" {";
+    let edits: [(&str, String, &str); 8] = [
+        (
+            "bad_number.fbx",
+            ascii.replacen("a: -1.3435878543077706e-07,", "a: -1.34.358e-07,", 1),
+            "Failed to load (a malformed number, reading an ASCII node, in Objects)",
+        ),
+        (
+            "no_key_times.fbx",
+            edit_after(&ascii, curve, "KeyTime: *51", "KeyTimes: *51"),
+            "Failed to load (no KeyTime array, reading an animation curve, in Objects)",
+        ),
+        (
+            "key_count.fbx",
+            {
+                // The curve's values lose their last entry.
+                let start = ascii.find(curve).unwrap();
+                let values = start + ascii[start..].find("KeyValueFloat: *51").unwrap();
+                let end = values + ascii[values..].find("\n\t\t}").unwrap();
+                let comma = values + ascii[values..end].rfind(',').unwrap();
+                format!("{}{}", &ascii[..comma], &ascii[end..])
+            },
+            "Failed to load (its key times and values differ in count, reading an animation curve, in Objects)",
+        ),
         (
             "cycle.fbx",
             // The armature's parent becomes its own grandchild.
@@ -459,7 +482,7 @@ fn malformed_fbx_files_are_refused_in_one_line() {
                     &ascii[end..]
                 )
             },
-            "not a readable FBX file: Failed to load",
+            "not a readable FBX file: Failed to load (a polygon's vertex index is beyond the vertices, reading a mesh, in Objects)",
         ),
         (
             "negative_weight.fbx",

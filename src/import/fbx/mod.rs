@@ -100,18 +100,134 @@ fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot> {
         .map_err(|e| Fault::whole(format!("not a readable FBX file: {}", describe(&e))))
 }
 
-/// ufbx's error: its description, and what it was reading when it failed.
+/// ufbx's error as one line: its description, then what failed (the check, or what the parser
+/// expected), the element being read and the file's top-level section, from ufbx's error stack
+/// (compiled in by `.cargo/config.toml`; without it the description stands alone).
 pub(super) fn describe(e: &ufbx::Error) -> String {
-    let mut problem = e.description.to_string();
-    let frames = (e.stack_size as usize).min(e.stack.len());
-    if let Some(frame) = e.stack[..frames]
-        .iter()
-        .map(|f| f.description.to_string())
-        .find(|d| !d.is_empty() && *d != problem)
+    let problem = e.description.to_string();
+    let frames = &e.stack[..(e.stack_size as usize).min(e.stack.len())];
+    let mut context: Vec<String> = Vec::new();
+    // ufbx's specific descriptions ("Bad DEFLATE data") say more than the check behind them.
+    let generic = problem == "Failed to load";
+    if let Some(failed) = frames
+        .first()
+        .filter(|_| generic)
+        .and_then(|f| what_failed(&f.description))
     {
-        problem = format!("{problem} ({frame})");
+        context.push(failed);
     }
-    problem
+    let functions = || frames.iter().map(|f| f.function.as_ref());
+    if let Some(element) = functions().find_map(element_read_by) {
+        context.push(format!("reading {element}"));
+    }
+    if let Some(section) = functions().find_map(section_read_by) {
+        context.push(format!("in {section}"));
+    }
+    if context.is_empty() {
+        problem
+    } else {
+        format!("{problem} ({})", context.join(", "))
+    }
+}
+
+/// ufbx's checks that fail most often on broken files (found by the mutation sweep), in words.
+const KNOWN_CHECKS: [(&str, &str); 9] = [
+    ("!uc->eof", "the file ends early"),
+    ("uc->read_fn", "the file ends early"),
+    ("c != '\\0'", "the file ends early"),
+    (
+        "(size_t)ix < mesh->num_vertices",
+        "a polygon's vertex index is beyond the vertices",
+    ),
+    (
+        "end == token->str_data + token->str_len - 1",
+        "a malformed number",
+    ),
+    (
+        "current_offset == end_offset || end_offset == 0",
+        "a node's contents do not end at its end offset",
+    ),
+    (
+        "offset <= values_end_offset",
+        "a node's values run past its end",
+    ),
+    (
+        "encoded_size == decoded_data_size",
+        "an array's size does not match its element count",
+    ),
+    (
+        "times->size == values->size",
+        "its key times and values differ in count",
+    ),
+];
+
+/// The innermost frame of ufbx's error stack in words: a parser's expectation, a missing array,
+/// a failed check; `None` for a frame that only calls another.
+fn what_failed(check: &str) -> Option<String> {
+    if let Some(token) = check.strip_prefix("ufbxi_ascii_accept(uc, '") {
+        return Some(match token.chars().next()? {
+            '}' => "expected '}'".to_string(),
+            'N' => "expected a node name".to_string(),
+            'I' => "expected an integer".to_string(),
+            'F' => "expected a number".to_string(),
+            'S' => "expected a string".to_string(),
+            c => format!("expected '{c}'"),
+        });
+    }
+    if let Some((_, words)) = KNOWN_CHECKS.iter().find(|(c, _)| *c == check) {
+        return Some(words.to_string());
+    }
+    if let Some(array) = check
+        .split_once("ufbxi_find_array(node, ufbxi_")
+        .and_then(|(_, rest)| rest.split(',').next())
+    {
+        return Some(format!("no {array} array"));
+    }
+    if check.starts_with("ufbxi_") || check.contains("(uc") {
+        return None;
+    }
+    if check.starts_with(|c: char| c.is_ascii_uppercase()) {
+        return Some(check.trim().to_string());
+    }
+    let condition = check.replace("(size_t)", "").replace("uc->", "");
+    Some(format!("`{}` does not hold", condition.trim()))
+}
+
+/// The kind of element a ufbx reader function reads (`ufbxi_read_mesh`: "mesh"), or the node
+/// syntax for its parsers; `None` for the readers of whole sections and helpers.
+fn element_read_by(function: &str) -> Option<String> {
+    if let Some(kind) = function.strip_prefix("ufbxi_read_") {
+        let helpers = ["root", "objects", "object", "to", "truncated_array"];
+        return (section_read_by(function).is_none() && !helpers.contains(&kind)).then(|| {
+            let kind = kind.replace('_', " ");
+            let article = if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                "an"
+            } else {
+                "a"
+            };
+            format!("{article} {kind}")
+        });
+    }
+    match function {
+        "ufbxi_ascii_parse_node" | "ufbxi_ascii_next_token" => Some("an ASCII node".to_string()),
+        "ufbxi_binary_parse_node" | "ufbxi_binary_parse_multivalue_array" => {
+            Some("a binary node".to_string())
+        }
+        _ => None,
+    }
+}
+
+/// The top-level FBX node a ufbx reader function reads, by the name the file gives it.
+fn section_read_by(function: &str) -> Option<&'static str> {
+    Some(match function.strip_prefix("ufbxi_read_")? {
+        "header_extension" => "FBXHeaderExtension",
+        "document" => "Documents",
+        "definitions" => "Definitions",
+        "objects" => "Objects",
+        "connections" => "Connections",
+        "takes" => "Takes",
+        _ => return None,
+    })
 }
 
 /// An element's name for messages: `kind 'name'`, or `kind #id` where it has none.
