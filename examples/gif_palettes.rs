@@ -99,6 +99,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         size,
         background: [0.03, 0.03, 0.04, 1.0],
         plain: false,
+        cull: true,
     };
     let capture = Capture::new(&ctx, job, |_| {})?;
     let mut drawn = Frames::default();

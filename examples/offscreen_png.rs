@@ -58,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         msaa: None,
         background: [0.1, 0.1, 0.12, 1.0],
         plain: false,
+        cull: true,
         annotations: None,
     };
     let capture = Capture::new(&ctx, job, |warnings| {

@@ -25,6 +25,17 @@ const uint PLAIN = 2u;
 // The primitive has no texture coordinate set 1: textures that read it are left out.
 const uint NO_TEXCOORD_1 = 4u;
 
+#ifndef MESH_FRAGMENT
+// Which instance this is: draw instance k is the k-th of the instances the frame draws (those
+// the camera sees), read once per instance from src/render/cull.rs's list at location
+// INSTANCE_LOCATION (src/render/layout.rs).
+layout(location = 8) in uint in_instance;
+
+uint instance_index() {
+    return in_instance;
+}
+#endif
+
 // Instance `i`'s offset from instance 0; src/render/crowd.rs `Crowd::offset` mirrors it.
 vec3 grid_offset(uint i) {
     return vec3(float(i % push.grid_columns), 0.0, float(i / push.grid_columns)) * push.grid_spacing;

@@ -49,7 +49,8 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
-    uint instance_base = uint(gl_InstanceIndex) * push.instance_joints;
+    uint instance = instance_index();
+    uint instance_base = instance * push.instance_joints;
     uint base = push.palette_base + instance_base;
     vec3 position = in_position;
     vec3 normal = in_normal;
@@ -64,9 +65,9 @@ void main() {
     if (in_weights1 != vec4(0.0)) {
         add_influences(m, base, in_joints1, in_weights1);
     }
-    out_position = skin_point(m, position) + grid_offset(uint(gl_InstanceIndex));
+    out_position = skin_point(m, position) + grid_offset(instance);
 #ifdef RECORD_POSITIONS
-    uint at = 3u * (uint(gl_InstanceIndex) * RECORD_STRIDE + uint(gl_VertexIndex));
+    uint at = 3u * (instance * RECORD_STRIDE + uint(gl_VertexIndex));
     recorded.xyz[at] = out_position.x;
     recorded.xyz[at + 1u] = out_position.y;
     recorded.xyz[at + 2u] = out_position.z;

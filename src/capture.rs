@@ -107,6 +107,9 @@ pub struct CaptureJob {
     pub background: [f32; 4],
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
+    /// Crowds draw only the instances whose bounds each frame's camera sees (the picture is the
+    /// same; else every instance is drawn).
+    pub cull: bool,
     /// Record each frame's camera and joints; instance 0 of each model stands for its crowd.
     pub annotations: Option<AnnotationsOut>,
 }
@@ -213,6 +216,7 @@ pub struct Capture {
     times: Vec<f32>,
     looped: bool,
     size: (u32, u32),
+    cull: bool,
     background: [f32; 4],
     overlays: Overlays,
     annotations: Option<(AnnotationsOut, Annotations)>,
@@ -344,6 +348,7 @@ impl Capture {
             times: job.times,
             looped: job.looped,
             size: job.size,
+            cull: job.cull,
             background: job.background,
             overlays: Overlays {
                 plain: job.plain,
@@ -435,7 +440,11 @@ impl Capture {
                     self.size,
                 ));
             }
-            self.stage.prepare(slot, overlays)?;
+            let (width, height) = self.size;
+            let cull = self
+                .cull
+                .then(|| camera.view_projection(width as f32 / height.max(1) as f32));
+            self.stage.prepare(slot, overlays, cull)?;
             let (stage, camera) = (&self.stage, &camera);
             self.target.draw(
                 slot,

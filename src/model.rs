@@ -1,10 +1,15 @@
 //! Scene data: what a model file becomes once imported and validated, independent of its format.
 //!
 //! Owns the plain data every later stage reads: nodes (parent before child), meshes, skins,
-//! clips, materials, texture references and cameras. Holds no file-format types and does no
+//! clips, materials, texture references and cameras, and the bounds its vertices keep to while
+//! animating (`bounds`). Holds no file-format types and does no
 //! I/O; the invariants listed on each type are established by the importer and relied on
 //! downstream.
 #![warn(missing_docs)]
+
+mod bounds;
+
+pub use bounds::ModelBounds;
 
 use crate::anim::{Clip, Influences, Skeleton, Skin};
 use glam::{Vec2, Vec3, Vec4};
@@ -54,6 +59,10 @@ pub struct Model {
     /// The optional extensions the file uses that the importer does not read: the model is
     /// drawn without them. (A file that requires one is refused.)
     pub extensions_ignored: Vec<String>,
+    /// Where the drawn vertices can be in any pose of the clips, built by the importers from
+    /// everything above ([`ModelBounds::of`]); code that changes the model afterwards calls
+    /// [`Model::update_bounds`].
+    pub bounds: ModelBounds,
 }
 
 /// A camera of the file: how it projects, and the node that places it.

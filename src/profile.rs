@@ -43,6 +43,11 @@ pub struct ProfileJob<'a> {
     pub frames: u32,
     /// Textures off: materials drawn with their factors alone.
     pub plain: bool,
+    /// Draw only the instances whose bounds the camera sees (else every instance).
+    pub cull: bool,
+    /// How far the camera is moved to the right of the crowd it frames, as a share of the
+    /// image's width (0.5: about half the crowd off screen).
+    pub pan: f32,
 }
 
 /// Every measured frame's times in milliseconds, one entry per frame in each series. The GPU
@@ -57,8 +62,14 @@ pub struct FrameSamples {
     pub hierarchy: Vec<f64>,
     /// CPU time of the joint palettes, summed over threads.
     pub palette: Vec<f64>,
+    /// CPU time of every instance's bounds from its pose, summed over threads.
+    pub bounds: Vec<f64>,
     /// Wall time of the whole animation step (all stages, all threads).
     pub animate_wall: Vec<f64>,
+    /// Choosing the instances in view (the frustum test of every instance's bounds).
+    pub cull: Vec<f64>,
+    /// Instances drawn (the rest culled).
+    pub drawn: Vec<f64>,
     /// Copying the palettes into the frame's GPU buffer.
     pub upload: Vec<f64>,
     /// Recording and submitting the frame's commands.
@@ -79,7 +90,10 @@ impl FrameSamples {
             sample: series(),
             hierarchy: series(),
             palette: series(),
+            bounds: series(),
             animate_wall: series(),
+            cull: series(),
+            drawn: series(),
             upload: series(),
             record: series(),
             gpu_compute: series(),
@@ -146,12 +160,13 @@ impl<'a> Profiler<'a> {
         )?;
         warn(&warnings);
         let texture_upload = stage.actors[0].texture_upload();
-        let camera = Framing {
+        let mut camera = Framing {
             pitch: 25.0,
             ..Framing::default()
         }
-        .camera(&stage.world_points(), aspect)
-        .shot();
+        .camera(&stage.world_points(), aspect);
+        camera.pan(glam::Vec2::new(-job.pan * width as f32, 0.0), height);
+        let camera = camera.shot();
         let mut profiler = Self {
             camera,
             timer: GpuTimer::new(ctx, FRAMES_IN_FLIGHT, MARKS)?,
@@ -251,7 +266,12 @@ impl<'a> Profiler<'a> {
                 0.0
             };
             let times = self.stage.actors[0].animate((self.job.clip, t), None);
-            let upload = self.stage.prepare(slot, self.overlays)?;
+            let (width, height) = self.job.size;
+            let cull = self.job.cull.then(|| {
+                self.camera
+                    .view_projection(width as f32 / height.max(1) as f32)
+            });
+            let upload = self.stage.prepare(slot, self.overlays, cull)?;
             let recording = Instant::now();
             let (stage, timer, camera, overlays) =
                 (&self.stage, &self.timer, &self.camera, self.overlays);
@@ -280,6 +300,9 @@ impl<'a> Profiler<'a> {
                 self.samples.sample.push(ms(times.sample));
                 self.samples.hierarchy.push(ms(times.hierarchy));
                 self.samples.palette.push(ms(times.palette));
+                self.samples.bounds.push(ms(times.bounds));
+                self.samples.cull.push(ms(self.stage.actors[0].cull_time));
+                self.samples.drawn.push(self.stage.actors[0].drawn as f64);
                 self.samples.animate_wall.push(ms(times.wall));
                 self.samples.upload.push(ms(upload));
                 self.samples.record.push(ms(recording.elapsed()));

@@ -226,3 +226,57 @@ fn animation_only_refuses_what_it_does_not_measure() {
     let o = bench(&["--animation-only", "--clip", "Dance"]);
     assert_one_line_error(&o, 1, "Fox.glb", "no clip 'Dance'");
 }
+
+/// `--cull both` measures a crowd culled and unculled side by side; with the camera moved off
+/// half the crowd, the culled configuration draws fewer instances and reports how many it
+/// culled, and what every instance's bounds cost.
+#[test]
+fn culled_and_unculled_crowds_side_by_side() {
+    let dir = scratch("bench_cull");
+    let json = dir.join("b.json");
+    let o = bench(&[
+        "--instances",
+        "16",
+        "--skinning",
+        "vertex",
+        "--cull",
+        "both",
+        "--pan",
+        "0.5",
+        "--frames",
+        "4",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(table.contains("culled / unculled, vertex ×16"), "{table}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let configs = r["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 2);
+    let (culled, all) = (&configs[0], &configs[1]);
+    assert_eq!(
+        (culled["cull"].as_bool(), all["cull"].as_bool()),
+        (Some(true), Some(false))
+    );
+    let drawn = culled["instances_drawn"].as_f64().unwrap();
+    assert!(0.0 < drawn && drawn < 16.0, "{culled}");
+    assert_eq!(culled["instances_culled"].as_f64(), Some(16.0 - drawn));
+    assert_eq!(all["instances_drawn"].as_f64(), Some(16.0));
+    assert!(
+        culled["bounds_ns_per_instance"].as_f64().unwrap() > 0.0,
+        "{culled}"
+    );
+    let ratio = &r["culling"][0];
+    assert!(
+        ratio["culled_over_unculled"].as_f64().unwrap() > 0.0,
+        "{ratio}"
+    );
+}

@@ -53,6 +53,7 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         msaa: None,
         background: [0.0, 0.0, 0.0, 1.0],
         plain: false,
+        cull: true,
         annotations: None,
     }
 }

@@ -287,7 +287,7 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
             let actor = &mut stage.actors[0];
             actor.animate((clip, t), None);
             let crowd = actor.crowd;
-            stage.prepare(0, Overlays::default()).unwrap();
+            stage.prepare(0, Overlays::default(), None).unwrap();
             let positions = stage.actors[0]
                 .read_back_positions(0)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));

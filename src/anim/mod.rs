@@ -1,7 +1,7 @@
 //! The skeleton module: pure math on glam that turns immutable animation data into joint matrices.
 //!
 //! Owns clips and their sampling (node transforms and morph-target weights), node hierarchies,
-//! joint palettes, playback clocks (with the cross-fade between clips) and the CPU reference
+//! joint palettes, bounds placed by a pose (and over a whole clip), playback clocks (with the cross-fade between clips) and the CPU reference
 //! morphing and skinning (linear blending and dual quaternions). Must not touch Vulkan, file
 //! formats or I/O, and must not allocate inside the per-frame calls: callers own every buffer
 //! (see [`Pose`]) and reuse it frame after frame.
@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 mod blend;
+mod bounds;
 mod clip;
 mod crossfade;
 mod dual_quat;
@@ -28,6 +29,7 @@ mod slerp;
 mod transform;
 
 pub use blend::blend;
+pub use bounds::{clip_bounds, clip_sample_times, posed_bounds, Aabb, NodeBox, CLIP_SAMPLE_STEP};
 pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
 };

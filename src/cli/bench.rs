@@ -68,6 +68,14 @@ pub struct BenchArgs {
     /// Textures off: materials drawn with their factors alone
     #[arg(long)]
     plain: bool,
+    /// Crowd culling: draw only the instances whose bounds the camera sees (on), every
+    /// instance (off), or measure both side by side
+    #[arg(long, value_enum, value_name = "WHEN", default_value = "on")]
+    cull: CullChoice,
+    /// Move the camera to the right of the crowd it frames by this share of the image's width
+    /// (0.5: about half the crowd off screen, for measuring culling)
+    #[arg(long, value_name = "SHARE", default_value_t = 0.0)]
+    pan: f32,
     /// Write every figure as JSON
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
@@ -98,6 +106,23 @@ enum PathChoice {
     Compute,
     None,
     All,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CullChoice {
+    On,
+    Off,
+    Both,
+}
+
+impl CullChoice {
+    fn settings(self) -> Vec<bool> {
+        match self {
+            CullChoice::On => vec![true],
+            CullChoice::Off => vec![false],
+            CullChoice::Both => vec![true, false],
+        }
+    }
 }
 
 impl PathChoice {
@@ -143,6 +168,11 @@ impl Stats {
 pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
+    /// Whether only the instances in view were drawn.
+    pub cull: bool,
+    /// Instances drawn per frame, the others culled (median).
+    pub instances_drawn: f64,
+    pub instances_culled: f64,
     pub skinned_vertices: u64,
     /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload_ms: f64,
@@ -153,8 +183,14 @@ pub struct ConfigReport {
     pub sample_ms: Stats,
     pub hierarchy_ms: Stats,
     pub palette_ms: Stats,
+    /// CPU time of every instance's bounds from its joints (summed over threads).
+    pub bounds_ms: Stats,
+    /// The same per instance, in nanoseconds (median).
+    pub bounds_ns_per_instance: f64,
     /// Wall time of the whole animation step (all stages, all threads).
     pub animate_wall_ms: Stats,
+    /// Choosing the instances in view (the frustum test of every instance's bounds).
+    pub cull_ms: Stats,
     /// Copying the palettes into the frame's GPU buffer.
     pub upload_ms: Stats,
     /// Recording and submitting the frame's commands.
@@ -215,6 +251,17 @@ pub struct RunnerUp {
     pub within_spread: bool,
 }
 
+/// A culled configuration against the same configuration drawing every instance.
+#[derive(Debug, Serialize)]
+pub struct CullingRatio {
+    pub instances: u32,
+    pub skinning: &'static str,
+    /// Median frame time culled over unculled.
+    pub culled_over_unculled: f64,
+    /// That ratio turn by turn.
+    pub spread: Spread,
+}
+
 #[derive(Debug, Serialize)]
 pub struct DeviceReport {
     pub name: String,
@@ -247,6 +294,9 @@ pub struct BenchReport {
     /// Which path had the lowest median frame time at the largest crowd.
     pub fastest: Option<&'static str>,
     pub runner_up: Option<RunnerUp>,
+    /// With `--cull both`: each culled configuration's frame time against the same one drawing
+    /// every instance.
+    pub culling: Vec<CullingRatio>,
     /// How many turns each configuration took, and the frames of each.
     pub turns: usize,
     pub batch: u32,
@@ -271,9 +321,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
-    let configs: Vec<(u32, Skinning)> = sizes
+    let culls = args.cull.settings();
+    let configs: Vec<(u32, Skinning, bool)> = sizes
         .iter()
         .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
+        .flat_map(|(n, path)| culls.iter().map(move |&cull| (n, path, cull)))
         .collect();
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
@@ -284,14 +336,32 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let configs: Vec<ConfigReport> = configs
         .iter()
         .zip(profiles)
-        .map(|(&(n, path), profile)| report(&model, n, path, profile))
+        .map(|(&(n, path, cull), profile)| report(&model, n, path, cull, profile))
         .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
-    let find = |n: u32, path: Skinning| {
+    // Paths are compared under the first culling setting measured.
+    let cull = culls[0];
+    let find_culled = |n: u32, path: Skinning, culled: bool| {
         configs
             .iter()
-            .position(|c| c.instances == n && c.skinning == path.name())
+            .position(|c| c.instances == n && c.skinning == path.name() && c.cull == culled)
     };
+    let find = |n: u32, path: Skinning| find_culled(n, path, cull);
+    let culling: Vec<CullingRatio> = configs
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.cull)
+        .filter_map(|(a, c)| {
+            let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
+            let b = find_culled(c.instances, path, false)?;
+            Some(CullingRatio {
+                instances: c.instances,
+                skinning: c.skinning,
+                culled_over_unculled: c.frame_ms.median / configs[b].frame_ms.median,
+                spread: Spread::of_ratios(&turns[a], &turns[b])?,
+            })
+        })
+        .collect();
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
@@ -315,7 +385,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let largest = sizes.iter().copied().max().unwrap_or(1);
     let mut skinned: Vec<usize> = (0..configs.len())
         .filter(|&i| {
-            configs[i].instances == largest && configs[i].skinning != Skinning::None.name()
+            configs[i].instances == largest
+                && configs[i].skinning != Skinning::None.name()
+                && configs[i].cull == cull
         })
         .collect();
     skinned.sort_by(|&a, &b| {
@@ -365,6 +437,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         configs,
         fastest,
         runner_up,
+        culling,
         turns: turns.first().map_or(0, Vec::len),
         batch: args.batch,
     };
@@ -516,15 +589,18 @@ fn measure_in_turns(
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
-    configs: &[(u32, Skinning)],
+    configs: &[(u32, Skinning, bool)],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
     let labels: Vec<String> = configs
         .iter()
-        .map(|&(instances, skinning)| format!("{} ×{instances}", skinning.name()))
+        .map(|&(instances, skinning, cull)| {
+            let culled = if cull { ", culled" } else { "" };
+            format!("{} ×{instances}{culled}", skinning.name())
+        })
         .collect();
     let mut profilers = Vec::with_capacity(configs.len());
-    for (i, &(instances, skinning)) in configs.iter().enumerate() {
+    for (i, &(instances, skinning, cull)) in configs.iter().enumerate() {
         let job = ProfileJob {
             model,
             clip,
@@ -535,6 +611,8 @@ fn measure_in_turns(
             warmup: args.gpu_warmup(),
             frames: args.gpu_frames(),
             plain: args.plain,
+            cull,
+            pan: args.pan,
         };
         let warn = |warnings: &[String]| {
             // Said once, for the first configuration.
@@ -583,6 +661,7 @@ fn report(
     model: &crate::model::Model,
     instances: u32,
     skinning: Skinning,
+    cull: bool,
     profile: Profile,
 ) -> ConfigReport {
     let Profile {
@@ -591,9 +670,17 @@ fn report(
         ..
     } = profile;
     let frame = Stats::of(&mut s.frame);
+    let drawn = Stats::of(&mut s.drawn).median;
+    let bounds = Stats::of(&mut s.bounds);
     ConfigReport {
         instances,
         skinning: skinning.name(),
+        cull,
+        instances_drawn: drawn,
+        instances_culled: instances as f64 - drawn,
+        bounds_ns_per_instance: bounds.median * 1e6 / instances.max(1) as f64,
+        bounds_ms: bounds,
+        cull_ms: Stats::of(&mut s.cull),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
         texture_upload_ms: texture_upload.as_secs_f64() * 1e3,
         frames_per_second: if frame.median > 0.0 {
@@ -627,15 +714,17 @@ fn print_table(r: &BenchReport) {
         r.vertices_per_instance
     );
     println!(
-        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
+        "drawn",
         "frame ms",
         "p95 ms",
         "fps",
         "sample",
         "hier.",
         "palette",
+        "bounds",
         "anim",
         "upload",
         "gpu",
@@ -656,15 +745,21 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
+            if c.cull {
+                format!("{}", c.instances_drawn)
+            } else {
+                "all".to_string()
+            },
             c.frame_ms.median,
             c.frame_ms.p95,
             c.frames_per_second,
             c.sample_ms.median,
             c.hierarchy_ms.median,
             c.palette_ms.median,
+            c.bounds_ms.median,
             c.animate_wall_ms.median,
             c.upload_ms.median,
             c.gpu_total_ms.median,
@@ -676,6 +771,16 @@ fn print_table(r: &BenchReport) {
          frame time over the unskinned draw of the same crowd, with its lowest and highest turn)",
         r.turns, r.batch
     );
+    println!(
+        "(drawn: instances drawn per frame, the rest culled as out of view, or all unculled; \
+         bounds: every instance's bounds from its joints)"
+    );
+    for c in &r.culling {
+        println!(
+            "culled / unculled, {} ×{}: {:.3} ({:.2}-{:.2} over the turns)",
+            c.skinning, c.instances, c.culled_over_unculled, c.spread.low, c.spread.high
+        );
+    }
     if let Some(ratio) = r.skinning_overhead_ratio {
         println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
     }

@@ -776,6 +776,7 @@ impl<'a> Runner<'a> {
                 args.background
             },
             plain: args.plain,
+            cull: args.crowd.cull(),
             annotations,
         };
         let bar = &self.bar;

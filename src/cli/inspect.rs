@@ -1,7 +1,7 @@
 //! `marrow inspect`: what is inside a model, as text or JSON.
 
 use super::{print_out, ModelArg};
-use crate::anim::{Interpolation, NO_PARENT};
+use crate::anim::{Aabb, Interpolation, NO_PARENT};
 use crate::model::{ImageSource, Model, MorphTarget, Primitive};
 use anyhow::Result;
 use clap::Args;
@@ -197,6 +197,7 @@ fn to_text(model: &Model) -> String {
             );
         }
     }
+    write_bounds(&mut out, model);
     let _ = writeln!(out, "\nmaterials:");
     for (i, m) in model.materials.iter().enumerate() {
         let c = m.base_color;
@@ -259,6 +260,79 @@ fn to_text(model: &Model) -> String {
         }
     }
     out
+}
+
+/// A box as `[x, y, z] to [x, y, z], size a × b × c`, or `none` for an empty one.
+fn box_text(b: &Aabb) -> String {
+    if b.is_empty() {
+        return "none".to_string();
+    }
+    let v = |p: glam::Vec3| format!("[{:.4}, {:.4}, {:.4}]", p.x, p.y, p.z);
+    let s = b.size();
+    format!(
+        "{} to {}, size {:.4} × {:.4} × {:.4}",
+        v(b.min),
+        v(b.max),
+        s.x,
+        s.y,
+        s.z
+    )
+}
+
+/// How far `b` reaches outside `rest`, as a share of the rest box's largest side.
+fn beyond(b: &Aabb, rest: &Aabb) -> f32 {
+    let out = (rest.min - b.min)
+        .max(b.max - rest.max)
+        .max_element()
+        .max(0.0);
+    out / rest.size().max_element().max(f32::MIN_POSITIVE)
+}
+
+/// The bounds section: rest pose, each clip, and the largest node box.
+fn write_bounds(out: &mut String, model: &Model) {
+    let b = &model.bounds;
+    let _ = writeln!(
+        out,
+        "\nbounds (model space, from {} node boxes placed by the joints; they hold every vertex \
+         at every time):",
+        b.nodes.len()
+    );
+    let _ = writeln!(out, "  rest pose: {}", box_text(&b.rest));
+    for (i, (clip, aabb)) in model.clips.iter().zip(&b.clips).enumerate() {
+        let reach = beyond(aabb, &b.rest);
+        let _ = writeln!(
+            out,
+            "  clips[{i}] {}: {}{}",
+            clip.name().unwrap_or("(unnamed)"),
+            box_text(aabb),
+            if reach > 0.005 {
+                format!(
+                    ", reaching {:.0}% of the rest box's size outside it",
+                    100.0 * reach
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    if let Some(largest) = b.largest_node() {
+        let node = &model.nodes[largest.node as usize];
+        let _ = writeln!(
+            out,
+            "  largest node box: nodes[{}] {}, in its own space: {}",
+            node.source,
+            node.name.as_deref().unwrap_or("(unnamed)"),
+            box_text(&largest.aabb)
+        );
+    }
+}
+
+/// A box as JSON: `{"min": [x, y, z], "max": [x, y, z]}`, or null for an empty one.
+fn box_json(b: &Aabb) -> Value {
+    if b.is_empty() {
+        return Value::Null;
+    }
+    json!({ "min": b.min.to_array(), "max": b.max.to_array() })
 }
 
 /// The streams a primitive's morph targets move (`POSITION`, `NORMAL`, `TANGENT`), each named
@@ -405,6 +479,16 @@ fn to_json(model: &Model) -> Value {
         "materials": materials,
         "textures": model.textures.iter().map(|t| json!({"image": t.image})).collect::<Vec<_>>(),
         "images": images,
+        "bounds": {
+            "rest": box_json(&model.bounds.rest),
+            "clips": model.bounds.clips.iter().map(box_json).collect::<Vec<_>>(),
+            "node_boxes": model.bounds.nodes.len(),
+            "largest_node_box": model.bounds.largest_node().map(|n| json!({
+                "node": model.nodes[n.node as usize].source,
+                "name": model.nodes[n.node as usize].name,
+                "box": box_json(&n.aabb),
+            })),
+        },
         "extensions": {
             "read": model.extensions_read,
             "ignored": model.extensions_ignored,

@@ -101,6 +101,9 @@ pub struct CrowdArgs {
     /// Where vertices are skinned; 'marrow bench' measures each path on the device
     #[arg(long, value_enum, value_name = "PATH", default_value = "vertex")]
     skinning: SkinningArg,
+    /// Draw every instance of a crowd, also those whose bounds the camera cannot see
+    #[arg(long)]
+    no_cull: bool,
 }
 
 impl CrowdArgs {
@@ -111,6 +114,11 @@ impl CrowdArgs {
             SkinningArg::Compute => Skinning::Compute,
             SkinningArg::None => Skinning::None,
         }
+    }
+
+    /// Whether crowds draw only the instances the camera sees.
+    pub fn cull(&self) -> bool {
+        !self.no_cull
     }
 }
 

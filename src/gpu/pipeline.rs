@@ -57,7 +57,7 @@ pub struct VertexAttribute {
     pub offset: u32,
 }
 
-/// One interleaved vertex buffer, descriptors of `bindings`' types at bindings 0.. of set 0 for the vertex
+/// One interleaved vertex buffer (and optionally a per-instance `u32`), descriptors of `bindings`' types at bindings 0.. of set 0 for the vertex
 /// stage, push constants for both stages, viewport and scissor set per frame.
 pub struct GraphicsPipelineDesc<'a> {
     pub name: &'a str,
@@ -75,6 +75,9 @@ pub struct GraphicsPipelineDesc<'a> {
     /// Values of the fragment shader's specialization constants 0, 1, … (32-bit each).
     pub fragment_specialization: &'a [u32],
     pub push_bytes: u32,
+    /// The location of a `uint` the vertex shader reads once per instance from the buffer at
+    /// vertex binding 1 (tightly packed `u32`s), if it has one.
+    pub instance_input: Option<u32>,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
     /// Samples per pixel of the attachments it draws into.
@@ -174,11 +177,11 @@ impl GraphicsPipeline {
                 .name(c"main")
                 .specialization_info(&fragment_specialization),
         ];
-        let binding = [vk::VertexInputBindingDescription::default()
+        let mut binding = vec![vk::VertexInputBindingDescription::default()
             .binding(0)
             .stride(desc.stride)
             .input_rate(vk::VertexInputRate::VERTEX)];
-        let attributes: Vec<vk::VertexInputAttributeDescription> = desc
+        let mut attributes: Vec<vk::VertexInputAttributeDescription> = desc
             .attributes
             .iter()
             .map(|a| {
@@ -189,6 +192,21 @@ impl GraphicsPipeline {
                     .offset(a.offset)
             })
             .collect();
+        if let Some(location) = desc.instance_input {
+            binding.push(
+                vk::VertexInputBindingDescription::default()
+                    .binding(1)
+                    .stride(4)
+                    .input_rate(vk::VertexInputRate::INSTANCE),
+            );
+            attributes.push(
+                vk::VertexInputAttributeDescription::default()
+                    .location(location)
+                    .binding(1)
+                    .format(vk::Format::R32_UINT)
+                    .offset(0),
+            );
+        }
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&binding)
             .vertex_attribute_descriptions(&attributes);

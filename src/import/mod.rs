@@ -140,6 +140,13 @@ pub(crate) fn io_problem(e: &std::io::Error) -> String {
 /// glTF; anything else is FBX when it is named `.fbx` (ASCII FBX need not open with its header
 /// comment), else glTF.
 fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
+    let mut model = parse_format(file, bytes, base)?;
+    model.update_bounds();
+    Ok(model)
+}
+
+/// The model as its format's importer builds it, before the bounds every format shares.
+fn parse_format(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Model> {
     if bytes.is_empty() {
         return Err(Fault::whole("empty file"));
     }

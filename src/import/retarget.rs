@@ -79,6 +79,7 @@ pub fn add_clips(
         clips.push(moved(clip, &map, model).map_err(|e| fail(label, e))?);
     }
     model.clips.extend(clips);
+    model.update_bounds();
     Ok(warnings)
 }
 

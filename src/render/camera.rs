@@ -237,10 +237,10 @@ pub fn animated_points(model: &Model, clip: Option<usize>, samples: usize) -> Ve
     points
 }
 
-/// Every vertex the default scene draws ([`super::drawn_nodes`]), morphed and skinned by the CPU
+/// Every vertex the default scene draws ([`Model::drawn_nodes`]), morphed and skinned by the CPU
 /// reference ([`cpu_positions`]) as `pose` places it, in model space.
 pub fn posed_vertices(model: &Model, pose: &Pose) -> Vec<Vec3> {
-    let drawn = super::drawn_nodes(model);
+    let drawn = model.drawn_nodes();
     let mut out = Vec::new();
     for (i, node) in model.nodes.iter().enumerate() {
         let (Some(mesh), true) = (node.mesh, drawn[i]) else {

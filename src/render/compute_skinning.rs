@@ -1,7 +1,8 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
 //! draw's vertices for every instance of a crowd into this frame's vertex buffer of
 //! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
-//! and the set that binds it, and the indirect draw commands; records the dispatches and the
+//! and the set that binds it, and each frame's indirect draw commands (for the instances it
+//! draws; every instance is skinned); records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
 use super::crowd::Crowd;
@@ -43,9 +44,12 @@ pub struct ComputeSkinning {
     _vertex_texels: TexelView,
     frames: PerFrame<SkinnedFrame>,
     dispatches: Vec<Dispatch>,
-    /// Per draw, one indexed draw per instance at its skinned copy's vertex offset, issued in one
-    /// indirect call where the device draws many at once.
-    indirect: Option<Buffer>,
+    /// Per frame, per draw, one indexed draw per drawn instance at its skinned copy's vertex
+    /// offset (the draw's commands one after another, as many each as the frame draws
+    /// instances), issued in one indirect call where the device draws many at once.
+    indirect: Option<PerFrame<Buffer>>,
+    /// Per draw, its command for instance 0 as drawn first.
+    commands: Vec<IndirectDraw>,
 }
 
 impl ComputeSkinning {
@@ -120,26 +124,31 @@ impl ComputeSkinning {
         let many = ctx.features.multi_draw_indirect == vk::TRUE
             && ctx.features.draw_indirect_first_instance == vk::TRUE
             && instances <= ctx.limits.max_draw_indirect_count;
+        let commands: Vec<IndirectDraw> = draws
+            .iter()
+            .map(|d| {
+                let range = &geometry.primitives[d.primitive];
+                IndirectDraw {
+                    index_count: range.index_count,
+                    instance_count: 1,
+                    first_index: range.first_index,
+                    vertex_offset: d.first_out as i32,
+                    first_instance: 0,
+                }
+            })
+            .collect();
         let indirect = if many {
-            let commands: Vec<IndirectDraw> = draws
-                .iter()
-                .flat_map(|d| {
-                    let range = &geometry.primitives[d.primitive];
-                    (0..instances.max(1)).map(move |i| IndirectDraw {
-                        index_count: range.index_count,
-                        instance_count: 1,
-                        first_index: range.first_index,
-                        vertex_offset: (d.first_out + i * range.vertex_count) as i32,
-                        first_instance: i,
-                    })
-                })
-                .collect();
-            Some(Buffer::upload(
-                ctx,
-                &format!("{name} instance draws"),
-                vk::BufferUsageFlags::INDIRECT_BUFFER,
-                &commands,
-            )?)
+            let every = commands.len() * instances.max(1) as usize;
+            let indirect = PerFrame::new(in_flight, |f| {
+                Buffer::new(
+                    ctx,
+                    &format!("{name} instance draws, frame {f}"),
+                    (every * std::mem::size_of::<IndirectDraw>()) as u64,
+                    vk::BufferUsageFlags::INDIRECT_BUFFER,
+                    MemoryLocation::CpuToGpu,
+                )
+            })?;
+            Some(indirect)
         } else {
             None
         };
@@ -182,7 +191,31 @@ impl ComputeSkinning {
             frames,
             dispatches,
             indirect,
+            commands,
         })
+    }
+
+    /// Writes frame `f`'s indirect commands (where the device takes them) for the instances
+    /// `drawn` lists: draw instance k of each draw is instance `drawn[k]`'s skinned copy. The
+    /// GPU must be done with frame `f`.
+    pub fn set_drawn(&mut self, f: usize, drawn: &[u32]) -> Result<(), GpuError> {
+        let Some(indirect) = &mut self.indirect else {
+            return Ok(());
+        };
+        let commands: Vec<IndirectDraw> = self
+            .commands
+            .iter()
+            .zip(&self.dispatches)
+            .flat_map(|(c, d)| {
+                let per = d.push.vertex_count;
+                (0u32..).zip(drawn).map(move |(k, &i)| IndirectDraw {
+                    vertex_offset: c.vertex_offset + (i * per) as i32,
+                    first_instance: k,
+                    ..*c
+                })
+            })
+            .collect();
+        indirect[f].write(&commands)
     }
 
     /// Frame `f`'s skinned vertices: instance i's copy of a draw's vertices from its
@@ -191,9 +224,9 @@ impl ComputeSkinning {
         &self.frames[f].output
     }
 
-    /// The indirect draw commands, where the device takes them.
-    pub fn indirect(&self) -> Option<&Buffer> {
-        self.indirect.as_ref()
+    /// Frame `f`'s indirect draw commands, where the device takes them.
+    pub fn indirect(&self, f: usize) -> Option<&Buffer> {
+        self.indirect.as_ref().map(|frames| &frames[f])
     }
 
     /// Records the skinning of `crowd`'s instances into frame `f`'s output (with the weights

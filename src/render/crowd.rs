@@ -1,10 +1,11 @@
 //! Crowds: instances of one model on a square grid, each playing its own clip time (and, when
 //! mixed, its own clip), animated on all cores into one palette array that instanced draws
 //! read. Owns the grid layout (mirrored by `grid_offset` in `mesh.vert`), each instance's
-//! clip and time, and the CPU time of each animation stage. Records no GPU commands.
+//! clip and time, each instance's bounds this frame (from its joints), and the CPU time of each
+//! animation stage. Records no GPU commands.
 
 use super::palette::{JointRows, PaletteLayout};
-use crate::anim::{Pose, WeightOverride};
+use crate::anim::{posed_bounds, Aabb, Pose, WeightOverride};
 use crate::model::Model;
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
@@ -33,6 +34,8 @@ pub struct StageTimes {
     pub sample: Duration,
     pub hierarchy: Duration,
     pub palette: Duration,
+    /// Placing the model's node boxes by each instance's pose (its bounds, for culling).
+    pub bounds: Duration,
     pub wall: Duration,
 }
 
@@ -101,7 +104,9 @@ impl Crowd {
 
 /// Poses every instance in `poses` — `to` alone, or cross-faded from `fade`'s clip time by its
 /// weight (0: that clip alone, 1: `to` alone), with `overrides` in place of the sampled
-/// weights — and writes their palettes, `layout.len` entries each, into `rows`.
+/// weights — and writes their palettes, `layout.len` entries each, into `rows`, and each one's
+/// bounds in model space (before its grid offset; [`crate::model::ModelBounds::nodes`] placed
+/// by its pose) into `bounds`.
 #[allow(clippy::too_many_arguments)]
 pub fn animate(
     model: &Model,
@@ -109,14 +114,15 @@ pub fn animate(
     layout: &PaletteLayout,
     poses: &mut [Pose],
     rows: &mut [JointRows],
+    bounds: &mut [Aabb],
     to: ClipTime,
     fade: Option<(ClipTime, f32)>,
     overrides: &[WeightOverride],
 ) -> StageTimes {
     let started = Instant::now();
     let per = layout.len.max(1);
-    let totals = [const { AtomicU64::new(0) }; 3];
-    let work = |first: usize, poses: &mut [Pose], rows: &mut [JointRows]| {
+    let totals = [const { AtomicU64::new(0) }; 4];
+    let work = |first: usize, poses: &mut [Pose], rows: &mut [JointRows], bounds: &mut [Aabb]| {
         let t0 = Instant::now();
         for (j, pose) in poses.iter_mut().enumerate() {
             let to = crowd.clip_time(model, first + j, to);
@@ -139,24 +145,30 @@ pub fn animate(
             layout.fill(pose, rows);
         }
         let t3 = Instant::now();
-        for (total, d) in totals.iter().zip([t1 - t0, t2 - t1, t3 - t2]) {
+        for (pose, b) in poses.iter().zip(bounds.iter_mut()) {
+            *b = posed_bounds(&model.bounds.nodes, pose.worlds());
+        }
+        let t4 = Instant::now();
+        for (total, d) in totals.iter().zip([t1 - t0, t2 - t1, t3 - t2, t4 - t3]) {
             total.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
         }
     };
     if poses.len() <= CHUNK {
-        work(0, poses, rows);
+        work(0, poses, rows, bounds);
     } else {
         poses
             .par_chunks_mut(CHUNK)
             .zip(rows.par_chunks_mut(per * CHUNK))
+            .zip(bounds.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(k, (poses, rows))| work(k * CHUNK, poses, rows));
+            .for_each(|(k, ((poses, rows), bounds))| work(k * CHUNK, poses, rows, bounds));
     }
     let nanos = |i: usize| Duration::from_nanos(totals[i].load(Ordering::Relaxed));
     StageTimes {
         sample: nanos(0),
         hierarchy: nanos(1),
         palette: nanos(2),
+        bounds: nanos(3),
         wall: started.elapsed(),
     }
 }

@@ -75,6 +75,10 @@ pub fn skinning_attributes() -> [VertexAttribute; 8] {
     ]
 }
 
+/// Where the mesh pass's vertex shaders read which instance they draw (`mesh_push.glsl`'s
+/// `in_instance`, from [`super::cull::InstanceList`]).
+pub const INSTANCE_LOCATION: u32 = 8;
+
 /// [`Vertex`] as `mesh_unskinned.vert` reads it: the bind pose, influences ignored.
 pub fn bind_pose_attributes() -> [VertexAttribute; 4] {
     use vk::Format as F;
@@ -744,5 +748,25 @@ mod tests {
         assert_eq!(weight_joint(Some(1), shown(Some((2, 5)))), NO_JOINT);
         assert_eq!(weight_joint(None, shown(Some((2, 5)))), NO_JOINT);
         assert_eq!(weight_joint(Some(2), shown(None)), NO_JOINT);
+    }
+
+    #[test]
+    fn the_instance_input_is_where_the_pipelines_feed_it() {
+        assert_eq!(
+            vertex_inputs(MESH_PUSH),
+            [(
+                INSTANCE_LOCATION,
+                "uint".to_string(),
+                "in_instance".to_string()
+            )]
+        );
+        for attributes in [
+            &skinning_attributes()[..],
+            &bind_pose_attributes(),
+            &skinned_attributes(),
+        ] {
+            assert!(attributes.iter().all(|a| a.location != INSTANCE_LOCATION));
+        }
+        assert!(code(MESH_FRAG).contains("#define MESH_FRAGMENT\n#include \"mesh_push.glsl\""));
     }
 }

@@ -14,6 +14,7 @@
 mod camera;
 mod compute_skinning;
 mod crowd;
+mod cull;
 mod geometry;
 mod layout;
 mod material;
@@ -33,6 +34,7 @@ mod window;
 
 pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot};
 pub use crowd::{ClipTime, Crowd, StageTimes};
+pub use cull::outside_view;
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
 pub use panel::{DrawnImage, PanelDraw, PanelRenderer};
@@ -56,26 +58,10 @@ pub fn drawn_vertices(model: &Model) -> u64 {
     model
         .nodes
         .iter()
-        .zip(drawn_nodes(model))
+        .zip(model.drawn_nodes())
         .filter(|(_, drawn)| *drawn)
         .filter_map(|(n, _)| n.mesh)
         .flat_map(|m| &model.meshes[m as usize].primitives)
         .map(|p| p.vertex_count() as u64)
         .sum()
-}
-
-/// Nodes the default scene draws: its roots and everything below them.
-pub fn drawn_nodes(model: &Model) -> Vec<bool> {
-    let mut drawn = vec![false; model.nodes.len()];
-    for &r in &model.scene_roots {
-        drawn[r as usize] = true;
-    }
-    // Parents come first, so one forward pass reaches every descendant.
-    for i in 0..model.nodes.len() {
-        let p = model.skeleton.parents[i];
-        if p != crate::anim::NO_PARENT && drawn[p as usize] {
-            drawn[i] = true;
-        }
-    }
-    drawn
 }

@@ -59,6 +59,7 @@ impl OverlayBatch {
                 specialization: &[],
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<OverlayPush>() as u32,
+                instance_input: None,
                 color_format,
                 depth_format: DEPTH_FORMAT,
                 samples,

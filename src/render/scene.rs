@@ -1,14 +1,17 @@
 //! The mesh pass: a model's instances drawn into a colour and depth target by one of three
 //! [`Skinning`] paths, with their materials, from the model's packed geometry and its
 //! instances' palettes (one per frame in flight). Owns the pass's pipelines and the list of
-//! draws, and records them: opaque first, blended ones sorted back to front.
+//! draws, and records them for the instances each frame draws (`cull`'s list, which the
+//! shaders read through `instance_index()`): opaque first, blended ones sorted back to front.
 
 use super::compute_skinning::ComputeSkinning;
 use super::crowd::Crowd;
+use super::cull::InstanceList;
 use super::geometry::Geometry;
 use super::layout::{
     bind_pose_attributes, morph_entry, skinned_attributes, skinning_attributes, weight_joint,
-    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, NO_TEXCOORD_1, PLAIN,
+    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, INSTANCE_LOCATION, NO_TEXCOORD_1,
+    PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
 use super::palette::{PaletteLayout, PaletteRing};
@@ -101,11 +104,16 @@ pub struct FrameView {
 }
 
 /// What [`SceneRenderer::record_draws`] draws with: pipelines indexed as
-/// `SceneRenderer::pipelines`, set 0 where they have one, and the vertices.
+/// `SceneRenderer::pipelines`, set 0 where they have one, the vertices, and the instances drawn
+/// (their list, the buffer of it the draws read, and on the compute path the indirect
+/// commands drawing them).
 pub(super) struct DrawInputs<'a> {
     pub pipelines: [&'a GraphicsPipeline; 8],
     pub set: Option<vk::DescriptorSet>,
     pub vertices: vk::Buffer,
+    pub drawn: &'a [u32],
+    pub instances: vk::Buffer,
+    pub indirect: Option<vk::Buffer>,
 }
 
 /// A model's instances on the GPU and the recording of their draws.
@@ -125,6 +133,8 @@ pub struct SceneRenderer {
     pub palette: PaletteLayout,
     pub palettes: PaletteRing,
     pub(super) compute: Option<ComputeSkinning>,
+    /// The instances each frame draws ([`SceneRenderer::set_drawn`]); all until told otherwise.
+    pub(super) drawn: InstanceList,
 }
 
 impl SceneRenderer {
@@ -180,6 +190,7 @@ impl SceneRenderer {
             specialization: &specialization,
             fragment_specialization: &own_uv_values[own_uv as usize],
             push_bytes: std::mem::size_of::<MeshPush>() as u32,
+            instance_input: Some(INSTANCE_LOCATION),
             color_format,
             depth_format: DEPTH_FORMAT,
             samples,
@@ -207,7 +218,7 @@ impl SceneRenderer {
         let (set_layout, fragment_set_layout) = (first.set_layout, first.fragment_set_layout);
         let materials = Materials::new(ctx, model, fragment_set_layout)?;
         let own_uv = |m: Option<u32>| materials.own_uv(m);
-        let drawn = super::drawn_nodes(model);
+        let drawn = model.drawn_nodes();
         let palette = PaletteLayout::new(model, &drawn);
         let geometry = Geometry::new(ctx, model)?;
         let mut draws = Vec::new();
@@ -265,7 +276,8 @@ impl SceneRenderer {
             in_flight,
             (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw)),
         )?;
-        let compute = match skinning {
+        let drawn = InstanceList::new(ctx, &model.name, instances, in_flight)?;
+        let mut compute = match skinning {
             Skinning::Compute => Some(ComputeSkinning::new(
                 ctx,
                 &model.name,
@@ -277,6 +289,11 @@ impl SceneRenderer {
             )?),
             _ => None,
         };
+        if let Some(compute) = &mut compute {
+            for f in 0..in_flight {
+                compute.set_drawn(f, drawn.list(f))?;
+            }
+        }
         Ok(Self {
             ctx: ctx.clone(),
             skinning,
@@ -287,7 +304,19 @@ impl SceneRenderer {
             palette,
             palettes,
             compute,
+            drawn,
         })
+    }
+
+    /// Makes frame `f` draw only the instances `keep` says yes to (every instance is still
+    /// animated, and skinned on the compute path); the GPU must be done with frame `f`.
+    /// Returns how many it draws.
+    pub fn set_drawn(&mut self, f: usize, keep: impl Fn(u32) -> bool) -> Result<u32, GpuError> {
+        let count = self.drawn.set(f, keep)?;
+        if let Some(compute) = &mut self.compute {
+            compute.set_drawn(f, self.drawn.list(f))?;
+        }
+        Ok(count)
     }
 
     /// The draw calls [`SceneRenderer::draw`] records for `crowd`: one per draw (instanced, or
@@ -297,7 +326,7 @@ impl SceneRenderer {
         let draws = self.draws.len() as u32;
         match (
             &self.compute,
-            self.compute.as_ref().and_then(ComputeSkinning::indirect),
+            self.compute.as_ref().and_then(|c| c.indirect(0)),
         ) {
             (Some(_), None) => draws * crowd.count,
             _ => draws,
@@ -351,6 +380,13 @@ impl SceneRenderer {
             pipelines: std::array::from_fn(pipeline),
             set: self.palettes.set(f),
             vertices,
+            drawn: self.drawn.list(f),
+            instances: self.drawn.buffer(f),
+            indirect: self
+                .compute
+                .as_ref()
+                .and_then(|c| c.indirect(f))
+                .map(|b| b.raw),
         };
         self.record_draws(cmd, extent, &inputs, crowd, view);
     }
@@ -398,9 +434,10 @@ impl SceneRenderer {
                 )
             };
         }
-        // SAFETY: the vertex and index buffers were made with the usages they are bound for.
+        // SAFETY: the vertex, instance-list and index buffers were made with the usages they
+        // are bound for; the instance list holds an entry for every instance drawn below.
         unsafe {
-            device.cmd_bind_vertex_buffers(cmd, 0, &[inputs.vertices], &[0]);
+            device.cmd_bind_vertex_buffers(cmd, 0, &[inputs.vertices, inputs.instances], &[0, 0]);
             device.cmd_bind_index_buffer(cmd, self.geometry.indices.raw, 0, vk::IndexType::UINT32);
         }
         let opaque = self.draws.iter().take_while(|d| !d.blend).count();
@@ -419,7 +456,10 @@ impl SceneRenderer {
             view.view_proj.project_point3(placed).z
         };
         order[opaque..].sort_by(|a, b| depth(b).total_cmp(&depth(a)));
-        let indirect = self.compute.as_ref().and_then(ComputeSkinning::indirect);
+        let drawn = inputs.drawn.len() as u32;
+        if drawn == 0 {
+            return;
+        }
         let mut bound = 0;
         for d in order {
             let draw = &self.draws[d];
@@ -472,29 +512,31 @@ impl SceneRenderer {
                     bytemuck::bytes_of(&push),
                 );
             }
-            match (self.skinning, indirect) {
+            match (self.skinning, inputs.indirect) {
                 // Each instance's skinned copy sits at its own vertex offset.
                 (Skinning::Compute, Some(commands)) => {
                     let stride = std::mem::size_of::<IndirectDraw>();
-                    // SAFETY: `commands` holds `crowd.count` commands per draw, in draw order,
-                    // each within the index and skinned vertex buffers; the device has
-                    // multiDrawIndirect and drawIndirectFirstInstance (`ComputeSkinning::new`
-                    // makes the commands only then), and the stride is the command's size.
+                    // SAFETY: `commands` holds `drawn` commands per draw, in draw order, each
+                    // within the index and skinned vertex buffers (`ComputeSkinning::set_drawn`);
+                    // the device has multiDrawIndirect and drawIndirectFirstInstance
+                    // (`ComputeSkinning::new` makes the commands only then), and the stride is
+                    // the command's size.
                     unsafe {
                         device.cmd_draw_indexed_indirect(
                             cmd,
-                            commands.raw,
-                            (d * crowd.count as usize * stride) as u64,
-                            crowd.count,
+                            commands,
+                            (d * drawn as usize * stride) as u64,
+                            drawn,
                             stride as u32,
                         )
                     };
                 }
                 (Skinning::Compute, None) => {
-                    for i in 0..crowd.count {
+                    for (k, &i) in (0u32..).zip(inputs.drawn) {
                         let first = draw.first_out + i * range.vertex_count;
                         // SAFETY: instance i's skinned copy of the range lies inside the bound
-                        // vertex buffer, and the indices inside the index buffer.
+                        // vertex buffer, the indices inside the index buffer, and entry k of the
+                        // instance list (which names i) inside its buffer.
                         unsafe {
                             device.cmd_draw_indexed(
                                 cmd,
@@ -502,7 +544,7 @@ impl SceneRenderer {
                                 1,
                                 range.first_index,
                                 first as i32,
-                                i,
+                                k,
                             )
                         };
                     }
@@ -513,7 +555,7 @@ impl SceneRenderer {
                     device.cmd_draw_indexed(
                         cmd,
                         range.index_count,
-                        crowd.count,
+                        drawn,
                         range.first_index,
                         range.first_vertex as i32,
                         0,

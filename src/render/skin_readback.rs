@@ -8,7 +8,7 @@
 use super::crowd::Crowd;
 use super::layout::{
     morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex,
-    SKIN_POSE_WORKGROUP,
+    INSTANCE_LOCATION, SKIN_POSE_WORKGROUP,
 };
 use super::material::MATERIAL_BINDINGS;
 use super::morph::MorphLayout;
@@ -270,6 +270,7 @@ impl SceneRenderer {
                 // mesh.frag's OWN_UV left at 1: right for every material.
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
+                instance_input: Some(INSTANCE_LOCATION),
                 color_format: super::OFFSCREEN_FORMAT,
                 depth_format: DEPTH_FORMAT,
                 samples: vk::SampleCountFlags::TYPE_1,
@@ -315,6 +316,9 @@ impl SceneRenderer {
             pipelines: [&pipeline; 8],
             set: Some(set),
             vertices: self.geometry.vertices.raw,
+            drawn: self.drawn.list(f),
+            instances: self.drawn.buffer(f),
+            indirect: None,
         };
         submit_once(ctx, |cmd| {
             begin_pass(ctx, cmd, &target, &depth, extent, [0.0; 4]);

@@ -1,11 +1,13 @@
 //! A stage: several models, each placed in the world as one instance or a crowd of them, each
-//! instance with its own pose, drawn in one pass. `view`, `capture`, `bench` and screenshots
-//! all draw through it.
+//! instance with its own pose, drawn in one pass; the instances the camera cannot see (by their
+//! joint-derived bounds this frame) are left out of the draws. `view`, `capture`, `bench` and
+//! screenshots all draw through it.
 
 use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
+use super::cull::outside_view;
 use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
-use crate::anim::{Pose, WeightOverride};
+use crate::anim::{Aabb, Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use ash::vk;
@@ -26,6 +28,13 @@ pub struct Actor {
     /// [`animated_points`]), in model space: what framing keeps in view.
     pub points: Vec<Vec3>,
     pub crowd: Crowd,
+    /// Each instance's bounds as last animated, in model space before its grid offset: the
+    /// model's node boxes placed by its pose (no vertex visited).
+    pub instance_bounds: Vec<Aabb>,
+    /// How many instances the last [`Stage::prepare`] left to draw.
+    pub drawn: u32,
+    /// How long choosing them took (the frustum test of every instance's bounds).
+    pub cull_time: Duration,
     /// Morph-target weights set by hand, in place of what the clip gives, on every instance.
     pub weight_overrides: Vec<WeightOverride>,
     renderer: SceneRenderer,
@@ -48,6 +57,7 @@ impl Actor {
             &self.renderer.palette,
             &mut self.poses,
             self.renderer.palettes.staging_mut(),
+            &mut self.instance_bounds,
             to,
             fade,
             &self.weight_overrides,
@@ -234,6 +244,8 @@ impl Stage {
             self.in_flight,
         )?;
         let pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+        // Until the first animation, the box of the whole clip holds every instance.
+        let instance_bounds = vec![model.bounds.clip(clip); crowd.count as usize];
         self.actors.push(Actor {
             poses: vec![pose; crowd.count as usize],
             model,
@@ -241,6 +253,9 @@ impl Stage {
             bounds,
             points,
             crowd,
+            instance_bounds,
+            drawn: crowd.count,
+            cull_time: Duration::ZERO,
             weight_overrides: Vec::new(),
             renderer,
             skeleton,
@@ -262,6 +277,13 @@ impl Stage {
     /// Every actor's [`Actor::world_points`]: what framing the whole stage keeps in view.
     pub fn world_points(&self) -> Vec<Vec3> {
         self.actors.iter().flat_map(Actor::world_points).collect()
+    }
+
+    /// Instances the last [`Stage::prepare`] left to draw, and instances on the stage.
+    pub fn drawn_instances(&self) -> (u32, u32) {
+        self.actors
+            .iter()
+            .fold((0, 0), |(d, n), a| (d + a.drawn, n + a.crowd.count))
     }
 
     /// The union of every actor's world bounds.
@@ -299,6 +321,9 @@ impl Stage {
                 bounds: a.bounds,
                 points: a.points.clone(),
                 crowd: a.crowd,
+                instance_bounds: a.instance_bounds.clone(),
+                drawn: a.drawn,
+                cull_time: a.cull_time,
                 weight_overrides: a.weight_overrides.clone(),
                 renderer,
                 skeleton,
@@ -308,13 +333,34 @@ impl Stage {
     }
 
     /// Uploads frame `f`'s palettes as the actors were last animated (and writes the overlay
-    /// lines); the GPU must be done with frame `f`. Returns the time the palette uploads took.
-    pub fn prepare(&mut self, f: usize, overlays: Overlays) -> Result<Duration, GpuError> {
+    /// lines); the GPU must be done with frame `f`. With `cull`, the world-to-clip-space matrix
+    /// of the camera frame `f` is drawn with (its [`Shot::view_projection`] at the image's
+    /// aspect), frame `f` draws only the instances whose bounds reach into its view (see
+    /// [`Actor::drawn`]); without it, every instance. Returns the time the palette uploads took.
+    pub fn prepare(
+        &mut self,
+        f: usize,
+        overlays: Overlays,
+        cull: Option<Mat4>,
+    ) -> Result<Duration, GpuError> {
         let mut upload = Duration::ZERO;
         for (n, a) in self.actors.iter_mut().enumerate() {
             let started = Instant::now();
             a.renderer.palettes.upload(f)?;
             upload += started.elapsed();
+            let started = Instant::now();
+            a.drawn = match cull {
+                Some(view_proj) => {
+                    let clip_from_model = view_proj * a.model_to_world();
+                    let (bounds, crowd) = (&a.instance_bounds, a.crowd);
+                    a.renderer.set_drawn(f, |i| {
+                        let placed = bounds[i as usize].offset(crowd.offset(i));
+                        !outside_view(&clip_from_model, &placed)
+                    })?
+                }
+                None => a.renderer.set_drawn(f, |_| true)?,
+            };
+            a.cull_time = started.elapsed();
             if overlays.skeleton {
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
                 let selected = match overlays.weights.flatten().or(overlays.selected) {

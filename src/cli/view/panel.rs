@@ -678,6 +678,13 @@ fn frame(ui: &mut egui::Ui, view: &View) {
         .fold((0, 0), |(v, d), (a, b)| (v + a, d + b));
     ui.label(format!("{vertices} vertices skinned a frame"));
     ui.label(format!("{draws} draw calls for the meshes"));
+    let (drawn, instances) = view.stage.drawn_instances();
+    if instances > 1 {
+        ui.label(format!(
+            "{drawn} of {instances} instances drawn, {} culled (out of view)",
+            instances - drawn
+        ));
+    }
     ui.label(format!("device: {}", view.device));
 }
 

@@ -315,6 +315,7 @@ impl Viewer {
             times.sample += t.sample;
             times.hierarchy += t.hierarchy;
             times.palette += t.palette;
+            times.bounds += t.bounds;
         }
         self.moving = moving;
         (Duration::from_secs_f32(wall), times)
@@ -356,7 +357,12 @@ impl Viewer {
             None => None,
         };
         let overlays = self.overlays();
-        let upload = self.stage.prepare(f, overlays)?;
+        let aspect = frame.extent.width as f32 / frame.extent.height.max(1) as f32;
+        let cull = self
+            .crowd
+            .cull()
+            .then(|| self.camera.shot().view_projection(aspect));
+        let upload = self.stage.prepare(f, overlays, cull)?;
         if self.show_keys {
             let lines = self.key_lines();
             self.keys.update(
@@ -642,7 +648,12 @@ impl Viewer {
         let mut stage = self.stage.twin(OFFSCREEN_FORMAT, 1)?;
         let overlays = self.overlays();
         let camera = self.camera;
-        stage.prepare(0, overlays)?;
+        let aspect = extent.width as f32 / extent.height as f32;
+        let cull = self
+            .crowd
+            .cull()
+            .then(|| camera.shot().view_projection(aspect));
+        stage.prepare(0, overlays, cull)?;
         let mut keys = TextOverlay::new(self.context(), OFFSCREEN_FORMAT, 1)?;
         let show_keys = self.show_keys;
         if show_keys {

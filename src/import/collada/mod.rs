@@ -55,6 +55,8 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         notes: instances.notes,
         extensions_read: Vec::new(),
         extensions_ignored: Vec::new(),
+        // Filled for every format alike by `import::parse`.
+        bounds: Default::default(),
     })
 }
 

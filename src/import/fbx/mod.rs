@@ -69,6 +69,8 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         notes: meshes.notes,
         extensions_read: Vec::new(),
         extensions_ignored: Vec::new(),
+        // Filled for every format alike by `import::parse`.
+        bounds: Default::default(),
     })
 }
 

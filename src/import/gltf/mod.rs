@@ -97,6 +97,8 @@ pub(super) fn parse(file: &str, bytes: &[u8], base: Option<&Path>) -> Result<Mod
         notes,
         extensions_read,
         extensions_ignored,
+        // Filled for every format alike by `import::parse`.
+        bounds: Default::default(),
     })
 }
 
