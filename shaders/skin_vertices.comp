@@ -1,10 +1,10 @@
 #version 450
 // The compute skinning path: morphs (morphing.glsl) and skins one draw's vertices for every
-// instance of a crowd into a vertex buffer that mesh_unskinned.vert then draws. Reads the mesh
+// instance of a crowd the frame draws into a vertex buffer that mesh_unskinned.vert then draws. Reads the mesh
 // pass's own vertices (src/render/layout.rs `Vertex`, seven RGBA32UI texels each) and writes
 // four RGBA32F texels per vertex (src/render/layout.rs `SkinnedVertex`): position (w: the
 // weight of the joint the heat map shows), normal, texture coordinates (both sets), tangent;
-// instance after instance. Invocation (x, y): vertex x of instance y. Every buffer is a texel
+// instance after instance. Invocation (x, y): vertex x of the y-th instance drawn. Every buffer is a texel
 // buffer: on CPU devices texel fetches gather per lane where storage buffer loads loop over
 // lanes.
 
@@ -14,6 +14,8 @@ layout(set = 0, binding = 0) uniform samplerBuffer palette;
 layout(set = 0, binding = 1) uniform usamplerBuffer vertices;
 layout(set = 0, binding = 2, rgba32f) uniform writeonly imageBuffer skinned;
 layout(set = 0, binding = 3) uniform samplerBuffer morph_deltas;
+// The instances the frame draws (src/render/cull.rs): only those are skinned.
+layout(set = 0, binding = 4) uniform usamplerBuffer drawn_instances;
 
 layout(push_constant) uniform Push {
     uint vertex_count;     // vertices of the draw
@@ -23,7 +25,8 @@ layout(push_constant) uniform Push {
     uint first_out;        // where instance 0's first skinned vertex goes in `skinned`
     int weight_joint;      // joint whose weight goes in the position's w for the heat map, or:
                            // WEIGHTS_OFF (-1), no heat map; NO_JOINT (2147483647), another skin's
-    uint first_instance;   // instance of invocation y = 0 (dispatches come in slices)
+    uint first_instance;   // entry of drawn_instances of invocation y = 0 (dispatches come
+                           // in slices)
     int morph_entry;       // first palette entry of the morph-target list in instance 0's
                            // palette (morphing.glsl), or -1: no morph targets
     int morph_origin;      // where the draw's deltas sit in morph_deltas (morphing.glsl)
@@ -51,7 +54,7 @@ uvec4 unpack_joints(uvec2 w) {
 
 void main() {
     uint v = gl_GlobalInvocationID.x;
-    uint instance = push.first_instance + gl_GlobalInvocationID.y;
+    uint instance = texelFetch(drawn_instances, int(push.first_instance + gl_GlobalInvocationID.y)).x;
     if (v >= push.vertex_count) {
         return;
     }

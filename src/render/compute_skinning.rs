@@ -1,11 +1,11 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
-//! draw's vertices for every instance of a crowd into this frame's vertex buffer of
+//! draw's vertices for every instance the frame draws into this frame's vertex buffer of
 //! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
 //! and the set that binds it, and each frame's indirect draw commands (for the instances it
-//! draws; every instance is skinned); records the dispatches and the
+//! draws, the only ones it skins); records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
-use super::crowd::Crowd;
+use super::cull::InstanceList;
 use super::geometry::Geometry;
 use super::layout::{
     weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
@@ -53,17 +53,19 @@ pub struct ComputeSkinning {
 }
 
 impl ComputeSkinning {
-    /// Outputs for `instances` copies of every draw of `draws` (in the order they are drawn),
-    /// each reading `instance_joints` palette entries per instance from `palettes`.
+    /// Outputs for a copy of every draw of `draws` (in the order they are drawn) for each
+    /// instance `drawn` chooses from, each reading `instance_joints` palette entries per
+    /// instance from `palettes`.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
         palettes: &PaletteRing,
+        drawn: &InstanceList,
         instance_joints: u32,
-        instances: u32,
     ) -> Result<Self, GpuError> {
+        let instances = drawn.instances();
         let skinned_vertices: u64 = draws
             .iter()
             .map(|d| geometry.primitives[d.primitive].vertex_count as u64)
@@ -87,11 +89,12 @@ impl ComputeSkinning {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
                 vk::DescriptorType::STORAGE_TEXEL_BUFFER,
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ],
             std::mem::size_of::<SkinPush>() as u32,
         )?;
         let in_flight = palettes.in_flight();
-        let pool = DescriptorPool::new(ctx, in_flight as u32, 4)?;
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 5)?;
         let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
         let frames = PerFrame::new(in_flight, |f| {
             let output = Buffer::new(
@@ -112,6 +115,7 @@ impl ComputeSkinning {
                     Binding::Texels(vertex_texels.raw),
                     Binding::StorageTexels(view.raw),
                     Binding::Texels(geometry.morph_deltas.raw),
+                    Binding::Texels(drawn.view(f)),
                 ],
             )?;
             Ok(SkinnedFrame {
@@ -229,20 +233,15 @@ impl ComputeSkinning {
         self.indirect.as_ref().map(|frames| &frames[f])
     }
 
-    /// Records the skinning of `crowd`'s instances into frame `f`'s output (with the weights
-    /// `heat_map` shows), and the barrier that makes it visible to vertex input.
-    pub fn record(
-        &self,
-        cmd: vk::CommandBuffer,
-        f: usize,
-        crowd: &Crowd,
-        heat_map: Option<HeatMap>,
-    ) {
+    /// Records the skinning of the `drawn` instances frame `f`'s list names (`drawn` is its
+    /// length) into frame `f`'s output (with the weights `heat_map` shows), and the barrier that
+    /// makes it visible to vertex input.
+    pub fn record(&self, cmd: vk::CommandBuffer, f: usize, drawn: u32, heat_map: Option<HeatMap>) {
         // Instances go in the second dimension, in slices the device can dispatch.
         let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
         for dispatch in &self.dispatches {
             let vertices = dispatch.push.vertex_count;
-            for first_instance in (0..crowd.count).step_by(per_dispatch as usize) {
+            for first_instance in (0..drawn).step_by(per_dispatch as usize) {
                 let push = SkinPush {
                     weight_joint: weight_joint(dispatch.skin, heat_map),
                     first_instance,
@@ -254,7 +253,7 @@ impl ComputeSkinning {
                     bytemuck::bytes_of(&push),
                     [
                         vertices.div_ceil(SKIN_WORKGROUP),
-                        (crowd.count - first_instance).min(per_dispatch),
+                        (drawn - first_instance).min(per_dispatch),
                         1,
                     ],
                 );

@@ -5,7 +5,7 @@
 //! frustum test and the lists' buffers; records no commands.
 
 use crate::anim::Aabb;
-use crate::gpu::{Buffer, Context, GpuError, PerFrame};
+use crate::gpu::{Buffer, Context, GpuError, PerFrame, TexelView};
 use ash::vk;
 use glam::{Mat4, Vec4};
 use gpu_allocator::MemoryLocation;
@@ -31,10 +31,11 @@ pub fn outside_view(clip_from_box: &Mat4, b: &Aabb) -> bool {
 }
 
 /// The instances each frame draws, in increasing order, one buffer of `u32` per frame in
-/// flight (a vertex buffer read once per drawn instance), and the same list on the CPU for the
-/// draws that name instances one by one.
+/// flight (a vertex buffer read once per drawn instance, and seen as texels by the compute
+/// path, which skins only these), and the same list on the CPU for the draws that name
+/// instances one by one.
 pub struct InstanceList {
-    frames: PerFrame<Buffer>,
+    frames: PerFrame<(Buffer, TexelView)>,
     lists: Vec<Vec<u32>>,
 }
 
@@ -52,11 +53,12 @@ impl InstanceList {
                 ctx,
                 &format!("{name} drawn instances, frame {f}"),
                 std::mem::size_of_val(&all[..]) as u64,
-                vk::BufferUsageFlags::VERTEX_BUFFER,
+                vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?;
             buffer.write(&all)?;
-            Ok::<_, GpuError>(buffer)
+            let view = TexelView::new(ctx, &buffer, vk::Format::R32_UINT)?;
+            Ok::<_, GpuError>((buffer, view))
         })?;
         Ok(Self {
             frames,
@@ -67,12 +69,17 @@ impl InstanceList {
     /// Makes frame `f` draw the instances `keep` says yes to (the GPU must be done with frame
     /// `f`); returns how many.
     pub fn set(&mut self, f: usize, keep: impl Fn(u32) -> bool) -> Result<u32, GpuError> {
-        let capacity = (self.frames[f].size / 4) as u32;
+        let capacity = (self.frames[f].0.size / 4) as u32;
         let list = &mut self.lists[f];
         list.clear();
         list.extend((0..capacity).filter(|&i| keep(i)));
-        self.frames[f].write(list)?;
+        self.frames[f].0.write(list)?;
         Ok(list.len() as u32)
+    }
+
+    /// How many instances the lists choose from.
+    pub fn instances(&self) -> u32 {
+        (self.frames[0].0.size / 4) as u32
     }
 
     /// The instances frame `f` draws.
@@ -82,7 +89,12 @@ impl InstanceList {
 
     /// Frame `f`'s list as the vertex buffer the draws bind.
     pub fn buffer(&self, f: usize) -> vk::Buffer {
-        self.frames[f].raw
+        self.frames[f].0.raw
+    }
+
+    /// Frame `f`'s list as `R32_UINT` texels.
+    pub fn view(&self, f: usize) -> vk::BufferView {
+        self.frames[f].1.raw
     }
 }
 

@@ -147,6 +147,7 @@ pub struct SkinPush {
     pub first_out: u32,
     /// See [`weight_joint`].
     pub weight_joint: i32,
+    /// The entry of the frame's list of drawn instances that invocation y = 0 skins.
     pub first_instance: u32,
     /// See [`morph_entry`].
     pub morph_entry: i32,

@@ -284,8 +284,8 @@ impl SceneRenderer {
                 &geometry,
                 &draws,
                 &palettes,
+                &drawn,
                 palette.len as u32,
-                instances,
             )?),
             _ => None,
         };
@@ -344,17 +344,11 @@ impl SceneRenderer {
     }
 
     /// Records what must run before the pass for frame `f`: the compute path's skinning of every
-    /// instance (with the weights `heat_map` shows), and the barrier that makes it visible to
-    /// the draws. Nothing for other paths.
-    pub fn record_before_pass(
-        &self,
-        cmd: vk::CommandBuffer,
-        f: usize,
-        crowd: &Crowd,
-        heat_map: Option<HeatMap>,
-    ) {
+    /// instance the frame draws (with the weights `heat_map` shows), and the barrier that makes
+    /// it visible to the draws. Nothing for other paths.
+    pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, heat_map: Option<HeatMap>) {
         if let Some(compute) = &self.compute {
-            compute.record(cmd, f, crowd, heat_map);
+            compute.record(cmd, f, self.drawn.list(f).len() as u32, heat_map);
         }
     }
 

@@ -184,7 +184,7 @@ impl SceneRenderer {
             MemoryLocation::GpuToCpu,
         )?;
         submit_once(ctx, |cmd| {
-            self.record_before_pass(cmd, f, crowd, view.heat_map);
+            self.record_before_pass(cmd, f, view.heat_map);
             memory_barrier(
                 ctx,
                 cmd,

@@ -382,8 +382,7 @@ impl Stage {
     /// Records what frame `f` runs before its pass (the compute path's skinning).
     pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, overlays: Overlays) {
         for (n, a) in self.actors.iter().enumerate() {
-            a.renderer
-                .record_before_pass(cmd, f, &a.crowd, heat_map(n, overlays));
+            a.renderer.record_before_pass(cmd, f, heat_map(n, overlays));
         }
     }
 
