@@ -144,7 +144,9 @@ impl SceneRenderer {
     /// path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
     /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
     /// vertex path runs a variant of its vertex shader that also stores what it computes; the
-    /// compute path's output is copied back. Each mesh must be drawn by one node at most.
+    /// compute path's output is copied back. Each mesh must be drawn by one node at most. Only
+    /// the instances frame `f` draws are computed (all, unless the frame was prepared with
+    /// culling); the others are NaN on the vertex path and stale on the compute path.
     pub fn read_back_positions(
         &self,
         f: usize,
