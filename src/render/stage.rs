@@ -336,7 +336,9 @@ impl Stage {
     /// lines); the GPU must be done with frame `f`. With `cull`, the world-to-clip-space matrix
     /// of the camera frame `f` is drawn with (its [`Shot::view_projection`] at the image's
     /// aspect), frame `f` draws only the instances whose bounds reach into its view (see
-    /// [`Actor::drawn`]); without it, every instance. Returns the time the palette uploads took.
+    /// [`Actor::drawn`]); without it, or for an actor with a morph weight set by hand outside
+    /// 0 to 1 (which its bounds do not cover), every instance. Returns the time the palette
+    /// uploads took.
     pub fn prepare(
         &mut self,
         f: usize,
@@ -349,7 +351,13 @@ impl Stage {
             a.renderer.palettes.upload(f)?;
             upload += started.elapsed();
             let started = Instant::now();
-            a.drawn = match cull {
+            // The node boxes hold morph weights between 0 and 1 (and those the clips reach);
+            // a weight typed in beyond them may move vertices outside, so nothing is culled.
+            let boxes_hold = a
+                .weight_overrides
+                .iter()
+                .all(|o| (0.0..=1.0).contains(&o.weight));
+            a.drawn = match cull.filter(|_| boxes_hold) {
                 Some(view_proj) => {
                     let clip_from_model = view_proj * a.model_to_world();
                     let (bounds, crowd) = (&a.instance_bounds, a.crowd);
