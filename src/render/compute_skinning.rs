@@ -1,10 +1,11 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
-//! draw's vertices for every instance of a crowd into this frame's vertex buffer of
+//! draw's vertices for every instance the frame draws into this frame's vertex buffer of
 //! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
-//! and the set that binds it, and the indirect draw commands; records the dispatches and the
+//! and the set that binds it, and each frame's indirect draw commands (for the instances it
+//! draws, the only ones it skins); records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
-use super::crowd::Crowd;
+use super::cull::InstanceList;
 use super::geometry::Geometry;
 use super::layout::{
     weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
@@ -43,23 +44,28 @@ pub struct ComputeSkinning {
     _vertex_texels: TexelView,
     frames: PerFrame<SkinnedFrame>,
     dispatches: Vec<Dispatch>,
-    /// Per draw, one indexed draw per instance at its skinned copy's vertex offset, issued in one
-    /// indirect call where the device draws many at once.
-    indirect: Option<Buffer>,
+    /// Per frame, per draw, one indexed draw per drawn instance at its skinned copy's vertex
+    /// offset (the draw's commands one after another, as many each as the frame draws
+    /// instances), issued in one indirect call where the device draws many at once.
+    indirect: Option<PerFrame<Buffer>>,
+    /// Per draw, its command for instance 0 as drawn first.
+    commands: Vec<IndirectDraw>,
 }
 
 impl ComputeSkinning {
-    /// Outputs for `instances` copies of every draw of `draws` (in the order they are drawn),
-    /// each reading `instance_joints` palette entries per instance from `palettes`.
+    /// Outputs for a copy of every draw of `draws` (in the order they are drawn) for each
+    /// instance `drawn` chooses from, each reading `instance_joints` palette entries per
+    /// instance from `palettes`.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
         palettes: &PaletteRing,
+        drawn: &InstanceList,
         instance_joints: u32,
-        instances: u32,
     ) -> Result<Self, GpuError> {
+        let instances = drawn.instances();
         let skinned_vertices: u64 = draws
             .iter()
             .map(|d| geometry.primitives[d.primitive].vertex_count as u64)
@@ -83,11 +89,12 @@ impl ComputeSkinning {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
                 vk::DescriptorType::STORAGE_TEXEL_BUFFER,
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ],
             std::mem::size_of::<SkinPush>() as u32,
         )?;
         let in_flight = palettes.in_flight();
-        let pool = DescriptorPool::new(ctx, in_flight as u32, 4)?;
+        let pool = DescriptorPool::new(ctx, in_flight as u32, 5)?;
         let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
         let frames = PerFrame::new(in_flight, |f| {
             let output = Buffer::new(
@@ -108,6 +115,7 @@ impl ComputeSkinning {
                     Binding::Texels(vertex_texels.raw),
                     Binding::StorageTexels(view.raw),
                     Binding::Texels(geometry.morph_deltas.raw),
+                    Binding::Texels(drawn.view(f)),
                 ],
             )?;
             Ok(SkinnedFrame {
@@ -120,26 +128,31 @@ impl ComputeSkinning {
         let many = ctx.features.multi_draw_indirect == vk::TRUE
             && ctx.features.draw_indirect_first_instance == vk::TRUE
             && instances <= ctx.limits.max_draw_indirect_count;
+        let commands: Vec<IndirectDraw> = draws
+            .iter()
+            .map(|d| {
+                let range = &geometry.primitives[d.primitive];
+                IndirectDraw {
+                    index_count: range.index_count,
+                    instance_count: 1,
+                    first_index: range.first_index,
+                    vertex_offset: d.first_out as i32,
+                    first_instance: 0,
+                }
+            })
+            .collect();
         let indirect = if many {
-            let commands: Vec<IndirectDraw> = draws
-                .iter()
-                .flat_map(|d| {
-                    let range = &geometry.primitives[d.primitive];
-                    (0..instances.max(1)).map(move |i| IndirectDraw {
-                        index_count: range.index_count,
-                        instance_count: 1,
-                        first_index: range.first_index,
-                        vertex_offset: (d.first_out + i * range.vertex_count) as i32,
-                        first_instance: i,
-                    })
-                })
-                .collect();
-            Some(Buffer::upload(
-                ctx,
-                &format!("{name} instance draws"),
-                vk::BufferUsageFlags::INDIRECT_BUFFER,
-                &commands,
-            )?)
+            let every = commands.len() * instances.max(1) as usize;
+            let indirect = PerFrame::new(in_flight, |f| {
+                Buffer::new(
+                    ctx,
+                    &format!("{name} instance draws, frame {f}"),
+                    (every * std::mem::size_of::<IndirectDraw>()) as u64,
+                    vk::BufferUsageFlags::INDIRECT_BUFFER,
+                    MemoryLocation::CpuToGpu,
+                )
+            })?;
+            Some(indirect)
         } else {
             None
         };
@@ -182,7 +195,31 @@ impl ComputeSkinning {
             frames,
             dispatches,
             indirect,
+            commands,
         })
+    }
+
+    /// Writes frame `f`'s indirect commands (where the device takes them) for the instances
+    /// `drawn` lists: draw instance k of each draw is instance `drawn[k]`'s skinned copy. The
+    /// GPU must be done with frame `f`.
+    pub fn set_drawn(&mut self, f: usize, drawn: &[u32]) -> Result<(), GpuError> {
+        let Some(indirect) = &mut self.indirect else {
+            return Ok(());
+        };
+        let commands: Vec<IndirectDraw> = self
+            .commands
+            .iter()
+            .zip(&self.dispatches)
+            .flat_map(|(c, d)| {
+                let per = d.push.vertex_count;
+                (0u32..).zip(drawn).map(move |(k, &i)| IndirectDraw {
+                    vertex_offset: c.vertex_offset + (i * per) as i32,
+                    first_instance: k,
+                    ..*c
+                })
+            })
+            .collect();
+        indirect[f].write(&commands)
     }
 
     /// Frame `f`'s skinned vertices: instance i's copy of a draw's vertices from its
@@ -191,25 +228,20 @@ impl ComputeSkinning {
         &self.frames[f].output
     }
 
-    /// The indirect draw commands, where the device takes them.
-    pub fn indirect(&self) -> Option<&Buffer> {
-        self.indirect.as_ref()
+    /// Frame `f`'s indirect draw commands, where the device takes them.
+    pub fn indirect(&self, f: usize) -> Option<&Buffer> {
+        self.indirect.as_ref().map(|frames| &frames[f])
     }
 
-    /// Records the skinning of `crowd`'s instances into frame `f`'s output (with the weights
-    /// `heat_map` shows), and the barrier that makes it visible to vertex input.
-    pub fn record(
-        &self,
-        cmd: vk::CommandBuffer,
-        f: usize,
-        crowd: &Crowd,
-        heat_map: Option<HeatMap>,
-    ) {
+    /// Records the skinning of the `drawn` instances frame `f`'s list names (`drawn` is its
+    /// length) into frame `f`'s output (with the weights `heat_map` shows), and the barrier that
+    /// makes it visible to vertex input.
+    pub fn record(&self, cmd: vk::CommandBuffer, f: usize, drawn: u32, heat_map: Option<HeatMap>) {
         // Instances go in the second dimension, in slices the device can dispatch.
         let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
         for dispatch in &self.dispatches {
             let vertices = dispatch.push.vertex_count;
-            for first_instance in (0..crowd.count).step_by(per_dispatch as usize) {
+            for first_instance in (0..drawn).step_by(per_dispatch as usize) {
                 let push = SkinPush {
                     weight_joint: weight_joint(dispatch.skin, heat_map),
                     first_instance,
@@ -221,7 +253,7 @@ impl ComputeSkinning {
                     bytemuck::bytes_of(&push),
                     [
                         vertices.div_ceil(SKIN_WORKGROUP),
-                        (crowd.count - first_instance).min(per_dispatch),
+                        (drawn - first_instance).min(per_dispatch),
                         1,
                     ],
                 );

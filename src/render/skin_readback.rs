@@ -8,7 +8,7 @@
 use super::crowd::Crowd;
 use super::layout::{
     morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex,
-    SKIN_POSE_WORKGROUP,
+    INSTANCE_LOCATION, SKIN_POSE_WORKGROUP,
 };
 use super::material::MATERIAL_BINDINGS;
 use super::morph::MorphLayout;
@@ -144,7 +144,9 @@ impl SceneRenderer {
     /// path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
     /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
     /// vertex path runs a variant of its vertex shader that also stores what it computes; the
-    /// compute path's output is copied back. Each mesh must be drawn by one node at most.
+    /// compute path's output is copied back. Each mesh must be drawn by one node at most. Only
+    /// the instances frame `f` draws are computed (all, unless the frame was prepared with
+    /// culling); the others are NaN on the vertex path and stale on the compute path.
     pub fn read_back_positions(
         &self,
         f: usize,
@@ -184,7 +186,7 @@ impl SceneRenderer {
             MemoryLocation::GpuToCpu,
         )?;
         submit_once(ctx, |cmd| {
-            self.record_before_pass(cmd, f, crowd, view.heat_map);
+            self.record_before_pass(cmd, f, view.heat_map);
             memory_barrier(
                 ctx,
                 cmd,
@@ -270,6 +272,7 @@ impl SceneRenderer {
                 // mesh.frag's OWN_UV left at 1: right for every material.
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
+                instance_input: Some(INSTANCE_LOCATION),
                 color_format: super::OFFSCREEN_FORMAT,
                 depth_format: DEPTH_FORMAT,
                 samples: vk::SampleCountFlags::TYPE_1,
@@ -315,6 +318,9 @@ impl SceneRenderer {
             pipelines: [&pipeline; 8],
             set: Some(set),
             vertices: self.geometry.vertices.raw,
+            drawn: self.drawn.list(f),
+            instances: self.drawn.buffer(f),
+            indirect: None,
         };
         submit_once(ctx, |cmd| {
             begin_pass(ctx, cmd, &target, &depth, extent, [0.0; 4]);
