@@ -10,7 +10,7 @@ use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::encode::{Gif, GifPalette};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Skinning;
+use marrow::render::{Animation, Skinning};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -91,6 +91,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         instances: 1,
         mixed_clips: false,
         skinning: Skinning::Vertex,
+        animation: Animation::Exact,
         camera: Viewpoint::default(),
         msaa: None,
         annotations: None,

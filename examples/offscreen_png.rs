@@ -8,7 +8,7 @@
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::{write_png, OutputError};
-use marrow::render::Skinning;
+use marrow::render::{Animation, Skinning};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -51,6 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         instances: 1,
         mixed_clips: false,
         skinning: Skinning::Vertex,
+        animation: Animation::Exact,
         camera: Viewpoint::default(),
         times: vec![time],
         looped: false,

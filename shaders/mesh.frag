@@ -14,6 +14,8 @@ layout(location = 3) in vec4 in_uv;  // xy: set 0, zw: set 1
 layout(location = 4) in vec4 in_tangent;
 layout(location = 0) out vec4 out_color;
 
+// mesh_push.glsl leaves out what only vertex shaders can read.
+#define MESH_FRAGMENT
 #include "mesh_push.glsl"
 
 // Where one texture reads (src/render/layout.rs `TextureCoordinates`).

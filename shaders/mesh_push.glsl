@@ -1,11 +1,13 @@
 // Push constants of the mesh pass; src/render/layout.rs `MeshPush` is the same layout.
 layout(push_constant) uniform Push {
     mat4 view_proj;
-    vec4 camera;           // xyz: the eye, in the space positions are drawn in
+    vec4 camera;           // xyz: the eye, in the space positions are drawn in; w: the clock
+                           // of a baked crowd (baked.glsl), seconds into the chosen clip
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw, in instance 0's palette
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown, or below
-    uint flags;            // FLAT_NORMALS | PLAIN | NO_TEXCOORD_1
+    uint flags;            // FLAT_NORMALS | PLAIN | NO_TEXCOORD_1 | MIXED_CLIPS; from bit
+                           // BAKED_CLIP_SHIFT up, the clip a baked crowd plays (baked.glsl)
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
@@ -24,6 +26,16 @@ const uint FLAT_NORMALS = 1u;
 const uint PLAIN = 2u;
 // The primitive has no texture coordinate set 1: textures that read it are left out.
 const uint NO_TEXCOORD_1 = 4u;
+// A baked crowd's instance i plays the clip i places after the chosen one.
+const uint MIXED_CLIPS = 8u;
+const uint BAKED_CLIP_SHIFT = 16u;
+
+#ifndef MESH_FRAGMENT
+// The number of the instance being drawn.
+uint instance_index() {
+    return uint(gl_InstanceIndex);
+}
+#endif
 
 // Instance `i`'s offset from instance 0; src/render/crowd.rs `Crowd::offset` mirrors it.
 vec3 grid_offset(uint i) {

@@ -2,7 +2,9 @@
 // stores what it computes): every vertex is morphed by its instance's active targets
 // (morphing.glsl), placed by its instance's palette slice through skinning.glsl, then moved to
 // its instance's place in the grid. Rigid meshes use a one-entry
-// slice (their node's world matrix) and weight (1, 0, 0, 0).
+// slice (their node's world matrix) and weight (1, 0, 0, 0). Baked, every instance reads the
+// one palette of its own clip time from the bake instead (baked.glsl); with baked vertices it
+// skins nothing and reads its morphed, skinned vertex from the bake.
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
@@ -13,12 +15,14 @@ layout(location = 5) in vec4 in_weights1;
 layout(location = 6) in vec4 in_uv;  // xy: texture coordinate set 0, zw: set 1
 layout(location = 7) in vec4 in_tangent;
 
-// One texel per palette row (see src/render/palette.rs for why not a storage buffer).
+// One texel per palette row (see src/render/palette.rs for why not a storage buffer), or the
+// bake.
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
 
-vec4 palette_row(uint i) {
-    return texelFetch(palette, int(i));
-}
+// How the crowd is animated: EXACT, BAKED_PALETTES or BAKED_VERTICES (baked.glsl).
+layout(constant_id = 1) const uint ANIMATION = 0u;
+
+#include "baked.glsl"
 
 // Every morph-target delta of the model (src/render/geometry.rs).
 layout(set = 0, binding = 1) uniform samplerBuffer morph_deltas;
@@ -49,32 +53,51 @@ float weight_of(uint joint, uvec4 joints, vec4 weights) {
 }
 
 void main() {
-    uint instance_base = uint(gl_InstanceIndex) * push.instance_joints;
-    uint base = push.palette_base + instance_base;
+    uint instance = instance_index();
     vec3 position = in_position;
     vec3 normal = in_normal;
     vec3 tangent = in_tangent.xyz;
-    if (push.morph_entry >= 0) {
-        add_morphs(position, normal, tangent, instance_base + uint(push.morph_entry),
-                   push.morph_origin, uint(gl_VertexIndex));
+    if (ANIMATION != EXACT) {
+        bake_locate(instance, push.flags >> BAKED_CLIP_SHIFT, (push.flags & MIXED_CLIPS) != 0u,
+                    push.camera.w);
     }
-    Skin m = no_skin();
-    add_influences(m, base, in_joints0, in_weights0);
-    // Most vertices have at most four influences: skip the second set's loads then.
-    if (in_weights1 != vec4(0.0)) {
-        add_influences(m, base, in_joints1, in_weights1);
+    if (ANIMATION == BAKED_VERTICES) {
+        uint per_vertex = baked_texels_per_vertex();
+        uint at = uint(gl_VertexIndex) * per_vertex;
+        position = palette_row(at).xyz;
+        normal = palette_row(at + 1u).xyz;
+        if (per_vertex > 2u) {
+            tangent = palette_row(at + 2u).xyz;
+        }
+    } else {
+        // Baked palettes hold one palette per sample, not one per instance.
+        uint instance_base = ANIMATION == EXACT ? instance * push.instance_joints : 0u;
+        uint base = push.palette_base + instance_base;
+        if (push.morph_entry >= 0) {
+            add_morphs(position, normal, tangent, instance_base + uint(push.morph_entry),
+                       push.morph_origin, uint(gl_VertexIndex));
+        }
+        Skin m = no_skin();
+        add_influences(m, base, in_joints0, in_weights0);
+        // Most vertices have at most four influences: skip the second set's loads then.
+        if (in_weights1 != vec4(0.0)) {
+            add_influences(m, base, in_joints1, in_weights1);
+        }
+        position = skin_point(m, position);
+        normal = normal_matrix(m) * normal;
+        tangent = skin_direction(m, tangent);
     }
-    out_position = skin_point(m, position) + grid_offset(uint(gl_InstanceIndex));
+    out_position = position + grid_offset(instance);
 #ifdef RECORD_POSITIONS
-    uint at = 3u * (uint(gl_InstanceIndex) * RECORD_STRIDE + uint(gl_VertexIndex));
+    uint at = 3u * (instance * RECORD_STRIDE + uint(gl_VertexIndex));
     recorded.xyz[at] = out_position.x;
     recorded.xyz[at + 1u] = out_position.y;
     recorded.xyz[at + 2u] = out_position.z;
 #endif
     gl_Position = push.view_proj * vec4(out_position, 1.0);
-    out_normal = normal_matrix(m) * normal;
+    out_normal = normal;
     out_uv = in_uv;
-    out_tangent = vec4(skin_direction(m, tangent), in_tangent.w);
+    out_tangent = vec4(tangent, in_tangent.w);
     out_weight = push.weight_joint < 0
         ? -1.0
         : weight_of(uint(push.weight_joint), in_joints0, in_weights0)

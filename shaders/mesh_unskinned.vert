@@ -20,7 +20,7 @@ layout(location = 3) out vec4 out_uv;
 layout(location = 4) out vec4 out_tangent;
 
 void main() {
-    out_position = in_position.xyz + grid_offset(uint(gl_InstanceIndex));
+    out_position = in_position.xyz + grid_offset(instance_index());
     gl_Position = push.view_proj * vec4(out_position, 1.0);
     out_normal = in_normal;
     out_weight = WEIGHT_IN_POSITION != 0u && push.weight_joint >= 0 ? in_position.w : -1.0;

@@ -15,8 +15,8 @@ use crate::gpu::{Context, GpuError};
 use crate::model::{Model, Projection};
 use crate::output::{write_whole, OutputError};
 use crate::render::{
-    default_samples, premultiplied_to_straight, Camera, Framing, Offscreen, Overlays, Shot,
-    Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    default_samples, premultiplied_to_straight, Animation, Camera, Framing, Offscreen, Overlays,
+    Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -90,6 +90,8 @@ pub struct CaptureJob {
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
     pub skinning: Skinning,
+    /// Posed on the CPU each frame, or played from a bake.
+    pub animation: Animation,
     pub camera: Viewpoint,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,
@@ -277,7 +279,10 @@ impl Capture {
             OFFSCREEN_FORMAT,
             target.samples,
             FRAMES_IN_FLIGHT,
-            job.skinning,
+            SkinSetup {
+                skinning: job.skinning,
+                animation: job.animation,
+            },
         );
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {
@@ -421,8 +426,14 @@ impl Capture {
                 drawn = i;
                 break;
             }
+            // A camera on a node and the annotations read the first instance's pose.
+            let posed =
+                self.annotations.is_some() || matches!(self.camera, CameraPath::Node { .. });
             for (actor, &(clip, duration)) in self.stage.actors.iter_mut().zip(&self.clips) {
                 actor.animate((clip, clip_time(t, duration, looped)), None);
+                if posed {
+                    actor.pose_first();
+                }
             }
             let camera = self.camera.shot(i, &self.stage);
             if let Some((out, record)) = &mut self.annotations {

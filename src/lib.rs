@@ -2,7 +2,8 @@
 //!
 //! The flow runs one way: [`import`] parses and validates files into [`model`] data, [`anim`]
 //! turns that data into joint matrices each frame, [`evaluate`] states a whole pose as plain
-//! data (the oracle the tests check against; [`diff`] compares two files' poses with it), [`gpu`] wraps Vulkan and [`render`] draws and
+//! data (the oracle the tests check against; [`diff`] compares two files' poses with it, and
+//! [`bake_error`] measures baked playback against it), [`gpu`] wraps Vulkan and [`render`] draws and
 //! skins scene data with it. [`capture`] and [`profile`] run headless frame loops on top of
 //! [`render`] (frames to a sink, timings per frame), [`annotate`] records what each captured
 //! frame shows; [`batch`] lists the jobs of a batch of captures; [`encode`] turns frames into
@@ -12,6 +13,7 @@
 
 pub mod anim;
 pub mod annotate;
+pub mod bake_error;
 pub mod batch;
 pub mod capture;
 pub mod cli;

@@ -11,7 +11,8 @@ use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    Animation, Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
+    OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use std::sync::Arc;
@@ -35,6 +36,8 @@ pub struct ProfileJob<'a> {
     /// Instance i plays the clip i places after `clip`.
     pub mixed_clips: bool,
     pub skinning: Skinning,
+    /// Posed on the CPU each frame, or played from a bake.
+    pub animation: Animation,
     /// Image width and height in pixels.
     pub size: (u32, u32),
     /// Frames drawn before measuring (shader compilation, caches).
@@ -135,7 +138,10 @@ impl<'a> Profiler<'a> {
             OFFSCREEN_FORMAT,
             vk::SampleCountFlags::TYPE_1,
             FRAMES_IN_FLIGHT,
-            job.skinning,
+            SkinSetup {
+                skinning: job.skinning,
+                animation: job.animation,
+            },
         );
         let warnings = stage.add(
             job.model.clone(),

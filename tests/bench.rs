@@ -130,7 +130,7 @@ fn a_short_sweep_reports_every_figure() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 7, "{csv}");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 4 + 4 * STATS.len());
+    assert_eq!(columns, 6 + 4 * STATS.len());
     assert!(lines.iter().all(|l| l.split(',').count() == columns));
 
     let svg = std::fs::read_to_string(&svg).unwrap();

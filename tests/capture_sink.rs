@@ -7,7 +7,7 @@ use common::*;
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Skinning;
+use marrow::render::{Animation, Skinning};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -46,6 +46,7 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         instances: 1,
         mixed_clips: false,
         skinning: Skinning::Vertex,
+        animation: Animation::Exact,
         camera: Viewpoint::default(),
         times,
         looped: true,

@@ -235,7 +235,7 @@ fn a_lost_device_is_one_clear_line_and_a_clean_exit() {
 /// instance's clip time plus its grid offset, within 1e-5 of the model's size.
 #[test]
 fn crowd_skinning_paths_equal_cpu_skinning() {
-    use marrow::render::{Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+    use marrow::render::{Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT};
     let ctx = Context::new(&ContextOptions {
         validation: true,
         ..Default::default()
@@ -279,7 +279,10 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
                 OFFSCREEN_FORMAT,
                 ash::vk::SampleCountFlags::TYPE_1,
                 1,
-                skinning,
+                SkinSetup {
+                    skinning,
+                    animation: Animation::Exact,
+                },
             );
             stage
                 .add(model.clone(), None, clip, instances, true)

@@ -446,6 +446,51 @@ fn a_crowd_in_the_window_matches_the_capture_golden() {
     }
 }
 
+/// The same crowd played from bakes in the window, the panel open on its greyed-out controls:
+/// at 120 samples a second (a multiple of the Fox's key rate) it draws the golden picture too.
+#[test]
+fn a_baked_crowd_in_the_window_matches_the_capture_golden() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_baked_crowd");
+    let fox = PathBuf::from(FOX);
+    let (_, _, want) = pixels(std::path::Path::new("tests/golden/fox_crowd_9.png"));
+    for (skinning, animation) in [
+        ("vertex", "baked=120"),
+        ("compute", "baked=120"),
+        ("vertex", "vertex-baked=120"),
+    ] {
+        let shot = dir.join(format!("{skinning}-{animation}.png"));
+        view_cleanly(
+            &display,
+            &[
+                &[fox.to_str().unwrap()][..],
+                &["--instances", "9", "--mixed-clips", "--skinning", skinning],
+                &["--animation", animation],
+                &["--time", "0.4", "--size", "320x240", "--paused"],
+                &["--exit-after-frames", "4"],
+                &["--screenshot-at-exit", shot.to_str().unwrap()],
+            ],
+        );
+        let (_, _, got) = pixels(&shot);
+        let share = differing(&want, &got, 8);
+        assert!(
+            share < 0.005,
+            "{skinning} {animation}: {:.2}% differ",
+            share * 100.0
+        );
+    }
+    // With the panel open on its controls, the viewer runs a baked crowd cleanly.
+    view_cleanly(
+        &display,
+        &[
+            &[fox.to_str().unwrap()][..],
+            &["--instances", "4", "--animation", "baked", "--skeleton"],
+            &["--size", "640x360", "--exit-after-frames", "5"],
+        ],
+    );
+}
+
 #[test]
 fn the_key_list_is_drawn_on_screen() {
     let _one_at_a_time = serial();

@@ -1,7 +1,8 @@
 //! The skeleton module: pure math on glam that turns immutable animation data into joint matrices.
 //!
 //! Owns clips and their sampling (node transforms and morph-target weights), node hierarchies,
-//! joint palettes, playback clocks (with the cross-fade between clips) and the CPU reference
+//! joint palettes, playback clocks (with the cross-fade between clips), baked playback's sample
+//! times and interpolation, and the CPU reference
 //! morphing and skinning (linear blending and dual quaternions). Must not touch Vulkan, file
 //! formats or I/O, and must not allocate inside the per-frame calls: callers own every buffer
 //! (see [`Pose`]) and reuse it frame after frame.
@@ -11,6 +12,7 @@
 //! nodes) and [`palette`] (`world(joint) × inverse bind`).
 #![warn(missing_docs)]
 
+mod bake;
 mod blend;
 mod clip;
 mod crossfade;
@@ -27,6 +29,7 @@ mod skin_cpu;
 mod slerp;
 mod transform;
 
+pub use bake::{lerp_rows, skin_directions, BakeTimes, Between};
 pub use blend::blend;
 pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,

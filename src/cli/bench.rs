@@ -7,7 +7,7 @@ use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
-use crate::render::Skinning;
+use crate::render::{Animation, Skinning};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
@@ -46,7 +46,7 @@ pub struct BenchArgs {
     warmup: Option<u32>,
     /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
     /// no drawing; per character and per skin joint
-    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "mixed_clips", "plain", "csv", "plot", "device"])]
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "animation", "mixed_clips", "plain", "csv", "plot", "device"])]
     animation_only: bool,
     /// With --animation-only: threads the characters are split over (pins nothing: run it
     /// under `taskset -c CPU` to hold it to one core)
@@ -59,6 +59,10 @@ pub struct BenchArgs {
     /// Skinning paths to measure
     #[arg(long, value_enum, value_name = "PATH", default_value = "all")]
     skinning: PathChoice,
+    /// How the crowds are animated, each measured on every skinning path that can play it: exact (posed on the CPU every frame), baked[=FPS] (palettes sampled at load, played on the GPU), vertex-baked[=FPS] (skinned vertices sampled at load, vertex path only); ratios are against the first
+    #[arg(long, value_name = "MODE,...", value_delimiter = ',', default_value = "exact",
+          value_parser = super::parse_animation)]
+    animation: Vec<Animation>,
     /// Clip name or index (default: the first)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -138,11 +142,16 @@ impl Stats {
     }
 }
 
-/// Every measure of one configuration (crowd size and path), in milliseconds per frame.
+/// Every measure of one configuration (crowd size, path and animation), in milliseconds per
+/// frame.
 #[derive(Debug, Serialize)]
 pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
+    /// `exact`, `baked=FPS` or `vertex-baked=FPS`.
+    pub animation: String,
+    /// Bytes of the bake on the device (0 for exact animation).
+    pub bake_bytes: u64,
     pub skinned_vertices: u64,
     /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload_ms: f64,
@@ -163,6 +172,19 @@ pub struct ConfigReport {
     pub gpu_compute_ms: Stats,
     pub gpu_pass_ms: Stats,
     pub gpu_total_ms: Stats,
+}
+
+/// A configuration's median frame time over that of the same crowd and path animated as the
+/// run's first `--animation` says.
+#[derive(Debug, Serialize)]
+pub struct AnimationRatio {
+    pub instances: u32,
+    pub skinning: &'static str,
+    pub animation: String,
+    /// The animation it is compared with.
+    pub over: String,
+    pub ratio: f64,
+    pub spread: Spread,
 }
 
 #[derive(Debug, Serialize)]
@@ -242,6 +264,8 @@ pub struct BenchReport {
     pub gpu_timestamps: bool,
     pub configs: Vec<ConfigReport>,
     pub ratios: Vec<Ratios>,
+    /// Each configuration of a later `--animation` against the first's.
+    pub animation_ratios: Vec<AnimationRatio>,
     /// vertex / none for the largest crowd measured by both.
     pub skinning_overhead_ratio: Option<f64>,
     /// Which path had the lowest median frame time at the largest crowd.
@@ -271,9 +295,27 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
-    let configs: Vec<(u32, Skinning)> = sizes
+    let first = args.animation[0];
+    // The unskinned draw animates nothing, so it is measured once, exact.
+    let configs: Vec<(u32, Skinning, Animation)> = sizes
         .iter()
-        .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
+        .flat_map(|&n| {
+            paths.iter().flat_map(move |&path| {
+                args.animation
+                    .iter()
+                    .map(move |&a| match path {
+                        Skinning::None => Animation::Exact,
+                        _ => a,
+                    })
+                    .enumerate()
+                    .filter(move |&(k, a)| {
+                        (path != Skinning::None || k == 0)
+                            && !(path == Skinning::Compute
+                                && matches!(a, Animation::VertexBaked { .. }))
+                    })
+                    .map(move |(_, a)| (n, path, a))
+            })
+        })
         .collect();
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
@@ -284,14 +326,34 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let configs: Vec<ConfigReport> = configs
         .iter()
         .zip(profiles)
-        .map(|(&(n, path), profile)| report(&model, n, path, profile))
+        .map(|(&(n, path, animation), profile)| report(&model, n, path, animation, profile))
         .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
+    let first_name = first.to_string();
+    // The configuration of crowd `n` and `path` animated as the first `--animation` says.
     let find = |n: u32, path: Skinning| {
-        configs
-            .iter()
-            .position(|c| c.instances == n && c.skinning == path.name())
+        configs.iter().position(|c| {
+            c.instances == n
+                && c.skinning == path.name()
+                && (path == Skinning::None || c.animation == first_name)
+        })
     };
+    let animation_ratios: Vec<AnimationRatio> = (0..configs.len())
+        .filter(|&i| configs[i].animation != first_name && configs[i].skinning != "none")
+        .filter_map(|i| {
+            let c = &configs[i];
+            let path = paths.iter().find(|p| p.name() == c.skinning)?;
+            let base = find(c.instances, *path)?;
+            Some(AnimationRatio {
+                instances: c.instances,
+                skinning: c.skinning,
+                animation: c.animation.clone(),
+                over: first_name.clone(),
+                ratio: c.frame_ms.median / configs[base].frame_ms.median,
+                spread: Spread::of_ratios(&turns[i], &turns[base])?,
+            })
+        })
+        .collect();
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
@@ -315,7 +377,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let largest = sizes.iter().copied().max().unwrap_or(1);
     let mut skinned: Vec<usize> = (0..configs.len())
         .filter(|&i| {
-            configs[i].instances == largest && configs[i].skinning != Skinning::None.name()
+            configs[i].instances == largest
+                && configs[i].skinning != Skinning::None.name()
+                && configs[i].animation == first_name
         })
         .collect();
     skinned.sort_by(|&a, &b| {
@@ -362,6 +426,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         gpu_timestamps: configs.iter().any(|c| c.gpu_total_ms.max > 0.0),
         skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
         ratios,
+        animation_ratios,
         configs,
         fastest,
         runner_up,
@@ -516,21 +581,25 @@ fn measure_in_turns(
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
-    configs: &[(u32, Skinning)],
+    configs: &[(u32, Skinning, Animation)],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
     let labels: Vec<String> = configs
         .iter()
-        .map(|&(instances, skinning)| format!("{} ×{instances}", skinning.name()))
+        .map(|&(instances, skinning, animation)| match animation {
+            Animation::Exact => format!("{} ×{instances}", skinning.name()),
+            _ => format!("{} {animation} ×{instances}", skinning.name()),
+        })
         .collect();
     let mut profilers = Vec::with_capacity(configs.len());
-    for (i, &(instances, skinning)) in configs.iter().enumerate() {
+    for (i, &(instances, skinning, animation)) in configs.iter().enumerate() {
         let job = ProfileJob {
             model,
             clip,
             instances,
             mixed_clips: args.mixed_clips,
             skinning,
+            animation,
             size: args.size,
             warmup: args.gpu_warmup(),
             frames: args.gpu_frames(),
@@ -583,6 +652,7 @@ fn report(
     model: &crate::model::Model,
     instances: u32,
     skinning: Skinning,
+    animation: Animation,
     profile: Profile,
 ) -> ConfigReport {
     let Profile {
@@ -594,6 +664,8 @@ fn report(
     ConfigReport {
         instances,
         skinning: skinning.name(),
+        animation: animation.to_string(),
+        bake_bytes: crate::render::bake_bytes(model, animation),
         skinned_vertices: crate::render::drawn_vertices(model) * instances as u64,
         texture_upload_ms: texture_upload.as_secs_f64() * 1e3,
         frames_per_second: if frame.median > 0.0 {
@@ -627,9 +699,10 @@ fn print_table(r: &BenchReport) {
         r.vertices_per_instance
     );
     println!(
-        "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>15} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
+        "animation",
         "frame ms",
         "p95 ms",
         "fps",
@@ -646,6 +719,7 @@ fn print_table(r: &BenchReport) {
             .ratios
             .iter()
             .find(|x| x.instances == c.instances)
+            .filter(|_| c.skinning == "none" || c.animation == r.configs[0].animation)
             .and_then(|x| match c.skinning {
                 "vertex" => x.vertex_over_none.zip(x.vertex_over_none_spread),
                 "compute" => x.compute_over_none.zip(x.compute_over_none_spread),
@@ -656,9 +730,10 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>15} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
+            c.animation,
             c.frame_ms.median,
             c.frame_ms.p95,
             c.frames_per_second,
@@ -676,6 +751,24 @@ fn print_table(r: &BenchReport) {
          frame time over the unskinned draw of the same crowd, with its lowest and highest turn)",
         r.turns, r.batch
     );
+    for a in &r.animation_ratios {
+        let bake = r
+            .configs
+            .iter()
+            .find(|c| c.animation == a.animation)
+            .map_or(0, |c| c.bake_bytes);
+        println!(
+            "{} ×{}: {} / {} frame time {:.2} ({:.2}-{:.2} over the turns); bake {:.2} MiB",
+            a.skinning,
+            a.instances,
+            a.animation,
+            a.over,
+            a.ratio,
+            a.spread.low,
+            a.spread.high,
+            bake as f64 / (1 << 20) as f64
+        );
+    }
     if let Some(ratio) = r.skinning_overhead_ratio {
         println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
     }
@@ -709,7 +802,8 @@ const CSV_COLUMNS: [&str; 10] = [
 ];
 
 fn csv(r: &BenchReport) -> String {
-    let mut out = String::from("instances,skinning,skinned_vertices,frames_per_second");
+    let mut out =
+        String::from("instances,skinning,animation,bake_bytes,skinned_vertices,frames_per_second");
     for name in CSV_COLUMNS {
         for stat in ["median", "p95", "min", "max"] {
             out += &format!(",{name}_{stat}");
@@ -718,8 +812,13 @@ fn csv(r: &BenchReport) -> String {
     out.push('\n');
     for c in &r.configs {
         out += &format!(
-            "{},{},{},{:.3}",
-            c.instances, c.skinning, c.skinned_vertices, c.frames_per_second
+            "{},{},{},{},{},{:.3}",
+            c.instances,
+            c.skinning,
+            c.animation,
+            c.bake_bytes,
+            c.skinned_vertices,
+            c.frames_per_second
         );
         for s in [
             c.frame_ms,

@@ -765,6 +765,7 @@ impl<'a> Runner<'a> {
             instances: args.crowd.instances,
             mixed_clips: args.crowd.mixed_clips,
             skinning: args.crowd.skinning(),
+            animation: args.crowd.animation,
             camera,
             times,
             looped: args.time.is_none(),

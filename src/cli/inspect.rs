@@ -15,10 +15,17 @@ pub struct InspectArgs {
     /// Print JSON instead of text
     #[arg(long)]
     json: bool,
+    /// Instead of the contents: what baking the clips at each rate (samples per second) costs, in memory and in the largest position error against exact sampling, for palette and vertex bakes
+    #[arg(long, value_name = "FPS,...", value_delimiter = ',',
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    bake: Vec<u32>,
 }
 
 pub fn run(args: &InspectArgs) -> Result<()> {
     let model = args.model.load()?;
+    if !args.bake.is_empty() {
+        return super::bakes::run(&model, &args.bake, args.json);
+    }
     let text = if args.json {
         let mut s = serde_json::to_string_pretty(&to_json(&model))?;
         s.push('\n');

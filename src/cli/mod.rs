@@ -1,6 +1,7 @@
 //! The `marrow` command line: argument parsing and the subcommands that wire the library
 //! together. Owns what is printed and the exit codes; holds no animation or import logic.
 
+mod bakes;
 mod bench;
 mod capture;
 mod diff;
@@ -12,7 +13,7 @@ mod view;
 use crate::anim::SkinningMethod;
 use crate::import;
 use crate::model::Model;
-use crate::render::Skinning;
+use crate::render::{Animation, SkinSetup, Skinning};
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -101,6 +102,9 @@ pub struct CrowdArgs {
     /// Where vertices are skinned; 'marrow bench' measures each path on the device
     #[arg(long, value_enum, value_name = "PATH", default_value = "vertex")]
     skinning: SkinningArg,
+    /// How crowds are animated: exact (posed on the CPU every frame), baked[=FPS] (each clip's palettes sampled FPS times a second at load, 60 without FPS, and played on the GPU) or vertex-baked[=FPS] (each clip's skinned vertices sampled so)
+    #[arg(long, value_name = "MODE", default_value = "exact", value_parser = parse_animation)]
+    pub animation: Animation,
 }
 
 impl CrowdArgs {
@@ -111,6 +115,40 @@ impl CrowdArgs {
             SkinningArg::Compute => Skinning::Compute,
             SkinningArg::None => Skinning::None,
         }
+    }
+
+    /// The skinning path and animation asked for.
+    pub fn setup(&self) -> SkinSetup {
+        SkinSetup {
+            skinning: self.skinning(),
+            animation: self.animation,
+        }
+    }
+}
+
+/// The most samples per second a bake takes.
+const MAX_BAKE_FPS: u32 = 1000;
+
+/// `--animation`: `exact`, `baked[=FPS]` or `vertex-baked[=FPS]`.
+pub fn parse_animation(s: &str) -> std::result::Result<Animation, String> {
+    let (mode, fps) = match s.split_once('=') {
+        Some((mode, fps)) => (mode, Some(fps)),
+        None => (s, None),
+    };
+    let fps = match fps.map(|f| f.trim().parse::<u32>()) {
+        None => Ok(Animation::DEFAULT_FPS),
+        Some(Ok(f)) if (1..=MAX_BAKE_FPS).contains(&f) => Ok(f),
+        Some(_) => Err(format!(
+            "'{s}': FPS is a whole number of samples per second from 1 to {MAX_BAKE_FPS}"
+        )),
+    };
+    match (mode, fps) {
+        ("exact", _) if s == "exact" => Ok(Animation::Exact),
+        ("baked", fps) => Ok(Animation::Baked { fps: fps? }),
+        ("vertex-baked", fps) => Ok(Animation::VertexBaked { fps: fps? }),
+        _ => Err(format!(
+            "'{s}': give exact, baked[=FPS] or vertex-baked[=FPS]"
+        )),
     }
 }
 

@@ -111,17 +111,18 @@ pub fn svg(r: &BenchReport) -> String {
         r#"<text transform="translate(20 {:.1}) rotate(-90)" text-anchor="middle">frame time (ms)</text>"#,
         TOP + plot_h / 2.0
     );
-    let mut paths: Vec<&str> = Vec::new();
+    // One series per path and animation.
+    let mut series: Vec<(&str, &str)> = Vec::new();
     for c in &r.configs {
-        if !paths.contains(&c.skinning) {
-            paths.push(c.skinning);
+        if !series.contains(&(c.skinning, &c.animation)) {
+            series.push((c.skinning, &c.animation));
         }
     }
-    for (k, path) in paths.iter().enumerate() {
+    for (k, &(path, animation)) in series.iter().enumerate() {
         let mut line: Vec<(f64, f64)> = r
             .configs
             .iter()
-            .filter(|c| c.skinning == *path)
+            .filter(|c| (c.skinning, c.animation.as_str()) == (path, animation))
             .map(|c| (x(c.instances as f64), y(c.frame_ms.median.max(1e-4))))
             .collect();
         line.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -129,8 +130,14 @@ pub fn svg(r: &BenchReport) -> String {
         let joined: Vec<String> = line.iter().map(|(a, b)| format!("{a:.1},{b:.1}")).collect();
         let _ = writeln!(
             s,
-            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#,
-            joined.join(" ")
+            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"{}/>"#,
+            joined.join(" "),
+            // A baked animation's series is dashed beside its path's exact one.
+            if animation == "exact" {
+                ""
+            } else {
+                r#" stroke-dasharray="6 3""#
+            }
         );
         for (a, b) in &line {
             let _ = writeln!(
@@ -142,10 +149,15 @@ pub fn svg(r: &BenchReport) -> String {
         let lx = LEFT + plot_w + 16.0;
         let _ = writeln!(
             s,
-            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/><text x="{}" y="{}">{path}</text>"#,
+            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/><text x="{}" y="{}">{path}{}</text>"#,
             lx + 24.0,
             lx + 30.0,
-            ly + 4.0
+            ly + 4.0,
+            if animation == "exact" {
+                String::new()
+            } else {
+                format!(" {animation}")
+            }
         );
     }
     s.push_str("</svg>\n");

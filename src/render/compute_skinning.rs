@@ -7,10 +7,9 @@
 use super::crowd::Crowd;
 use super::geometry::Geometry;
 use super::layout::{
-    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
-    VERTEX_TEXELS,
+    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, BAKED_PALETTES, EXACT, SKINNED_TEXELS,
+    SKIN_WORKGROUP, VERTEX_TEXELS,
 };
-use super::palette::PaletteRing;
 use super::scene::Draw;
 use super::HeatMap;
 use crate::gpu::{
@@ -50,13 +49,14 @@ pub struct ComputeSkinning {
 
 impl ComputeSkinning {
     /// Outputs for `instances` copies of every draw of `draws` (in the order they are drawn),
-    /// each reading `instance_joints` palette entries per instance from `palettes`.
+    /// one per frame in flight, frame f's reading `instance_joints` palette entries per
+    /// instance from `palettes[f]` (or the bake).
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
-        palettes: &PaletteRing,
+        palettes: &[vk::BufferView],
         instance_joints: u32,
         instances: u32,
     ) -> Result<Self, GpuError> {
@@ -86,7 +86,7 @@ impl ComputeSkinning {
             ],
             std::mem::size_of::<SkinPush>() as u32,
         )?;
-        let in_flight = palettes.in_flight();
+        let in_flight = palettes.len();
         let pool = DescriptorPool::new(ctx, in_flight as u32, 4)?;
         let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
         let frames = PerFrame::new(in_flight, |f| {
@@ -104,7 +104,7 @@ impl ComputeSkinning {
             let set = pool.set(
                 pipeline.set_layout(),
                 &[
-                    Binding::Texels(palettes.view(f)),
+                    Binding::Texels(palettes[f]),
                     Binding::Texels(vertex_texels.raw),
                     Binding::StorageTexels(view.raw),
                     Binding::Texels(geometry.morph_deltas.raw),
@@ -158,6 +158,10 @@ impl ComputeSkinning {
                         first_instance: 0,
                         morph_entry: draw.morph_entry,
                         morph_origin: draw.morph_origin,
+                        animation: EXACT,
+                        clock: 0.0,
+                        clip: 0,
+                        mixed_clips: 0,
                     },
                     skin: draw.skin,
                 }
@@ -197,13 +201,15 @@ impl ComputeSkinning {
     }
 
     /// Records the skinning of `crowd`'s instances into frame `f`'s output (with the weights
-    /// `heat_map` shows), and the barrier that makes it visible to vertex input.
+    /// `heat_map` shows; with `baked`, the (clip, time) a bake plays), and the barrier that
+    /// makes it visible to vertex input.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
         f: usize,
         crowd: &Crowd,
         heat_map: Option<HeatMap>,
+        baked: Option<(u32, f32)>,
     ) {
         // Instances go in the second dimension, in slices the device can dispatch.
         let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
@@ -213,6 +219,14 @@ impl ComputeSkinning {
                 let push = SkinPush {
                     weight_joint: weight_joint(dispatch.skin, heat_map),
                     first_instance,
+                    animation: if baked.is_some() {
+                        BAKED_PALETTES
+                    } else {
+                        EXACT
+                    },
+                    clock: baked.map_or(0.0, |b| b.1),
+                    clip: baked.map_or(0, |b| b.0),
+                    mixed_clips: crowd.mixed as u32,
                     ..dispatch.push
                 };
                 self.pipeline.record(

@@ -49,11 +49,13 @@ impl Geometry {
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
         let mut deltas: Vec<glam::Vec4> = Vec::new();
-        for mesh in &model.meshes {
+        let first_vertices = first_vertices(model);
+        for (mesh, first_vertices) in model.meshes.iter().zip(&first_vertices) {
             first_of_mesh.push(primitives.len());
             let morph = MorphLayout::of(&mesh.primitives);
-            for prim in &mesh.primitives {
-                let first_vertex = vertices.len() as i64;
+            for (prim, &first_vertex) in mesh.primitives.iter().zip(first_vertices) {
+                debug_assert_eq!(first_vertex as usize, vertices.len());
+                let first_vertex = first_vertex as i64;
                 let morph_origin = match morph {
                     Some(layout) => {
                         let origin =
@@ -70,7 +72,7 @@ impl Geometry {
                     (None, Topology::Triangles) => indices.extend(0..prim.vertex_count() as u32),
                 }
                 primitives.push(PrimitiveRange {
-                    first_vertex: vertices.len() as u32,
+                    first_vertex: first_vertex as u32,
                     vertex_count: prim.vertex_count() as u32,
                     first_index,
                     index_count: indices.len() as u32 - first_index,
@@ -120,6 +122,25 @@ impl Geometry {
     pub fn primitive(&self, mesh: u32, p: usize) -> usize {
         self.first_of_mesh[mesh as usize] + p
     }
+}
+
+/// Where each primitive's first vertex sits in the packed vertex buffer, per mesh and
+/// primitive: every mesh's primitives one after another, in the model's order.
+pub(super) fn first_vertices(model: &Model) -> Vec<Vec<u32>> {
+    let mut next = 0u32;
+    model
+        .meshes
+        .iter()
+        .map(|mesh| {
+            mesh.primitives
+                .iter()
+                .map(|p| {
+                    next += p.vertex_count() as u32;
+                    next - p.vertex_count() as u32
+                })
+                .collect()
+        })
+        .collect()
 }
 
 fn too_many_deltas(model: &Model, texels: usize) -> GpuError {

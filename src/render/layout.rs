@@ -3,7 +3,7 @@
 //! commands. Each is written twice, here and in GLSL; the tests below read the GLSL and check
 //! every member's type and offset against these declarations. Holds no GPU objects.
 
-use super::HeatMap;
+use super::{Animation, HeatMap};
 use crate::gpu::VertexAttribute;
 use ash::vk;
 use std::mem::{offset_of, size_of};
@@ -110,6 +110,7 @@ pub fn skinned_attributes() -> [VertexAttribute; 4] {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct MeshPush {
     pub view_proj: [f32; 16],
+    /// xyz: the eye; w: a baked crowd's clock, seconds into the chosen clip.
     pub camera: [f32; 4],
     pub light_direction: [f32; 4],
     pub palette_base: u32,
@@ -126,6 +127,32 @@ pub struct MeshPush {
 
 /// [`MeshPush::flags`]: the file had no normals, so faces are shaded flat.
 pub const FLAT_NORMALS: u32 = 1;
+/// [`MeshPush::flags`]: a baked crowd's instance i plays the clip i places after the chosen one.
+pub const MIXED_CLIPS: u32 = 8;
+/// [`MeshPush::flags`] from this bit up: the clip a baked crowd plays (its number in the bake).
+pub const BAKED_CLIP_SHIFT: u32 = 16;
+
+/// The [`MeshPush::flags`] of a baked crowd told to play clip `clip` (see
+/// `super::baked::clip_code`), `mixed` as [`super::Crowd::mixed`].
+pub fn baked_flags(clip: u32, mixed: bool) -> u32 {
+    clip << BAKED_CLIP_SHIFT | if mixed { MIXED_CLIPS } else { 0 }
+}
+
+/// `baked.glsl`'s names for the animations: the vertex shaders' specialization constant 1 and
+/// [`SkinPush::animation`].
+pub const EXACT: u32 = 0;
+pub const BAKED_PALETTES: u32 = 1;
+pub const BAKED_VERTICES: u32 = 2;
+
+/// What `baked.glsl` calls `animation`.
+pub fn animation_code(animation: Animation) -> u32 {
+    match animation {
+        Animation::Exact => EXACT,
+        Animation::Baked { .. } => BAKED_PALETTES,
+        Animation::VertexBaked { .. } => BAKED_VERTICES,
+    }
+}
+
 /// [`MeshPush::flags`]: textures off, materials' factors alone.
 pub const PLAIN: u32 = 2;
 /// [`MeshPush::flags`]: the primitive has no texture coordinate set 1, so textures that read
@@ -147,6 +174,14 @@ pub struct SkinPush {
     /// See [`morph_entry`].
     pub morph_entry: i32,
     pub morph_origin: i32,
+    /// [`EXACT`] or [`BAKED_PALETTES`].
+    pub animation: u32,
+    /// Baked: seconds into the chosen clip.
+    pub clock: f32,
+    /// Baked: the chosen clip's number in the bake.
+    pub clip: u32,
+    /// Baked: 1 when instance i plays the clip i places after the chosen one.
+    pub mixed_clips: u32,
 }
 
 /// The push constants of `skin_pose.comp`.
@@ -532,6 +567,31 @@ mod tests {
         assert_eq!(flag("FLAT_NORMALS"), format!("{FLAT_NORMALS}u"));
         assert_eq!(flag("PLAIN"), format!("{PLAIN}u"));
         assert_eq!(flag("NO_TEXCOORD_1"), format!("{NO_TEXCOORD_1}u"));
+        assert_eq!(flag("MIXED_CLIPS"), format!("{MIXED_CLIPS}u"));
+        assert_eq!(flag("BAKED_CLIP_SHIFT"), format!("{BAKED_CLIP_SHIFT}u"));
+        assert_eq!(baked_flags(3, true), 3 << 16 | 8);
+    }
+
+    /// `baked.glsl` names the animations as written here, and the vertex shader takes its
+    /// animation as specialization constant 1 (constant 0 being the scene's other one).
+    #[test]
+    fn animation_codes_match_baked_glsl() {
+        let baked = code(include_str!("../../shaders/baked.glsl"));
+        for (name, value) in [
+            ("EXACT", EXACT),
+            ("BAKED_PALETTES", BAKED_PALETTES),
+            ("BAKED_VERTICES", BAKED_VERTICES),
+        ] {
+            assert!(
+                baked.contains(&format!("const uint {name} = {value}u;")),
+                "{name}"
+            );
+        }
+        assert!(code(MESH_SKINNED).contains("layout(constant_id = 1) const uint ANIMATION"));
+        assert_eq!(
+            animation_code(Animation::VertexBaked { fps: 3 }),
+            BAKED_VERTICES
+        );
     }
 
     #[test]
@@ -546,6 +606,10 @@ mod tests {
             first_instance,
             morph_entry,
             morph_origin,
+            animation,
+            clock,
+            clip,
+            mixed_clips,
         });
         assert_block(SKIN_VERTICES, "Push", &fields, size_of::<SkinPush>());
         assert!(code(SKIN_VERTICES).contains(&format!("local_size_x = {SKIN_WORKGROUP})")));

@@ -1,6 +1,6 @@
 //! Draws and evaluates scene data with [`crate::gpu`]: the pass helpers, the mesh pass with
 //! its materials, packed geometry, morph targets and skinning paths (vertex shader or
-//! compute), the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
+//! compute), baked animation, the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
 //! drawn by egui-ash-renderer), offscreen and window targets (and turning transparent
 //! readbacks into straight alpha), and
 //! the GPU skinning readbacks that tests check against the CPU reference.
@@ -11,6 +11,7 @@
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+mod baked;
 mod camera;
 mod compute_skinning;
 mod crowd;
@@ -31,13 +32,14 @@ mod straight_alpha;
 mod text;
 mod window;
 
+pub use baked::{bake_bytes, bake_times, Bake, BAKE_CAP_BYTES};
 pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{PaletteLayout, PaletteRing};
 pub use panel::{DrawnImage, PanelDraw, PanelRenderer};
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
-pub use scene::{FrameView, HeatMap, SceneRenderer, Skinning};
+pub use scene::{Animation, FrameView, HeatMap, SceneRenderer, SkinSetup, Skinning};
 pub use skeleton::SkeletonOverlay;
 pub use skin_readback::{gpu_pose, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};

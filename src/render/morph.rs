@@ -1,5 +1,5 @@
 //! Morph targets on the GPU: how a primitive's deltas are laid out as texels, and how each
-//! instance's list of active targets is written into its palette. `morphing.glsl` reads both;
+//! instance's list of active targets (a bake's sample: of every target) is written into its palette. `morphing.glsl` reads both;
 //! this module is the one place their layout is written in Rust. Holds no GPU objects.
 //!
 //! A primitive's deltas run vertex after vertex, and within a vertex target after target, each
@@ -79,9 +79,24 @@ impl MorphLayout {
     /// Writes the list of the targets whose weight is not 0 into `entries`
     /// ([`MorphLayout::list_entries`] of them).
     pub fn write_list(&self, weights: &[f32], entries: &mut [JointRows]) {
+        self.write_targets(weights, |w| w != 0.0, entries);
+    }
+
+    /// Writes the list of every target, whatever its weight: a bake's, whose samples must list
+    /// the same targets in the same rows for their rows to be mixed.
+    pub fn write_every(&self, weights: &[f32], entries: &mut [JointRows]) {
+        self.write_targets(weights, |_| true, entries);
+    }
+
+    fn write_targets(
+        &self,
+        weights: &[f32],
+        listed: impl Fn(f32) -> bool,
+        entries: &mut [JointRows],
+    ) {
         let rows: &mut [Vec4] = bytemuck::cast_slice_mut(entries);
         let mut active = 0;
-        for (t, &w) in weights.iter().enumerate().filter(|(_, &w)| w != 0.0) {
+        for (t, &w) in weights.iter().enumerate().filter(|(_, &w)| listed(w)) {
             let row = &mut rows[1 + active / 2];
             let pair = [t as f32, w];
             if active % 2 == 0 {

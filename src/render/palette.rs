@@ -20,6 +20,9 @@ pub fn rows(m: &Mat4) -> JointRows {
     [m.row(0), m.row(1), m.row(2)]
 }
 
+/// Palette rows (texels) per entry: per joint, rigid node or row triple of a morph list.
+pub const ROWS_PER_JOINT: u32 = 3;
+
 /// Where each skin's and each rigid node's matrices, and each morphing node's target list
 /// (`super::morph`), sit in the frame's palette.
 pub struct PaletteLayout {
@@ -83,6 +86,16 @@ impl PaletteLayout {
             .iter()
             .find(|(n, _, _)| *n == node)
             .map(|&(_, entry, _)| entry)
+    }
+
+    /// [`PaletteLayout::fill`] for a bake's sample: every morph list names every target, so
+    /// that two samples' rows can be mixed row by row (`shaders/baked.glsl`).
+    pub fn fill_baked(&self, pose: &Pose, out: &mut [JointRows]) {
+        self.fill(pose, out);
+        for &(node, entry, layout) in &self.morphs {
+            let entries = &mut out[entry as usize..(entry + layout.list_entries()) as usize];
+            layout.write_every(pose.weights(node), entries);
+        }
     }
 
     /// Fills `out` (`len` entries) from an evaluated pose.

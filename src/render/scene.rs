@@ -3,12 +3,14 @@
 //! instances' palettes (one per frame in flight). Owns the pass's pipelines and the list of
 //! draws, and records them: opaque first, blended ones sorted back to front.
 
+use super::baked::{clip_code, Bake};
 use super::compute_skinning::ComputeSkinning;
-use super::crowd::Crowd;
+use super::crowd::{ClipTime, Crowd};
 use super::geometry::Geometry;
 use super::layout::{
-    bind_pose_attributes, morph_entry, skinned_attributes, skinning_attributes, weight_joint,
-    IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, NO_TEXCOORD_1, PLAIN,
+    animation_code, baked_flags, bind_pose_attributes, morph_entry, skinned_attributes,
+    skinning_attributes, weight_joint, IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS,
+    NO_TEXCOORD_1, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
 use super::palette::{PaletteLayout, PaletteRing};
@@ -42,6 +44,52 @@ impl Skinning {
             Skinning::None => "none",
         }
     }
+}
+
+/// How a crowd is animated: posed on the CPU every frame, or played on the GPU from a bake made
+/// at load (`super::baked`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Animation {
+    /// Every instance sampled, posed and its palette uploaded each frame: `--animation`'s
+    /// default.
+    Exact,
+    /// Each clip's palettes sampled `fps` times a second at load; each instance's time comes
+    /// from its number and the frame's clock, and the shaders mix the two samples around it.
+    Baked { fps: u32 },
+    /// Each clip's morphed and skinned vertices (positions, normals, tangents) sampled `fps`
+    /// times a second at load, mixed by the vertex shader: the explicit system.
+    VertexBaked { fps: u32 },
+}
+
+impl Animation {
+    /// Samples per second of a bake when none is given.
+    pub const DEFAULT_FPS: u32 = 60;
+
+    /// Samples per second of the bake; `None` for [`Animation::Exact`].
+    pub fn fps(self) -> Option<u32> {
+        match self {
+            Animation::Exact => None,
+            Animation::Baked { fps } | Animation::VertexBaked { fps } => Some(fps),
+        }
+    }
+}
+
+impl std::fmt::Display for Animation {
+    /// The command line's form: `exact`, `baked=FPS`, `vertex-baked=FPS`.
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Animation::Exact => write!(f, "exact"),
+            Animation::Baked { fps } => write!(f, "baked={fps}"),
+            Animation::VertexBaked { fps } => write!(f, "vertex-baked={fps}"),
+        }
+    }
+}
+
+/// How every frame of a stage is skinned and animated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SkinSetup {
+    pub skinning: Skinning,
+    pub animation: Animation,
 }
 
 /// One primitive of one drawn node, drawn for every instance.
@@ -112,6 +160,7 @@ pub(super) struct DrawInputs<'a> {
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
     pub skinning: Skinning,
+    pub animation: Animation,
     /// Indexed by [`Draw::pipeline`]: back faces culled or not, opaque or blended, textures on
     /// set 0 as stored or each on its own coordinates (`mesh.frag`'s `OWN_UV`). The first is
     /// always made, since the sets are made with its layouts; the others only when a draw uses
@@ -123,23 +172,55 @@ pub struct SceneRenderer {
     /// Opaque before blended, single-sided before double-sided within each.
     pub(super) draws: Vec<Draw>,
     pub palette: PaletteLayout,
+    /// Every instance's palettes; with a bake, instance 0's alone, which the CPU never poses
+    /// (blended draws are sorted by the bind pose then).
     pub palettes: PaletteRing,
     pub(super) compute: Option<ComputeSkinning>,
+    /// The baked modes' clips and poses, which the shaders read in place of `palettes`.
+    pub bake: Option<Bake>,
+    /// The clock the baked modes play: the clip chosen and the time in it (see
+    /// [`SceneRenderer::set_clock`]).
+    pub(super) clock: ClipTime,
+    /// The model's clips, for naming the rest pose to the shaders.
+    clips: usize,
 }
 
 impl SceneRenderer {
-    /// Uploads `model` to draw `instances` of it by `skinning` into `color_format` passes of
-    /// `samples` samples per pixel, with palettes for `in_flight` frames.
+    /// Uploads `model` to draw `instances` of it as `setup` says into `color_format` passes of
+    /// `samples` samples per pixel, with palettes for `in_flight` frames (baking its clips
+    /// first for the baked modes). One line for a setup that cannot be drawn: a bake without
+    /// skinning, baked vertices on the compute path, a bake above its cap.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
         samples: vk::SampleCountFlags,
-        skinning: Skinning,
+        setup: SkinSetup,
         instances: u32,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
+        let SkinSetup {
+            skinning,
+            animation,
+        } = setup;
+        match (skinning, animation) {
+            (_, Animation::Exact)
+            | (Skinning::Vertex, _)
+            | (Skinning::Compute, Animation::Baked { .. }) => {}
+            (Skinning::None, _) => {
+                return Err(GpuError::Unsupported(format!(
+                    "--animation {animation} plays a bake on the vertex or compute path; \
+                     --skinning none draws the bind pose"
+                )))
+            }
+            (Skinning::Compute, _) => {
+                return Err(GpuError::Unsupported(format!(
+                    "--animation {animation} draws baked vertices in the vertex shader, with \
+                     nothing left to skin on the compute path; use --skinning vertex"
+                )))
+            }
+        }
         // The palette, then the morph deltas.
         let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER; 2];
         // mesh_unskinned.vert's constant 0: whether positions carry a heat-map weight.
@@ -166,7 +247,7 @@ impl SceneRenderer {
                 0,
             ),
         };
-        let specialization = [weight_in_position];
+        let specialization = [weight_in_position, animation_code(animation)];
         let own_uv_values = [[0], [1]];
         let desc = |name, cull_back, blend, own_uv: bool| GraphicsPipelineDesc {
             name,
@@ -258,28 +339,40 @@ impl SceneRenderer {
                 pipelines[d.pipeline()] = Some(make(d.pipeline())?);
             }
         }
+        let vertex_set =
+            (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw));
+        let bake = Bake::new(ctx, model, &palette, animation, vertex_set)?;
         let palettes = PaletteRing::new(
             ctx,
             palette.len,
-            instances,
+            if bake.is_some() { 1 } else { instances },
             in_flight,
-            (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw)),
+            vertex_set.filter(|_| bake.is_none()),
         )?;
         let compute = match skinning {
-            Skinning::Compute => Some(ComputeSkinning::new(
-                ctx,
-                &model.name,
-                &geometry,
-                &draws,
-                &palettes,
-                palette.len as u32,
-                instances,
-            )?),
+            Skinning::Compute => {
+                let views: Vec<vk::BufferView> = (0..in_flight)
+                    .map(|f| bake.as_ref().map_or(palettes.view(f), Bake::view))
+                    .collect();
+                Some(ComputeSkinning::new(
+                    ctx,
+                    &model.name,
+                    &geometry,
+                    &draws,
+                    &views,
+                    palette.len as u32,
+                    instances,
+                )?)
+            }
             _ => None,
         };
         Ok(Self {
             ctx: ctx.clone(),
             skinning,
+            animation,
+            bake,
+            clock: (None, 0.0),
+            clips: model.clips.len(),
             pipelines,
             materials,
             geometry,
@@ -288,6 +381,24 @@ impl SceneRenderer {
             palettes,
             compute,
         })
+    }
+
+    /// What the baked modes play from now on: `to`'s clip and time, from which the shaders
+    /// work out every instance's (as [`Crowd::clip_time`] does). Exact animation ignores it.
+    pub fn set_clock(&mut self, to: ClipTime) {
+        self.clock = to;
+    }
+
+    /// The clock as the shaders take it: the clip's number in the bake and the time.
+    pub(super) fn baked_clock(&self) -> (u32, f32) {
+        (clip_code(self.clock.0, self.clips), self.clock.1)
+    }
+
+    /// The palettes the shaders read for frame `f`: the bake, or that frame's palettes.
+    pub(super) fn palette_view(&self, f: usize) -> vk::BufferView {
+        self.bake
+            .as_ref()
+            .map_or_else(|| self.palettes.view(f), Bake::view)
     }
 
     /// The draw calls [`SceneRenderer::draw`] records for `crowd`: one per draw (instanced, or
@@ -325,7 +436,8 @@ impl SceneRenderer {
         heat_map: Option<HeatMap>,
     ) {
         if let Some(compute) = &self.compute {
-            compute.record(cmd, f, crowd, heat_map);
+            let baked = self.bake.is_some().then(|| self.baked_clock());
+            compute.record(cmd, f, crowd, heat_map, baked);
         }
     }
 
@@ -349,7 +461,10 @@ impl SceneRenderer {
         let pipeline = |i: usize| self.pipelines[i].as_ref().unwrap_or(first);
         let inputs = DrawInputs {
             pipelines: std::array::from_fn(pipeline),
-            set: self.palettes.set(f),
+            set: self
+                .bake
+                .as_ref()
+                .map_or_else(|| self.palettes.set(f), Bake::set),
             vertices,
         };
         self.record_draws(cmd, extent, &inputs, crowd, view);
@@ -420,6 +535,11 @@ impl SceneRenderer {
         };
         order[opaque..].sort_by(|a, b| depth(b).total_cmp(&depth(a)));
         let indirect = self.compute.as_ref().and_then(ComputeSkinning::indirect);
+        let (clip, clock) = self.baked_clock();
+        let baked = match self.bake {
+            Some(_) => baked_flags(clip, crowd.mixed),
+            None => 0,
+        };
         let mut bound = 0;
         for d in order {
             let draw = &self.draws[d];
@@ -439,10 +559,11 @@ impl SceneRenderer {
             let range = &self.geometry.primitives[draw.primitive];
             let flags = if draw.flat_normals { FLAT_NORMALS } else { 0 }
                 | if view.plain { PLAIN } else { 0 }
-                | if draw.no_uv1 { NO_TEXCOORD_1 } else { 0 };
+                | if draw.no_uv1 { NO_TEXCOORD_1 } else { 0 }
+                | baked;
             let push = MeshPush {
                 view_proj: view.view_proj.to_cols_array(),
-                camera: view.camera.extend(1.0).to_array(),
+                camera: view.camera.extend(clock).to_array(),
                 light_direction: view.light_direction.extend(0.3).to_array(),
                 palette_base: draw.palette_base,
                 weight_joint: weight_joint(draw.skin, view.heat_map),

@@ -7,8 +7,8 @@
 
 use super::crowd::Crowd;
 use super::layout::{
-    morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex, Vertex,
-    SKIN_POSE_WORKGROUP,
+    animation_code, morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex,
+    Vertex, SKIN_POSE_WORKGROUP,
 };
 use super::material::MATERIAL_BINDINGS;
 use super::morph::MorphLayout;
@@ -140,8 +140,8 @@ pub fn gpu_pose(
 }
 
 impl SceneRenderer {
-    /// Every instance's skinned vertex positions from frame `f`'s palettes as this renderer's
-    /// path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
+    /// Every instance's skinned vertex positions from frame `f`'s palettes (or the bake, at
+    /// the clock last set) as this renderer's path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
     /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
     /// vertex path runs a variant of its vertex shader that also stores what it computes; the
     /// compute path's output is copied back. Each mesh must be drawn by one node at most.
@@ -266,7 +266,7 @@ impl SceneRenderer {
                 bindings: &bindings,
                 fragment_bindings: &MATERIAL_BINDINGS,
                 blend: false,
-                specialization: &[vertex_count],
+                specialization: &[vertex_count, animation_code(self.animation)],
                 // mesh.frag's OWN_UV left at 1: right for every material.
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
@@ -282,7 +282,7 @@ impl SceneRenderer {
         let set = pool.set(
             pipeline.set_layout,
             &[
-                Binding::Texels(self.palettes.view(f)),
+                Binding::Texels(self.palette_view(f)),
                 Binding::Texels(self.geometry.morph_deltas.raw),
                 Binding::Storage(&recorded),
             ],

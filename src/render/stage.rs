@@ -4,7 +4,9 @@
 
 use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
+use super::{
+    Animation, FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, SkinSetup, Skinning,
+};
 use crate::anim::{Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -40,8 +42,18 @@ impl Actor {
 
     /// Poses every instance for `to` (cross-faded from `fade`'s clip time by its weight; see
     /// [`Crowd::clip_time`] for what each instance plays) into the palettes of the next
-    /// [`Stage::prepare`].
+    /// [`Stage::prepare`]. Baked, it only sets the clock the shaders play from `to` and poses
+    /// nothing (a bake cannot cross-fade: `fade` is ignored); [`Actor::pose_first`] poses the
+    /// first instance where the CPU needs its pose.
     pub fn animate(&mut self, to: ClipTime, fade: Option<(ClipTime, f32)>) -> StageTimes {
+        if self.baked() {
+            let started = Instant::now();
+            self.renderer.set_clock(to);
+            return StageTimes {
+                wall: started.elapsed(),
+                ..StageTimes::default()
+            };
+        }
         animate(
             &self.model,
             &self.crowd,
@@ -52,6 +64,22 @@ impl Actor {
             fade,
             &self.weight_overrides,
         )
+    }
+
+    /// Whether the GPU plays this crowd from a bake, with no pose on the CPU.
+    pub fn baked(&self) -> bool {
+        self.renderer.animation != Animation::Exact
+    }
+
+    /// Baked, poses the first instance on the CPU at the clock (what [`Actor::pose`] returns
+    /// then: for the skeleton overlay, a camera on a node, read-outs); animated exactly, it is
+    /// posed already and this does nothing.
+    pub fn pose_first(&mut self) {
+        if self.baked() {
+            let (clip, time) = self.renderer.clock;
+            let m = &self.model;
+            self.poses[0].evaluate(&m.skeleton, &m.skins, &m.clips, clip, time);
+        }
     }
 
     /// Every instance's skinned positions from frame `f`'s palettes as the GPU computes them (see
@@ -163,26 +191,26 @@ pub struct Stage {
     /// Samples per pixel of the passes it draws into.
     samples: vk::SampleCountFlags,
     in_flight: usize,
-    skinning: Skinning,
+    setup: SkinSetup,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
     /// An empty stage drawing into `color_format` passes of `samples` samples per pixel, with
-    /// `in_flight` frames of palettes.
+    /// `in_flight` frames of palettes, every model skinned and animated as `setup` says.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
         samples: vk::SampleCountFlags,
         in_flight: usize,
-        skinning: Skinning,
+        setup: SkinSetup,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
             samples,
             in_flight,
-            skinning,
+            setup,
             actors: Vec::new(),
         }
     }
@@ -222,7 +250,7 @@ impl Stage {
             &model,
             self.color_format,
             self.samples,
-            self.skinning,
+            self.setup,
             crowd.count,
             self.in_flight,
         )?;
@@ -276,14 +304,14 @@ impl Stage {
     /// (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
         let one = vk::SampleCountFlags::TYPE_1;
-        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.skinning);
+        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.setup);
         for a in &self.actors {
             let mut renderer = SceneRenderer::new(
                 &self.ctx,
                 &a.model,
                 color_format,
                 one,
-                a.renderer.skinning,
+                self.setup,
                 a.crowd.count,
                 in_flight,
             )?;
@@ -291,6 +319,7 @@ impl Stage {
                 .palettes
                 .staging_mut()
                 .copy_from_slice(a.renderer.palettes.staging());
+            renderer.set_clock(a.renderer.clock);
             let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, one, in_flight)?;
             twin.actors.push(Actor {
                 model: a.model.clone(),
@@ -308,14 +337,18 @@ impl Stage {
     }
 
     /// Uploads frame `f`'s palettes as the actors were last animated (and writes the overlay
-    /// lines); the GPU must be done with frame `f`. Returns the time the palette uploads took.
+    /// lines, posing a baked actor's first instance for them); the GPU must be done with frame
+    /// `f`. Returns the time the palette uploads took (none for a bake).
     pub fn prepare(&mut self, f: usize, overlays: Overlays) -> Result<Duration, GpuError> {
         let mut upload = Duration::ZERO;
         for (n, a) in self.actors.iter_mut().enumerate() {
-            let started = Instant::now();
-            a.renderer.palettes.upload(f)?;
-            upload += started.elapsed();
+            if !a.baked() {
+                let started = Instant::now();
+                a.renderer.palettes.upload(f)?;
+                upload += started.elapsed();
+            }
             if overlays.skeleton {
+                a.pose_first();
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
                 let selected = match overlays.weights.flatten().or(overlays.selected) {
                     Some((actor, joint)) if actor == n => a

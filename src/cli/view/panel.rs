@@ -469,8 +469,11 @@ fn clips(
             }
             let mut seconds = clock.fade_seconds;
             let slider = egui::Slider::new(&mut seconds, 0.0..=2.0).text("cross-fade s");
-            if ui.add(slider).changed() {
+            if ui.add_enabled(!a.baked(), slider).changed() {
                 requests.push(Request::FadeSeconds { actor, seconds });
+            }
+            if a.baked() {
+                ui.label("baked: clips switch without a cross-fade");
             }
         });
         ui.separator();
@@ -594,7 +597,7 @@ fn morph_weights(ui: &mut egui::Ui, view: &View, requests: &mut Vec<Request>) {
             let slider = egui::Slider::new(&mut weight, 0.0..=1.0)
                 .clamping(egui::SliderClamping::Never)
                 .text(name);
-            if ui.add(slider).changed() {
+            if ui.add_enabled(!actor.baked(), slider).changed() {
                 requests.push(Request::Weight(WeightOverride {
                     node,
                     target,
@@ -605,6 +608,8 @@ fn morph_weights(ui: &mut egui::Ui, view: &View, requests: &mut Vec<Request>) {
     }
     if !any {
         ui.label("the first model has no morph targets");
+    } else if actor.baked() {
+        ui.label("baked: the clip's weights are in the bake and cannot be set here");
     } else if !actor.weight_overrides.is_empty()
         && ui.button("back to the clip's weights").clicked()
     {

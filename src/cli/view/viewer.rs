@@ -113,7 +113,7 @@ impl Viewer {
             target.color_format(),
             vk::SampleCountFlags::TYPE_1,
             target.in_flight(),
-            args.crowd.skinning(),
+            args.crowd.setup(),
         );
         let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
         let panel_renderer = PanelRenderer::new(ctx, target.color_format(), target.in_flight())?;
@@ -312,6 +312,8 @@ impl Viewer {
             let sample = clock.advance(dt, self.playing);
             moving |= sample.from.is_some_and(|(_, weight)| weight < 1.0);
             let t = actor.animate(sample.to, sample.from);
+            // The panel, the title and the key list read the first instance's pose.
+            actor.pose_first();
             times.sample += t.sample;
             times.hierarchy += t.hierarchy;
             times.palette += t.palette;

@@ -1,0 +1,81 @@
+// Baked animation: a crowd played from clips sampled once at load (src/render/baked.rs lays
+// the bake out, src/anim/bake.rs says when the samples are taken), each instance's clip and
+// time worked out here from its number and the frame's clock, and every row read as the mix of
+// the two samples around that time. Defines `palette_row` for skinning.glsl and
+// morphing.glsl. The includer declares `uniform samplerBuffer palette` (the frame's palettes,
+// or in the baked modes the bake) and `ANIMATION` (one of the three below) first.
+//
+// The bake: texel 0 holds (clips, texels per sample, texels per vertex, 0); texel 1 + c holds
+// clip c's (first texel, samples, duration, samples per second), the rest pose being clip
+// `clips`, one sample; each sample is the texels of one pose (a palette laid out as
+// src/render/palette.rs lays out a frame's, or every vertex's skinned position, normal and
+// tangent). Every number is stored as a float, exact up to 2^24, which the bake's size cap
+// keeps texel indices under.
+
+const uint EXACT = 0u;
+const uint BAKED_PALETTES = 1u;
+const uint BAKED_VERTICES = 2u;
+
+// The first texels of the two samples around this invocation's instance's time, and how far
+// it is from the first towards the second (bake_locate).
+uint baked_a = 0u;
+uint baked_b = 0u;
+float baked_fraction = 0.0;
+
+// `x` modulo `d` (above 0) for x in [0, 2d), as Rust's f32::rem_euclid gives it.
+float rem_euclid(float x, float d) {
+    float r = x - d * trunc(x / d);
+    return r < 0.0 ? r + d : r;
+}
+
+// Finds the samples for `instance` of a crowd told to play clip `chosen` at `clock` seconds:
+// what src/render/crowd.rs `Crowd::clip_time` gives it (instance 0 the chosen clip and time,
+// the others spread over the clip by the golden ratio, and with `mixed` the clip `instance`
+// places on), then the samples around that time as src/anim/bake.rs `BakeTimes::locate` finds
+// them.
+void bake_locate(uint instance, uint chosen, bool mixed, float clock) {
+    vec4 head = texelFetch(palette, 0);
+    uint clips = uint(head.x);
+    uint clip = chosen;
+    float time = clock;
+    if (instance != 0u && chosen < clips) {
+        if (mixed) {
+            clip = (chosen + instance) % clips;
+        }
+        float duration = texelFetch(palette, int(1u + clip)).z;
+        if (duration > 0.0) {
+            float phase = fract(float(instance) * 0.618034) * duration;
+            time = rem_euclid(time + phase, duration);
+        }
+    }
+    vec4 entry = texelFetch(palette, int(1u + clip));
+    uint samples = uint(entry.y);
+    float fps = entry.w;
+    uint a = 0u;
+    float fraction = 0.0;
+    if (samples >= 2u) {
+        a = min(uint(max(floor(time * fps), 0.0)), samples - 2u);
+        float from = float(a) / fps;
+        float to = a + 2u >= samples ? entry.z : float(a + 1u) / fps;
+        fraction = clamp((time - from) / (to - from), 0.0, 1.0);
+    }
+    uint stride = uint(head.y);
+    baked_a = uint(entry.x) + a * stride;
+    baked_b = samples >= 2u ? baked_a + stride : baked_a;
+    baked_fraction = fraction;
+}
+
+// Row `i` of the palette; in the baked modes, of the pose at the located time, mixed as
+// src/anim/bake.rs `lerp_rows` mixes them.
+vec4 palette_row(uint i) {
+    if (ANIMATION == EXACT) {
+        return texelFetch(palette, int(i));
+    }
+    vec4 a = texelFetch(palette, int(baked_a + i));
+    return a + baked_fraction * (texelFetch(palette, int(baked_b + i)) - a);
+}
+
+// Texels per vertex of a vertex bake: position, normal, and tangent where there is one.
+uint baked_texels_per_vertex() {
+    return uint(texelFetch(palette, 0).z);
+}
