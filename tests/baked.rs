@@ -216,6 +216,18 @@ fn bad_animation_requests_are_one_line() {
     // Fox's three clips at 1000 vertex samples a second: about 300 MiB.
     let o = capture(&["--animation", "vertex-baked=1000"]);
     assert_one_line(&o, 1, &["Fox.glb", "MiB", "cap of 256 MiB"]);
+    // Each vertex has one place in a vertex bake; InterpolationTest draws one cube nine times.
+    let model = "tests/assets/InterpolationTest/glTF-Binary/InterpolationTest.glb";
+    let o = capture(&[model, "--animation", "vertex-baked"]);
+    assert_one_line(
+        &o,
+        1,
+        &[
+            "InterpolationTest.glb",
+            "more than one node",
+            "--animation baked",
+        ],
+    );
     let _ = std::fs::remove_dir_all(out);
 }
 

@@ -1,6 +1,7 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
 //! draw's vertices for every instance of a crowd into this frame's vertex buffer of
-//! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
+//! [`SkinnedVertex`] (from each frame's palettes, or a palette bake at the clock), and the
+//! draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
 //! and the set that binds it, and the indirect draw commands; records the dispatches and the
 //! barrier that makes their output visible to the draws.
 

@@ -1,7 +1,8 @@
 //! Crowds: instances of one model on a square grid, each playing its own clip time (and, when
 //! mixed, its own clip), animated on all cores into one palette array that instanced draws
 //! read. Owns the grid layout (mirrored by `grid_offset` in `mesh.vert`), each instance's
-//! clip and time, and the CPU time of each animation stage. Records no GPU commands.
+//! clip and time (mirrored by `baked.glsl`, where a bake plays the crowd on the GPU), and the
+//! CPU time of each animation stage. Records no GPU commands.
 
 use super::palette::{JointRows, PaletteLayout};
 use crate::anim::{Pose, WeightOverride};

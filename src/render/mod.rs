@@ -32,7 +32,7 @@ mod straight_alpha;
 mod text;
 mod window;
 
-pub use baked::{bake_bytes, bake_times, Bake, BAKE_CAP_BYTES};
+pub use baked::{bake_bytes, Bake};
 pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};

@@ -1,5 +1,6 @@
 //! A stage: several models, each placed in the world as one instance or a crowd of them, each
-//! instance with its own pose, drawn in one pass. `view`, `capture`, `bench` and screenshots
+//! instance with its own pose (posed on the CPU, or played on the GPU from a bake), drawn in
+//! one pass. `view`, `capture`, `bench` and screenshots
 //! all draw through it.
 
 use super::camera::{animated_points, bounds};
