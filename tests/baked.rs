@@ -209,6 +209,14 @@ fn bad_animation_requests_are_one_line() {
             .concat(),
         )
     };
+    let o = marrow(&[
+        "bench",
+        "--animation",
+        "vertex-baked",
+        "--skinning",
+        "compute",
+    ]);
+    assert_one_line(&o, 1, &["vertex-baked=60", "--skinning vertex"]);
     let o = capture(&["--animation", "vertex-baked", "--skinning", "compute"]);
     assert_one_line(&o, 1, &["vertex-baked=60", "--skinning vertex"]);
     let o = capture(&["--animation", "baked", "--skinning", "none"]);

@@ -317,6 +317,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             })
         })
         .collect();
+    if configs.is_empty() {
+        anyhow::bail!(
+            "--animation {} plays baked vertices on the vertex path alone; add --skinning vertex",
+            args.animation[0]
+        );
+    }
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
     let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
