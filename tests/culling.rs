@@ -5,7 +5,8 @@
 use glam::Vec3;
 use marrow::gpu::{Context, ContextOptions};
 use marrow::render::{
-    outside_view, Camera, Framing, Offscreen, Overlays, Shot, Skinning, Stage, OFFSCREEN_FORMAT,
+    outside_view, Animation, Camera, Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning,
+    Stage, OFFSCREEN_FORMAT,
 };
 use std::path::Path;
 use std::sync::Arc;
@@ -60,13 +61,27 @@ fn covered(a: &[u8]) -> usize {
 fn a_crowd_seen_in_part_draws_fewer_instances_and_the_same_picture() {
     let ctx = context();
     let model = marrow::import::load(Path::new("assets/Fox.glb")).unwrap();
-    for skinning in [Skinning::Vertex, Skinning::Compute, Skinning::None] {
+    // Baked crowds have no pose on the CPU: each instance is culled by its clip's box.
+    let baked = Animation::Baked { fps: 30 };
+    let setups = [
+        (Skinning::Vertex, Animation::Exact),
+        (Skinning::Compute, Animation::Exact),
+        (Skinning::None, Animation::Exact),
+        (Skinning::Vertex, baked),
+        (Skinning::Compute, baked),
+        (Skinning::Vertex, Animation::VertexBaked { fps: 30 }),
+    ];
+    for (skinning, animation) in setups {
+        let setup = SkinSetup {
+            skinning,
+            animation,
+        };
         let mut stage = Stage::new(
             &ctx,
             OFFSCREEN_FORMAT,
             ash::vk::SampleCountFlags::TYPE_1,
             1,
-            skinning,
+            setup,
         );
         stage.add(model.clone(), None, Some(0), 25, true).unwrap();
         stage.actors[0].animate((Some(0), 1.3), None);
@@ -79,20 +94,17 @@ fn a_crowd_seen_in_part_draws_fewer_instances_and_the_same_picture() {
         .shot();
         let (culled, drawn) = draw(&ctx, &mut stage, &camera, true);
         let (all, every) = draw(&ctx, &mut stage, &camera, false);
-        assert_eq!(every, 25, "{skinning:?}");
-        assert!(0 < drawn && drawn < 25, "{skinning:?}: drew {drawn}");
-        assert!(
-            covered(&all) > (SIZE.0 * SIZE.1 / 10) as usize,
-            "{skinning:?}"
-        );
+        assert_eq!(every, 25, "{setup:?}");
+        assert!(0 < drawn && drawn < 25, "{setup:?}: drew {drawn}");
+        assert!(covered(&all) > (SIZE.0 * SIZE.1 / 10) as usize, "{setup:?}");
         assert_eq!(
             differing(&culled, &all),
             0,
-            "{skinning:?}: culled picture differs"
+            "{setup:?}: culled picture differs"
         );
         // The whole crowd in view: nothing culled.
         let (_, everyone) = draw(&ctx, &mut stage, &whole.shot(), true);
-        assert_eq!(everyone, 25, "{skinning:?}");
+        assert_eq!(everyone, 25, "{setup:?}");
     }
     assert_eq!(ctx.validation_errors(), 0);
 }
@@ -115,7 +127,10 @@ fn a_character_that_leaves_its_rest_box_is_drawn_where_it_went() {
         OFFSCREEN_FORMAT,
         ash::vk::SampleCountFlags::TYPE_1,
         1,
-        Skinning::Vertex,
+        SkinSetup {
+            skinning: Skinning::Vertex,
+            animation: Animation::Exact,
+        },
     );
     stage.add(model.clone(), None, Some(0), 1, false).unwrap();
     let t = model.clips[0].duration();

@@ -7,7 +7,7 @@ use super::{choose_clip, ClipsArg, ModelArg};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
-use crate::render::Skinning;
+use crate::render::{Animation, Skinning};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
@@ -46,7 +46,7 @@ pub struct BenchArgs {
     warmup: Option<u32>,
     /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
     /// no drawing; per character and per skin joint
-    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "mixed_clips", "plain", "csv", "plot", "device"])]
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "animation", "mixed_clips", "plain", "csv", "plot", "device"])]
     animation_only: bool,
     /// With --animation-only: threads the characters are split over (pins nothing: run it
     /// under `taskset -c CPU` to hold it to one core)
@@ -59,6 +59,10 @@ pub struct BenchArgs {
     /// Skinning paths to measure
     #[arg(long, value_enum, value_name = "PATH", default_value = "all")]
     skinning: PathChoice,
+    /// How the crowds are animated, each measured on every skinning path that can play it: exact (posed on the CPU every frame), baked[=FPS] (palettes sampled at load, played on the GPU), vertex-baked[=FPS] (skinned vertices sampled at load, vertex path only); ratios are against the first
+    #[arg(long, value_name = "MODE,...", value_delimiter = ',', default_value = "exact",
+          value_parser = super::parse_animation)]
+    animation: Vec<Animation>,
     /// Clip name or index (default: the first)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -90,6 +94,23 @@ pub struct BenchArgs {
     device: Option<usize>,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CullChoice {
+    On,
+    Off,
+    Both,
+}
+
+impl CullChoice {
+    fn settings(self) -> Vec<bool> {
+        match self {
+            CullChoice::On => vec![true],
+            CullChoice::Off => vec![false],
+            CullChoice::Both => vec![true, false],
+        }
+    }
+}
+
 impl BenchArgs {
     fn gpu_frames(&self) -> u32 {
         self.frames.unwrap_or(60)
@@ -106,23 +127,6 @@ enum PathChoice {
     Compute,
     None,
     All,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum CullChoice {
-    On,
-    Off,
-    Both,
-}
-
-impl CullChoice {
-    fn settings(self) -> Vec<bool> {
-        match self {
-            CullChoice::On => vec![true],
-            CullChoice::Off => vec![false],
-            CullChoice::Both => vec![true, false],
-        }
-    }
 }
 
 impl PathChoice {
@@ -163,11 +167,16 @@ impl Stats {
     }
 }
 
-/// Every measure of one configuration (crowd size and path), in milliseconds per frame.
+/// Every measure of one configuration (crowd size, path and animation), in milliseconds per
+/// frame.
 #[derive(Debug, Serialize)]
 pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
+    /// `exact`, `baked=FPS` or `vertex-baked=FPS`.
+    pub animation: String,
+    /// Bytes of the bake on the device (0 for exact animation).
+    pub bake_bytes: u64,
     /// Whether only the instances in view were drawn.
     pub cull: bool,
     /// Instances drawn per frame, the others culled (median).
@@ -199,6 +208,30 @@ pub struct ConfigReport {
     pub gpu_compute_ms: Stats,
     pub gpu_pass_ms: Stats,
     pub gpu_total_ms: Stats,
+}
+
+/// A culled configuration against the same configuration drawing every instance.
+#[derive(Debug, Serialize)]
+pub struct CullingRatio {
+    pub instances: u32,
+    pub skinning: &'static str,
+    /// Median frame time culled over unculled.
+    pub culled_over_unculled: f64,
+    /// That ratio turn by turn.
+    pub spread: Spread,
+}
+
+/// A configuration's median frame time over that of the same crowd and path animated as the
+/// run's first `--animation` says.
+#[derive(Debug, Serialize)]
+pub struct AnimationRatio {
+    pub instances: u32,
+    pub skinning: &'static str,
+    pub animation: String,
+    /// The animation it is compared with.
+    pub over: String,
+    pub ratio: f64,
+    pub spread: Spread,
 }
 
 #[derive(Debug, Serialize)]
@@ -251,17 +284,6 @@ pub struct RunnerUp {
     pub within_spread: bool,
 }
 
-/// A culled configuration against the same configuration drawing every instance.
-#[derive(Debug, Serialize)]
-pub struct CullingRatio {
-    pub instances: u32,
-    pub skinning: &'static str,
-    /// Median frame time culled over unculled.
-    pub culled_over_unculled: f64,
-    /// That ratio turn by turn.
-    pub spread: Spread,
-}
-
 #[derive(Debug, Serialize)]
 pub struct DeviceReport {
     pub name: String,
@@ -289,14 +311,16 @@ pub struct BenchReport {
     pub gpu_timestamps: bool,
     pub configs: Vec<ConfigReport>,
     pub ratios: Vec<Ratios>,
+    /// Each configuration of a later `--animation` against the first's.
+    pub animation_ratios: Vec<AnimationRatio>,
+    /// With `--cull both`: each culled configuration's frame time against the same one drawing
+    /// every instance.
+    pub culling: Vec<CullingRatio>,
     /// vertex / none for the largest crowd measured by both.
     pub skinning_overhead_ratio: Option<f64>,
     /// Which path had the lowest median frame time at the largest crowd.
     pub fastest: Option<&'static str>,
     pub runner_up: Option<RunnerUp>,
-    /// With `--cull both`: each culled configuration's frame time against the same one drawing
-    /// every instance.
-    pub culling: Vec<CullingRatio>,
     /// How many turns each configuration took, and the frames of each.
     pub turns: usize,
     pub batch: u32,
@@ -321,12 +345,36 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
+    let first = args.animation[0];
+    // The unskinned draw animates nothing, so it is measured once, exact.
     let culls = args.cull.settings();
-    let configs: Vec<(u32, Skinning, bool)> = sizes
+    let configs: Vec<(u32, Skinning, Animation, bool)> = sizes
         .iter()
-        .flat_map(|&n| paths.iter().map(move |&path| (n, path)))
-        .flat_map(|(n, path)| culls.iter().map(move |&cull| (n, path, cull)))
+        .flat_map(|&n| {
+            paths.iter().flat_map(move |&path| {
+                args.animation
+                    .iter()
+                    .map(move |&a| match path {
+                        Skinning::None => Animation::Exact,
+                        _ => a,
+                    })
+                    .enumerate()
+                    .filter(move |&(k, a)| {
+                        (path != Skinning::None || k == 0)
+                            && !(path == Skinning::Compute
+                                && matches!(a, Animation::VertexBaked { .. }))
+                    })
+                    .map(move |(_, a)| (n, path, a))
+            })
+        })
+        .flat_map(|(n, path, a)| culls.iter().map(move |&cull| (n, path, a, cull)))
         .collect();
+    if configs.is_empty() {
+        anyhow::bail!(
+            "--animation {} plays baked vertices on the vertex path alone; add --skinning vertex",
+            args.animation[0]
+        );
+    }
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
     let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
@@ -336,29 +384,57 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let configs: Vec<ConfigReport> = configs
         .iter()
         .zip(profiles)
-        .map(|(&(n, path, cull), profile)| report(&model, n, path, cull, profile))
+        .map(|(&(n, path, animation, cull), profile)| {
+            report(&model, n, path, animation, cull, profile)
+        })
         .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
-    // Paths are compared under the first culling setting measured.
+    let first_name = first.to_string();
+    // Paths and animations are compared under the first culling setting measured.
     let cull = culls[0];
-    let find_culled = |n: u32, path: Skinning, culled: bool| {
-        configs
-            .iter()
-            .position(|c| c.instances == n && c.skinning == path.name() && c.cull == culled)
+    // The configuration of crowd `n` and `path` animated as `animation` says, culled or not.
+    let find_as = |n: u32, path: Skinning, animation: &str, culled: bool| {
+        configs.iter().position(|c| {
+            c.instances == n
+                && c.skinning == path.name()
+                && (path == Skinning::None || c.animation == animation)
+                && c.cull == culled
+        })
     };
-    let find = |n: u32, path: Skinning| find_culled(n, path, cull);
+    // The same animated as the first `--animation` says.
+    let find = |n: u32, path: Skinning| find_as(n, path, &first_name, cull);
     let culling: Vec<CullingRatio> = configs
         .iter()
         .enumerate()
         .filter(|(_, c)| c.cull)
         .filter_map(|(a, c)| {
             let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
-            let b = find_culled(c.instances, path, false)?;
+            let b = find_as(c.instances, path, &c.animation, false)?;
             Some(CullingRatio {
                 instances: c.instances,
                 skinning: c.skinning,
                 culled_over_unculled: c.frame_ms.median / configs[b].frame_ms.median,
                 spread: Spread::of_ratios(&turns[a], &turns[b])?,
+            })
+        })
+        .collect();
+    let animation_ratios: Vec<AnimationRatio> = (0..configs.len())
+        .filter(|&i| {
+            configs[i].animation != first_name
+                && configs[i].skinning != "none"
+                && configs[i].cull == cull
+        })
+        .filter_map(|i| {
+            let c = &configs[i];
+            let path = paths.iter().find(|p| p.name() == c.skinning)?;
+            let base = find(c.instances, *path)?;
+            Some(AnimationRatio {
+                instances: c.instances,
+                skinning: c.skinning,
+                animation: c.animation.clone(),
+                over: first_name.clone(),
+                ratio: c.frame_ms.median / configs[base].frame_ms.median,
+                spread: Spread::of_ratios(&turns[i], &turns[base])?,
             })
         })
         .collect();
@@ -387,6 +463,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .filter(|&i| {
             configs[i].instances == largest
                 && configs[i].skinning != Skinning::None.name()
+                && configs[i].animation == first_name
                 && configs[i].cull == cull
         })
         .collect();
@@ -434,10 +511,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         gpu_timestamps: configs.iter().any(|c| c.gpu_total_ms.max > 0.0),
         skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
         ratios,
+        animation_ratios,
+        culling,
         configs,
         fastest,
         runner_up,
-        culling,
         turns: turns.first().map_or(0, Vec::len),
         batch: args.batch,
     };
@@ -589,30 +667,34 @@ fn measure_in_turns(
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
-    configs: &[(u32, Skinning, bool)],
+    configs: &[(u32, Skinning, Animation, bool)],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
     let labels: Vec<String> = configs
         .iter()
-        .map(|&(instances, skinning, cull)| {
+        .map(|&(instances, skinning, animation, cull)| {
             let culled = if cull { ", culled" } else { "" };
-            format!("{} ×{instances}{culled}", skinning.name())
+            match animation {
+                Animation::Exact => format!("{} ×{instances}{culled}", skinning.name()),
+                _ => format!("{} {animation} ×{instances}{culled}", skinning.name()),
+            }
         })
         .collect();
     let mut profilers = Vec::with_capacity(configs.len());
-    for (i, &(instances, skinning, cull)) in configs.iter().enumerate() {
+    for (i, &(instances, skinning, animation, cull)) in configs.iter().enumerate() {
         let job = ProfileJob {
             model,
             clip,
             instances,
             mixed_clips: args.mixed_clips,
             skinning,
+            animation,
+            cull,
+            pan: args.pan,
             size: args.size,
             warmup: args.gpu_warmup(),
             frames: args.gpu_frames(),
             plain: args.plain,
-            cull,
-            pan: args.pan,
         };
         let warn = |warnings: &[String]| {
             // Said once, for the first configuration.
@@ -661,6 +743,7 @@ fn report(
     model: &crate::model::Model,
     instances: u32,
     skinning: Skinning,
+    animation: Animation,
     cull: bool,
     profile: Profile,
 ) -> ConfigReport {
@@ -675,6 +758,8 @@ fn report(
     ConfigReport {
         instances,
         skinning: skinning.name(),
+        animation: animation.to_string(),
+        bake_bytes: crate::render::bake_bytes(model, animation),
         cull,
         instances_drawn: drawn,
         instances_culled: instances as f64 - drawn,
@@ -714,9 +799,10 @@ fn print_table(r: &BenchReport) {
         r.vertices_per_instance
     );
     println!(
-        "{:>9} {:>8} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>15} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
+        "animation",
         "drawn",
         "frame ms",
         "p95 ms",
@@ -735,6 +821,10 @@ fn print_table(r: &BenchReport) {
             .ratios
             .iter()
             .find(|x| x.instances == c.instances)
+            .filter(|_| {
+                (c.skinning == "none" || c.animation == r.configs[0].animation)
+                    && c.cull == r.configs[0].cull
+            })
             .and_then(|x| match c.skinning {
                 "vertex" => x.vertex_over_none.zip(x.vertex_over_none_spread),
                 "compute" => x.compute_over_none.zip(x.compute_over_none_spread),
@@ -745,9 +835,10 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>15} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
+            c.animation,
             if c.cull {
                 format!("{}", c.instances_drawn)
             } else {
@@ -779,6 +870,24 @@ fn print_table(r: &BenchReport) {
         println!(
             "culled / unculled, {} ×{}: {:.3} ({:.2}-{:.2} over the turns)",
             c.skinning, c.instances, c.culled_over_unculled, c.spread.low, c.spread.high
+        );
+    }
+    for a in &r.animation_ratios {
+        let bake = r
+            .configs
+            .iter()
+            .find(|c| c.animation == a.animation)
+            .map_or(0, |c| c.bake_bytes);
+        println!(
+            "{} ×{}: {} / {} frame time {:.2} ({:.2}-{:.2} over the turns); bake {:.2} MiB",
+            a.skinning,
+            a.instances,
+            a.animation,
+            a.over,
+            a.ratio,
+            a.spread.low,
+            a.spread.high,
+            bake as f64 / (1 << 20) as f64
         );
     }
     if let Some(ratio) = r.skinning_overhead_ratio {
@@ -814,7 +923,8 @@ const CSV_COLUMNS: [&str; 10] = [
 ];
 
 fn csv(r: &BenchReport) -> String {
-    let mut out = String::from("instances,skinning,skinned_vertices,frames_per_second");
+    let mut out =
+        String::from("instances,skinning,animation,bake_bytes,skinned_vertices,frames_per_second");
     for name in CSV_COLUMNS {
         for stat in ["median", "p95", "min", "max"] {
             out += &format!(",{name}_{stat}");
@@ -823,8 +933,13 @@ fn csv(r: &BenchReport) -> String {
     out.push('\n');
     for c in &r.configs {
         out += &format!(
-            "{},{},{},{:.3}",
-            c.instances, c.skinning, c.skinned_vertices, c.frames_per_second
+            "{},{},{},{},{},{:.3}",
+            c.instances,
+            c.skinning,
+            c.animation,
+            c.bake_bytes,
+            c.skinned_vertices,
+            c.frames_per_second
         );
         for s in [
             c.frame_ms,

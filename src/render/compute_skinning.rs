@@ -1,17 +1,18 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
 //! draw's vertices for every instance the frame draws into this frame's vertex buffer of
-//! [`SkinnedVertex`], and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
+//! [`SkinnedVertex`] (from each frame's palettes, or a palette bake at the clock), and the
+//! draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
 //! and the set that binds it, and each frame's indirect draw commands (for the instances it
 //! draws, the only ones it skins); records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
+use super::crowd::Crowd;
 use super::cull::InstanceList;
 use super::geometry::Geometry;
 use super::layout::{
-    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
-    VERTEX_TEXELS,
+    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, BAKED_PALETTES, EXACT, SKINNED_TEXELS,
+    SKIN_WORKGROUP, VERTEX_TEXELS,
 };
-use super::palette::PaletteRing;
 use super::scene::Draw;
 use super::HeatMap;
 use crate::gpu::{
@@ -54,14 +55,14 @@ pub struct ComputeSkinning {
 
 impl ComputeSkinning {
     /// Outputs for a copy of every draw of `draws` (in the order they are drawn) for each
-    /// instance `drawn` chooses from, each reading `instance_joints` palette entries per
-    /// instance from `palettes`.
+    /// instance `drawn` chooses from, one per frame in flight, frame f's reading
+    /// `instance_joints` palette entries per instance from `palettes[f]` (or the bake).
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
-        palettes: &PaletteRing,
+        palettes: &[vk::BufferView],
         drawn: &InstanceList,
         instance_joints: u32,
     ) -> Result<Self, GpuError> {
@@ -93,7 +94,7 @@ impl ComputeSkinning {
             ],
             std::mem::size_of::<SkinPush>() as u32,
         )?;
-        let in_flight = palettes.in_flight();
+        let in_flight = palettes.len();
         let pool = DescriptorPool::new(ctx, in_flight as u32, 5)?;
         let vertex_texels = TexelView::new(ctx, &geometry.vertices, vk::Format::R32G32B32A32_UINT)?;
         let frames = PerFrame::new(in_flight, |f| {
@@ -111,7 +112,7 @@ impl ComputeSkinning {
             let set = pool.set(
                 pipeline.set_layout(),
                 &[
-                    Binding::Texels(palettes.view(f)),
+                    Binding::Texels(palettes[f]),
                     Binding::Texels(vertex_texels.raw),
                     Binding::StorageTexels(view.raw),
                     Binding::Texels(geometry.morph_deltas.raw),
@@ -171,6 +172,10 @@ impl ComputeSkinning {
                         first_instance: 0,
                         morph_entry: draw.morph_entry,
                         morph_origin: draw.morph_origin,
+                        animation: EXACT,
+                        clock: 0.0,
+                        clip: 0,
+                        mixed_clips: 0,
                     },
                     skin: draw.skin,
                 }
@@ -234,9 +239,18 @@ impl ComputeSkinning {
     }
 
     /// Records the skinning of the `drawn` instances frame `f`'s list names (`drawn` is its
-    /// length) into frame `f`'s output (with the weights `heat_map` shows), and the barrier that
-    /// makes it visible to vertex input.
-    pub fn record(&self, cmd: vk::CommandBuffer, f: usize, drawn: u32, heat_map: Option<HeatMap>) {
+    /// length) of `crowd` into frame `f`'s output (with the weights `heat_map` shows; with
+    /// `baked`, the (clip, time) a bake plays), and the barrier that makes it visible to vertex
+    /// input.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        f: usize,
+        drawn: u32,
+        crowd: &Crowd,
+        heat_map: Option<HeatMap>,
+        baked: Option<(u32, f32)>,
+    ) {
         // Instances go in the second dimension, in slices the device can dispatch.
         let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
         for dispatch in &self.dispatches {
@@ -245,6 +259,14 @@ impl ComputeSkinning {
                 let push = SkinPush {
                     weight_joint: weight_joint(dispatch.skin, heat_map),
                     first_instance,
+                    animation: if baked.is_some() {
+                        BAKED_PALETTES
+                    } else {
+                        EXACT
+                    },
+                    clock: baked.map_or(0.0, |b| b.1),
+                    clip: baked.map_or(0, |b| b.0),
+                    mixed_clips: crowd.mixed as u32,
                     ..dispatch.push
                 };
                 self.pipeline.record(

@@ -1,12 +1,15 @@
 //! A stage: several models, each placed in the world as one instance or a crowd of them, each
-//! instance with its own pose, drawn in one pass; the instances the camera cannot see (by their
-//! joint-derived bounds this frame) are left out of the draws. `view`, `capture`, `bench` and
-//! screenshots all draw through it.
+//! instance with its own pose (posed on the CPU, or played on the GPU from a bake), drawn in
+//! one pass; the instances the camera cannot see (by their joint-derived bounds this frame, or
+//! a baked instance's box over its whole clip) are left out of the draws. `view`, `capture`,
+//! `bench` and screenshots all draw through it.
 
 use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
 use super::cull::outside_view;
-use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
+use super::{
+    Animation, FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, SkinSetup, Skinning,
+};
 use crate::anim::{Aabb, Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -31,6 +34,8 @@ pub struct Actor {
     /// Each instance's bounds as last animated, in model space before its grid offset: the
     /// model's node boxes placed by its pose (no vertex visited).
     pub instance_bounds: Vec<Aabb>,
+    /// Baked, the clip [`Actor::instance_bounds`] were made for (each instance's clip box).
+    baked_bounds_clip: Option<Option<usize>>,
     /// How many instances the last [`Stage::prepare`] left to draw.
     pub drawn: u32,
     /// How long choosing them took (the frustum test of every instance's bounds).
@@ -49,8 +54,28 @@ impl Actor {
 
     /// Poses every instance for `to` (cross-faded from `fade`'s clip time by its weight; see
     /// [`Crowd::clip_time`] for what each instance plays) into the palettes of the next
-    /// [`Stage::prepare`].
+    /// [`Stage::prepare`]. Baked, it only sets the clock the shaders play from `to` and poses
+    /// nothing (a bake cannot cross-fade: `fade` is ignored); [`Actor::pose_first`] poses the
+    /// first instance where the CPU needs its pose.
     pub fn animate(&mut self, to: ClipTime, fade: Option<(ClipTime, f32)>) -> StageTimes {
+        if self.baked() {
+            let started = Instant::now();
+            if self.baked_bounds_clip != Some(to.0) {
+                // No pose on the CPU: each instance is bounded by its clip's box over all times.
+                for (i, b) in self.instance_bounds.iter_mut().enumerate() {
+                    *b = self
+                        .model
+                        .bounds
+                        .clip(self.crowd.clip_time(&self.model, i, to).0);
+                }
+                self.baked_bounds_clip = Some(to.0);
+            }
+            self.renderer.set_clock(to);
+            return StageTimes {
+                wall: started.elapsed(),
+                ..StageTimes::default()
+            };
+        }
         animate(
             &self.model,
             &self.crowd,
@@ -62,6 +87,22 @@ impl Actor {
             fade,
             &self.weight_overrides,
         )
+    }
+
+    /// Whether the GPU plays this crowd from a bake, with no pose on the CPU.
+    pub fn baked(&self) -> bool {
+        self.renderer.animation != Animation::Exact
+    }
+
+    /// Baked, poses the first instance on the CPU at the clock (what [`Actor::pose`] returns
+    /// then: for the skeleton overlay, a camera on a node, read-outs); animated exactly, it is
+    /// posed already and this does nothing.
+    pub fn pose_first(&mut self) {
+        if self.baked() {
+            let (clip, time) = self.renderer.clock;
+            let m = &self.model;
+            self.poses[0].evaluate(&m.skeleton, &m.skins, &m.clips, clip, time);
+        }
     }
 
     /// Every instance's skinned positions from frame `f`'s palettes as the GPU computes them (see
@@ -173,26 +214,26 @@ pub struct Stage {
     /// Samples per pixel of the passes it draws into.
     samples: vk::SampleCountFlags,
     in_flight: usize,
-    skinning: Skinning,
+    setup: SkinSetup,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
     /// An empty stage drawing into `color_format` passes of `samples` samples per pixel, with
-    /// `in_flight` frames of palettes.
+    /// `in_flight` frames of palettes, every model skinned and animated as `setup` says.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
         samples: vk::SampleCountFlags,
         in_flight: usize,
-        skinning: Skinning,
+        setup: SkinSetup,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
             samples,
             in_flight,
-            skinning,
+            setup,
             actors: Vec::new(),
         }
     }
@@ -232,7 +273,7 @@ impl Stage {
             &model,
             self.color_format,
             self.samples,
-            self.skinning,
+            self.setup,
             crowd.count,
             self.in_flight,
         )?;
@@ -254,6 +295,7 @@ impl Stage {
             points,
             crowd,
             instance_bounds,
+            baked_bounds_clip: None,
             drawn: crowd.count,
             cull_time: Duration::ZERO,
             weight_overrides: Vec::new(),
@@ -298,14 +340,14 @@ impl Stage {
     /// (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
         let one = vk::SampleCountFlags::TYPE_1;
-        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.skinning);
+        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.setup);
         for a in &self.actors {
             let mut renderer = SceneRenderer::new(
                 &self.ctx,
                 &a.model,
                 color_format,
                 one,
-                a.renderer.skinning,
+                self.setup,
                 a.crowd.count,
                 in_flight,
             )?;
@@ -313,6 +355,7 @@ impl Stage {
                 .palettes
                 .staging_mut()
                 .copy_from_slice(a.renderer.palettes.staging());
+            renderer.set_clock(a.renderer.clock);
             let skeleton = SkeletonOverlay::new(&self.ctx, &a.model, color_format, one, in_flight)?;
             twin.actors.push(Actor {
                 model: a.model.clone(),
@@ -322,6 +365,7 @@ impl Stage {
                 points: a.points.clone(),
                 crowd: a.crowd,
                 instance_bounds: a.instance_bounds.clone(),
+                baked_bounds_clip: a.baked_bounds_clip,
                 drawn: a.drawn,
                 cull_time: a.cull_time,
                 weight_overrides: a.weight_overrides.clone(),
@@ -333,12 +377,13 @@ impl Stage {
     }
 
     /// Uploads frame `f`'s palettes as the actors were last animated (and writes the overlay
-    /// lines); the GPU must be done with frame `f`. With `cull`, the world-to-clip-space matrix
+    /// lines, posing a baked actor's first instance for them); the GPU must be done with frame
+    /// `f`. With `cull`, the world-to-clip-space matrix
     /// of the camera frame `f` is drawn with (its [`Shot::view_projection`] at the image's
     /// aspect), frame `f` draws only the instances whose bounds reach into its view (see
     /// [`Actor::drawn`]); without it, or for an actor with a morph weight set by hand outside
     /// 0 to 1 (which its bounds do not cover), every instance. Returns the time the palette
-    /// uploads took.
+    /// uploads took (none for a bake).
     pub fn prepare(
         &mut self,
         f: usize,
@@ -347,9 +392,11 @@ impl Stage {
     ) -> Result<Duration, GpuError> {
         let mut upload = Duration::ZERO;
         for (n, a) in self.actors.iter_mut().enumerate() {
-            let started = Instant::now();
-            a.renderer.palettes.upload(f)?;
-            upload += started.elapsed();
+            if !a.baked() {
+                let started = Instant::now();
+                a.renderer.palettes.upload(f)?;
+                upload += started.elapsed();
+            }
             let started = Instant::now();
             // The node boxes hold morph weights between 0 and 1 (and those the clips reach);
             // a weight typed in beyond them may move vertices outside, so nothing is culled.
@@ -370,6 +417,7 @@ impl Stage {
             };
             a.cull_time = started.elapsed();
             if overlays.skeleton {
+                a.pose_first();
                 let size = 0.012 * (a.bounds.1 - a.bounds.0).length();
                 let selected = match overlays.weights.flatten().or(overlays.selected) {
                     Some((actor, joint)) if actor == n => a
@@ -390,7 +438,8 @@ impl Stage {
     /// Records what frame `f` runs before its pass (the compute path's skinning).
     pub fn record_before_pass(&self, cmd: vk::CommandBuffer, f: usize, overlays: Overlays) {
         for (n, a) in self.actors.iter().enumerate() {
-            a.renderer.record_before_pass(cmd, f, heat_map(n, overlays));
+            a.renderer
+                .record_before_pass(cmd, f, &a.crowd, heat_map(n, overlays));
         }
     }
 
