@@ -282,3 +282,51 @@ fn the_animation_step_matches_a_plain_f64_evaluation() {
     }
     assert!(checked >= 10, "only {checked} clips checked");
 }
+
+/// One pose driven through clip changes, runs of one clip, the rest pose and cross-fades,
+/// against a fresh pose evaluated once at each step: a pose recomputes only what the playing
+/// clip moves while it keeps playing, so whatever a step before left in its worlds and palettes
+/// must not show. Equal bit for bit, since both run the same kernels on the same locals.
+#[test]
+fn what_a_clip_does_not_move_is_never_stale() {
+    let mut runs = 0;
+    for path in common::sample_models() {
+        let model = marrow::import::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let (skeleton, skins, clips) = (&model.skeleton, &model.skins, &model.clips);
+        let longest = clips.iter().map(|c| c.duration()).fold(0.0, f32::max);
+        let mut pose = Pose::new(skeleton, skins, clips);
+        let mut state = 2024u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state >> 8
+        };
+        // clips.len() stands for the rest pose, clips.len() + 1 for a cross-fade.
+        let mut what = 0;
+        for step in 0..240 {
+            if next() % 3 == 0 {
+                what = next() as usize % (clips.len() + 2);
+            }
+            let t = (next() % 1000) as f32 / 1000.0 * 1.1 * longest;
+            let mut fresh = Pose::new(skeleton, skins, clips);
+            for p in [&mut pose, &mut fresh] {
+                match what {
+                    c if c < clips.len() => p.evaluate(skeleton, skins, clips, Some(c), t),
+                    c if c == clips.len() => p.evaluate(skeleton, skins, clips, None, t),
+                    _ => {
+                        let last = clips.len().checked_sub(1);
+                        let from = (clips.first().map(|_| 0), t);
+                        p.evaluate_blend(skeleton, skins, clips, from, (last, 0.5 * t), 0.3)
+                    }
+                }
+            }
+            let at = || format!("{}: step {step} ({what}, {t} s)", path.display());
+            assert_eq!(pose.locals(), fresh.locals(), "{}", at());
+            assert_eq!(pose.worlds(), fresh.worlds(), "{}", at());
+            for s in 0..skins.len() {
+                assert_eq!(pose.palette(s), fresh.palette(s), "{}: skin {s}", at());
+            }
+            runs += usize::from(what < clips.len());
+        }
+    }
+    assert!(runs > 1000, "only {runs} steps played a clip");
+}

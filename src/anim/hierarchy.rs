@@ -6,6 +6,7 @@
 use super::simd;
 use super::transform::Transform;
 use glam::Affine3A;
+use std::ops::Range;
 
 /// The parent index of a root node.
 pub const NO_PARENT: u32 = u32::MAX;
@@ -17,18 +18,36 @@ pub const NO_PARENT: u32 = u32::MAX;
 /// only in debug builds, a release build reads whatever the parent's slot holds); the three
 /// slices have one entry per node, and a length mismatch panics. Allocates nothing.
 pub fn local_to_world(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
+    local_to_world_of(parents, locals, worlds, 0..parents.len());
+}
+
+/// [`local_to_world`] for `nodes` alone, the others' worlds left as they are: a parent outside
+/// `nodes` must hold its world already. Panics as [`local_to_world`] does, and for `nodes`
+/// beyond the slices.
+pub(super) fn local_to_world_of(
+    parents: &[u32],
+    locals: &[Transform],
+    worlds: &mut [Affine3A],
+    nodes: Range<usize>,
+) {
     assert!(locals.len() == parents.len() && worlds.len() == parents.len());
+    assert!(nodes.end <= parents.len());
     #[cfg(target_arch = "x86_64")]
     if simd::avx2_fma() {
         // SAFETY: the CPU has AVX2 and FMA.
-        return unsafe { local_to_world_fma(parents, locals, worlds) };
+        return unsafe { local_to_world_fma(parents, locals, worlds, nodes) };
     }
-    local_to_world_baseline(parents, locals, worlds);
+    local_to_world_baseline(parents, locals, worlds, nodes);
 }
 
-/// [`local_to_world`] in baseline x86-64 (or the target's own) instructions.
-fn local_to_world_baseline(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
-    for i in 0..parents.len() {
+/// [`local_to_world_of`] in baseline x86-64 (or the target's own) instructions.
+fn local_to_world_baseline(
+    parents: &[u32],
+    locals: &[Transform],
+    worlds: &mut [Affine3A],
+    nodes: Range<usize>,
+) {
+    for i in nodes {
         let local = locals[i].to_affine();
         worlds[i] = match parents[i] {
             NO_PARENT => local,
@@ -40,23 +59,37 @@ fn local_to_world_baseline(parents: &[u32], locals: &[Transform], worlds: &mut [
     }
 }
 
-/// [`local_to_world`] with AVX2 encodings and the parent product by fused multiply-adds.
+/// [`local_to_world_of`] with AVX2 encodings and the parent product by fused multiply-adds,
+/// two columns at a time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn local_to_world_fma(parents: &[u32], locals: &[Transform], worlds: &mut [Affine3A]) {
-    for i in 0..parents.len() {
+fn local_to_world_fma(
+    parents: &[u32],
+    locals: &[Transform],
+    worlds: &mut [Affine3A],
+    nodes: Range<usize>,
+) {
+    use std::arch::x86_64::_mm256_set_m128;
+    for i in nodes {
         let local = locals[i].to_affine();
-        worlds[i] = match parents[i] {
-            NO_PARENT => local,
+        match parents[i] {
+            NO_PARENT => worlds[i] = local,
             p => {
                 debug_assert!((p as usize) < i, "node {i} comes before its parent {p}");
-                let [x, y, z, t] = simd::mul_affine_fma(
-                    &simd::columns(&worlds[p as usize]),
-                    &simd::columns(&local),
-                );
-                Affine3A::from_cols(x.into(), y.into(), z.into(), t.into())
+                let [x, y, z] = [
+                    local.matrix3.x_axis,
+                    local.matrix3.y_axis,
+                    local.matrix3.z_axis,
+                ];
+                let t = local.translation;
+                let local = [
+                    _mm256_set_m128(y.into(), x.into()),
+                    _mm256_set_m128(t.into(), z.into()),
+                ];
+                let world = simd::mul_affine_pairs(&worlds[p as usize], local);
+                simd::store_pairs(world, &mut worlds[i]);
             }
-        };
+        }
     }
 }
 
@@ -114,9 +147,9 @@ mod tests {
             })
             .collect();
         let (mut a, mut b) = (vec![Affine3A::ZERO; n], vec![Affine3A::ZERO; n]);
-        local_to_world_baseline(&parents, &locals, &mut a);
+        local_to_world_baseline(&parents, &locals, &mut a, 0..n);
         // SAFETY: checked above.
-        unsafe { local_to_world_fma(&parents, &locals, &mut b) };
+        unsafe { local_to_world_fma(&parents, &locals, &mut b, 0..n) };
         for (a, b) in a.iter().zip(&b) {
             assert!(a.abs_diff_eq(*b, 1e-5), "{a} vs {b}");
         }

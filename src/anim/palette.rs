@@ -2,6 +2,7 @@
 
 use super::simd;
 use glam::{Affine3A, Mat4};
+use std::ops::Range;
 
 /// `out[i] = worlds[joints[i]] × inverse_bind[i]` (glTF §3.7.3.2: the skinned mesh node's own
 /// transform takes no part), as column-major 4×4 matrices ready for the GPU: each takes a
@@ -11,7 +12,24 @@ use glam::{Affine3A, Mat4};
 /// [`Skin::joints`](super::Skin::joints) holds them); `inverse_bind` and `out` have one entry
 /// per joint. A length mismatch or a joint outside `worlds` panics. Allocates nothing.
 pub fn palette(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
+    palette_of(joints, inverse_bind, worlds, out, 0..joints.len());
+}
+
+/// [`palette`] for the joints at indices `which` alone, the other matrices of `out` left as they
+/// are. Panics as [`palette`] does, and for `which` beyond the joints.
+pub(super) fn palette_of(
+    joints: &[u32],
+    inverse_bind: &[Affine3A],
+    worlds: &[Affine3A],
+    out: &mut [Mat4],
+    which: Range<usize>,
+) {
     assert!(inverse_bind.len() == joints.len() && out.len() == joints.len());
+    let (joints, inverse_bind, out) = (
+        &joints[which.clone()],
+        &inverse_bind[which.clone()],
+        &mut out[which],
+    );
     #[cfg(target_arch = "x86_64")]
     if simd::avx2_fma() {
         // SAFETY: the CPU has AVX2 and FMA.
@@ -22,21 +40,21 @@ pub fn palette(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], o
     }
 }
 
-/// [`palette`] by fused multiply-adds, the fourth row written as (0, 0, 0, 1) by blends.
+/// [`palette`] by fused multiply-adds two columns at a time, the fourth row written as
+/// (0, 0, 0, 1) by blends.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn palette_fma(joints: &[u32], inverse_bind: &[Affine3A], worlds: &[Affine3A], out: &mut [Mat4]) {
     use std::arch::x86_64::*;
-    let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+    let zero = _mm256_setzero_ps();
+    let last_row = _mm256_set_ps(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for ((out, &joint), ibm) in out.iter_mut().zip(joints).zip(inverse_bind) {
-        let [x, y, z, t] =
-            simd::mul_affine_fma(&simd::columns(&worlds[joint as usize]), &simd::columns(ibm));
-        *out = Mat4::from_cols(
-            _mm_blend_ps::<0b1000>(x, zero).into(),
-            _mm_blend_ps::<0b1000>(y, zero).into(),
-            _mm_blend_ps::<0b1000>(z, zero).into(),
-            _mm_blend_ps::<0b1000>(t, one).into(),
-        );
+        let [xy, zt] = simd::mul_affine_pairs(&worlds[joint as usize], simd::column_pairs(ibm));
+        let matrix = [
+            _mm256_blend_ps::<0b1000_1000>(xy, zero),
+            _mm256_blend_ps::<0b1000_1000>(zt, last_row),
+        ];
+        simd::store_pairs(matrix, out);
     }
 }
 

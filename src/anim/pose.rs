@@ -2,12 +2,13 @@
 
 use super::blend::blend;
 use super::clip::Clip;
-use super::hierarchy::local_to_world;
-use super::palette::palette;
+use super::hierarchy::{local_to_world, local_to_world_of};
+use super::palette::{palette, palette_of};
 use super::sample::{sample, sample_weights, ClipCursor};
 use super::skeleton::{Skeleton, Skin};
 use super::transform::Transform;
 use glam::{Affine3A, Mat4};
+use std::ops::Range;
 
 /// Per-instance animation state: a key cursor per clip, local transforms and morph-target
 /// weights, world matrices and a joint palette per skin. [`Pose::evaluate`] runs sample → local to world → palette without
@@ -30,6 +31,60 @@ pub struct Pose {
     /// The outgoing clip's locals and weights during a cross-fade.
     blend_from: Vec<Transform>,
     blend_from_weights: Vec<Vec<f32>>,
+    /// Per clip, what its sampling can move.
+    moving: Vec<Moving>,
+    /// What `locals` held when `worlds` were last computed, and what `worlds` held when the
+    /// palettes were: while both stay on one clip, only what that clip moves is computed again.
+    worlds_hold: Locals,
+    palettes_hold: Locals,
+}
+
+/// The nodes a clip's tracks drive, with every node below them, and the skins' joints among
+/// them, as runs of consecutive indices. The rest stay in the rest pose whatever the time, so
+/// their world and palette matrices are computed once when the clip starts playing.
+#[derive(Clone, Debug)]
+struct Moving {
+    nodes: Vec<Range<usize>>,
+    /// Per skin, runs of joint indices (in the skin's joint order).
+    joints: Vec<Vec<Range<usize>>>,
+}
+
+impl Moving {
+    fn new(skeleton: &Skeleton, skins: &[Skin], clip: &Clip) -> Self {
+        let mut moves = vec![false; skeleton.len()];
+        let driven = clip.translations().iter().map(|t| t.node());
+        let driven = driven.chain(clip.rotations().iter().map(|t| t.node()));
+        for node in driven.chain(clip.scales().iter().map(|t| t.node())) {
+            moves[node as usize] = true;
+        }
+        // Parents come first, so one pass carries motion down every chain.
+        for i in 0..moves.len() {
+            let parent = skeleton.parents[i];
+            if parent != super::NO_PARENT && moves[parent as usize] {
+                moves[i] = true;
+            }
+        }
+        Self {
+            joints: skins
+                .iter()
+                .map(|s| runs(s.joints.iter().map(|&j| moves[j as usize])))
+                .collect(),
+            nodes: runs(moves.into_iter()),
+        }
+    }
+}
+
+/// The runs of consecutive indices whose flag is set.
+fn runs(flags: impl Iterator<Item = bool>) -> Vec<Range<usize>> {
+    let mut out: Vec<Range<usize>> = Vec::new();
+    for (i, set) in flags.enumerate() {
+        match out.last_mut() {
+            Some(run) if set && run.end == i => run.end = i + 1,
+            _ if set => out.push(i..i + 1),
+            _ => {}
+        }
+    }
+    out
 }
 
 /// One morph-target weight set by hand in place of the sampled one ([`Pose::override_weights`]).
@@ -43,7 +98,8 @@ pub struct WeightOverride {
     pub weight: f32,
 }
 
-/// What a [`Pose`]'s local transforms hold.
+/// What a [`Pose`]'s local transforms hold (and, for its worlds and palettes, what the locals
+/// held when they were computed).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Locals {
     /// The rest pose.
@@ -51,7 +107,8 @@ enum Locals {
     /// The rest pose overwritten by the tracks of this clip.
     Clip(usize),
     /// Written by more than one clip's sampling (a cross-fade writes every local; overridden
-    /// weights): the next sampling starts from the rest pose.
+    /// weights): the next sampling starts from the rest pose, and the next worlds and palettes
+    /// are computed whole.
     Blended,
 }
 
@@ -92,6 +149,13 @@ impl Pose {
             locals_hold: Locals::Rest,
             blend_from: skeleton.rest.clone(),
             blend_from_weights: skeleton.rest_weights.clone(),
+            moving: clips
+                .iter()
+                .map(|c| Moving::new(skeleton, skins, c))
+                .collect(),
+            // Nothing computed yet: the first update computes everything.
+            worlds_hold: Locals::Blended,
+            palettes_hold: Locals::Blended,
         }
     }
 
@@ -187,16 +251,42 @@ impl Pose {
         self.locals_hold = Locals::Blended;
     }
 
-    /// The second stage: world matrices from the sampled locals ([`local_to_world`]).
+    /// The second stage: world matrices from the sampled locals ([`local_to_world`]). While
+    /// one clip plays, the nodes it cannot move keep the worlds computed when it started.
     pub fn update_worlds(&mut self, skeleton: &Skeleton) {
-        local_to_world(&skeleton.parents, &self.locals, &mut self.worlds);
+        match (self.locals_hold, self.worlds_hold) {
+            (Locals::Clip(c), Locals::Clip(w)) if c == w => {
+                for nodes in &self.moving[c].nodes {
+                    let nodes = nodes.clone();
+                    local_to_world_of(&skeleton.parents, &self.locals, &mut self.worlds, nodes);
+                }
+            }
+            (Locals::Rest, Locals::Rest) => {}
+            _ => local_to_world(&skeleton.parents, &self.locals, &mut self.worlds),
+        }
+        self.worlds_hold = self.locals_hold;
     }
 
-    /// The third stage: every skin's palette from the world matrices ([`palette`]).
+    /// The third stage: every skin's palette from the world matrices ([`palette`]). While one
+    /// clip plays, the joints it cannot move keep the matrices computed when it started.
     pub fn update_palettes(&mut self, skins: &[Skin]) {
-        for (skin, out) in skins.iter().zip(&mut self.palettes) {
-            palette(&skin.joints, &skin.inverse_bind, &self.worlds, out);
+        let playing = match (self.worlds_hold, self.palettes_hold) {
+            (Locals::Clip(c), Locals::Clip(p)) if c == p => Some(&self.moving[c]),
+            (Locals::Rest, Locals::Rest) => return,
+            _ => None,
+        };
+        for (s, (skin, out)) in skins.iter().zip(&mut self.palettes).enumerate() {
+            let (joints, ibm) = (&skin.joints, &skin.inverse_bind);
+            match playing {
+                Some(moving) => {
+                    for which in &moving.joints[s] {
+                        palette_of(joints, ibm, &self.worlds, out, which.clone());
+                    }
+                }
+                None => palette(joints, ibm, &self.worlds, out),
+            }
         }
+        self.palettes_hold = self.worlds_hold;
     }
 
     /// Each node's local transform from the last sampling, one per node.

@@ -32,41 +32,56 @@ pub fn kernel_isa() -> &'static str {
     }
 }
 
-/// `a` (its three axes and translation) times the point or direction `v` (w ignored), plus
-/// `start`: one multiply-add per axis.
+// The kernels read and write affine transforms and 4×4 matrices as 16 floats, four columns of
+// four lanes each (an affine column's w lane unspecified).
+#[cfg(target_arch = "x86_64")]
+const _: () =
+    assert!(std::mem::size_of::<Affine3A>() == 64 && std::mem::size_of::<glam::Mat4>() == 64);
+
+/// An affine transform's columns in pairs: (x axis, y axis) and (z axis, translation).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-fn transform_fma(a: &[__m128; 4], v: __m128, start: __m128) -> __m128 {
-    let x = _mm_permute_ps::<0b00_00_00_00>(v);
-    let y = _mm_permute_ps::<0b01_01_01_01>(v);
-    let z = _mm_permute_ps::<0b10_10_10_10>(v);
-    _mm_fmadd_ps(a[2], z, _mm_fmadd_ps(a[1], y, _mm_fmadd_ps(a[0], x, start)))
+pub(super) fn column_pairs(a: &Affine3A) -> [__m256; 2] {
+    let p = (a as *const Affine3A).cast::<f32>();
+    // SAFETY: an Affine3A is 16 floats (checked above), so both 8-float reads are inside it.
+    unsafe { [_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8))] }
 }
 
-/// An affine transform's columns: x, y and z axes, translation (w lanes unspecified).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-pub(super) fn columns(a: &Affine3A) -> [__m128; 4] {
-    [
-        a.matrix3.x_axis.into(),
-        a.matrix3.y_axis.into(),
-        a.matrix3.z_axis.into(),
-        a.translation.into(),
-    ]
-}
-
-/// The columns of `a × b`, both affine, by fused multiply-adds (w lanes unspecified). Callers
-/// must have checked [`avx2_fma`].
+/// Column pairs as [`column_pairs`] returns them, stored as `out`'s 16 floats.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-pub(super) fn mul_affine_fma(a: &[__m128; 4], b: &[__m128; 4]) -> [__m128; 4] {
-    let zero = _mm_setzero_ps();
+pub(super) fn store_pairs<T>(pairs: [__m256; 2], out: &mut T) {
+    const { assert!(std::mem::size_of::<T>() == 64) };
+    let p = (out as *mut T).cast::<f32>();
+    // SAFETY: `out` is 16 floats' worth of bytes, both 8-float writes inside it; the callers'
+    // types (Affine3A, Mat4) are plain floats, valid for any bits.
+    unsafe {
+        _mm256_storeu_ps(p, pairs[0]);
+        _mm256_storeu_ps(p.add(8), pairs[1]);
+    }
+}
+
+/// The columns of `a × b`, both affine, in pairs as [`column_pairs`] gives `b`'s: two columns
+/// per 256-bit multiply-add, `a`'s columns broadcast to both halves. Each column is summed in
+/// the order x, y, z (then translation) by fused multiply-adds. Callers must have checked
+/// [`avx2_fma`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(super) fn mul_affine_pairs(a: &Affine3A, b: [__m256; 2]) -> [__m256; 2] {
+    let p = (a as *const Affine3A).cast::<__m128>();
+    // SAFETY: an Affine3A is four 16-byte columns, aligned to 16.
+    let [x, y, z, t] = unsafe { [0, 1, 2, 3].map(|i| _mm256_broadcast_ps(&*p.add(i))) };
+    let translation_only = _mm256_blend_ps::<0xF0>(_mm256_setzero_ps(), t);
+    let column = |b: __m256, start: __m256| {
+        let sum = _mm256_fmadd_ps(x, _mm256_permute_ps::<0b00_00_00_00>(b), start);
+        let sum = _mm256_fmadd_ps(y, _mm256_permute_ps::<0b01_01_01_01>(b), sum);
+        _mm256_fmadd_ps(z, _mm256_permute_ps::<0b10_10_10_10>(b), sum)
+    };
     [
-        transform_fma(a, b[0], zero),
-        transform_fma(a, b[1], zero),
-        transform_fma(a, b[2], zero),
-        transform_fma(a, b[3], a[3]),
+        column(b[0], _mm256_setzero_ps()),
+        column(b[1], translation_only),
     ]
 }
