@@ -322,13 +322,13 @@ pub struct Clip {
 /// key k of all four is one block of `N` rows of four lanes (the x of each track, then the y,
 /// ...), and blocks follow the keys, so sampling reads two neighbouring blocks and interpolates
 /// the four tracks in SIMD lanes without gathering them. A group of fewer than four tracks
-/// repeats its last track's keys in the spare lanes, which write nothing.
+/// repeats its last track in the spare lanes (its node and keys), so a spare lane writes that
+/// track's value again.
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Lanes<const N: usize> {
     pub(super) timeline: u32,
-    /// The node each lane drives (the first `len` lanes).
+    /// The node each lane drives.
     pub(super) nodes: [u32; 4],
-    pub(super) len: usize,
     pub(super) keys: Box<[[Vec4; N]]>,
 }
 
@@ -341,6 +341,9 @@ pub(super) struct SamplingLanes {
     pub(super) scales: Vec<Lanes<3>>,
     /// Indices of the translation, rotation and scale tracks not in a group, in that order.
     pub(super) single: [Vec<usize>; 3],
+    /// One more than the largest node a translation, rotation or scale track drives (0 without
+    /// such tracks): the locals sampling needs.
+    pub(super) nodes: usize,
 }
 
 /// `tracks`' LINEAR ones grouped four at a time per timeline (in their order), each key's
@@ -377,7 +380,6 @@ fn group<T: Copy, const N: usize>(
             groups.push(Lanes {
                 timeline: timeline as u32,
                 nodes: std::array::from_fn(|lane| track(lane).node),
-                len: four.len(),
                 keys,
             });
         }
@@ -444,7 +446,11 @@ impl Clip {
         let (lane_rotations, single_rotations) =
             group(&rotations, &timelines, |q: Quat| q.to_array());
         let (lane_scales, single_scales) = group(&scales, &timelines, |v: Vec3| v.to_array());
+        let t = translations.iter().map(|t| t.node);
+        let r = rotations.iter().map(|t| t.node);
+        let nodes = t.chain(r).chain(scales.iter().map(|t| t.node)).max();
         let lanes = SamplingLanes {
+            nodes: nodes.map_or(0, |n| n as usize + 1),
             translations: lane_translations,
             rotations: lane_rotations,
             scales: lane_scales,

@@ -193,6 +193,17 @@ fn slerp_lanes(lanes: &Lanes<4>, span: Span) -> [Quat; 4] {
     }
 }
 
+/// `locals[node]` without the bounds check (kept in debug builds).
+///
+/// # Safety
+/// `node` must be below `locals.len()`.
+#[inline(always)]
+unsafe fn at(locals: &mut [Transform], node: u32) -> &mut Transform {
+    debug_assert!((node as usize) < locals.len());
+    // SAFETY: the caller's.
+    unsafe { locals.get_unchecked_mut(node as usize) }
+}
+
 /// Samples `clip` at `time` seconds into `locals` (indexed by node, marrow's order): every node
 /// a translation, rotation or scale track drives gets that property overwritten; everything
 /// else in `locals` is left as it was, so it should hold the rest pose (as [`Pose`](super::Pose)
@@ -212,22 +223,32 @@ pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Tra
     }
     let spans = &cursor.spans;
     let lanes = clip.lanes();
+    assert!(
+        lanes.nodes <= locals.len(),
+        "the clip drives node {}, beyond {} locals",
+        lanes.nodes - 1,
+        locals.len()
+    );
+    // All four lanes of a group are written: a spare lane repeats the group's last track, so
+    // it writes that track's node the same value again.
+    // SAFETY (each `at` below): a group's nodes are nodes its tracks drive, below
+    // `lanes.nodes`, so within `locals` (checked above).
     for group in &lanes.translations {
         let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
-        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
-            locals[node as usize].translation = value;
+        for (&node, value) in group.nodes.iter().zip(values) {
+            unsafe { at(locals, node) }.translation = value;
         }
     }
     for group in &lanes.rotations {
         let values = slerp_lanes(group, spans[group.timeline as usize]);
-        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
-            locals[node as usize].rotation = value;
+        for (&node, value) in group.nodes.iter().zip(values) {
+            unsafe { at(locals, node) }.rotation = value;
         }
     }
     for group in &lanes.scales {
         let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
-        for (&node, value) in group.nodes[..group.len].iter().zip(values) {
-            locals[node as usize].scale = value;
+        for (&node, value) in group.nodes.iter().zip(values) {
+            unsafe { at(locals, node) }.scale = value;
         }
     }
     let [translations, rotations, scales] = &lanes.single;
