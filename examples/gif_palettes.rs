@@ -10,7 +10,7 @@ use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::encode::{Gif, GifPalette};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Skinning;
+use marrow::render::{SkinSetup, Skinning};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -90,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: Skinning::Vertex,
+        setup: SkinSetup::new(Skinning::Vertex),
         camera: Viewpoint::default(),
         msaa: None,
         annotations: None,

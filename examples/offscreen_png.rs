@@ -8,7 +8,7 @@
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::{write_png, OutputError};
-use marrow::render::Skinning;
+use marrow::render::{SkinSetup, Skinning};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: Skinning::Vertex,
+        setup: SkinSetup::new(Skinning::Vertex),
         camera: Viewpoint::default(),
         times: vec![time],
         looped: false,

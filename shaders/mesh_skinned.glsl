@@ -1,8 +1,9 @@
 // The vertex shader of the skinned mesh pass (mesh.vert, and mesh_record.vert, which also
 // stores what it computes): every vertex is morphed by its instance's active targets
 // (morphing.glsl), placed by its instance's palette slice through skinning.glsl, then moved to
-// its instance's place in the grid. Rigid meshes use a one-entry
-// slice (their node's world matrix) and weight (1, 0, 0, 0).
+// its instance's place in the grid. Rigid meshes use a one-joint slice (their node's world
+// matrix) and weight (1, 0, 0, 0). Specialization constant 0 is mesh_record.vert's
+// RECORD_STRIDE; 1 and 2 are skinning.glsl's.
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
@@ -64,6 +65,7 @@ void main() {
     if (in_weights1 != vec4(0.0)) {
         add_influences(m, base, in_joints1, in_weights1);
     }
+    end_skin(m);
     out_position = skin_point(m, position) + grid_offset(uint(gl_InstanceIndex));
 #ifdef RECORD_POSITIONS
     uint at = 3u * (uint(gl_InstanceIndex) * RECORD_STRIDE + uint(gl_VertexIndex));

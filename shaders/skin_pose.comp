@@ -43,6 +43,7 @@ void main() {
         uint i = v * push.influence_sets + s;
         add_influences(m, push.palette_base, joints.sets[i], weights.sets[i]);
     }
+    end_skin(m);
     vec3 p = vec3(positions.xyz[3 * v], positions.xyz[3 * v + 1], positions.xyz[3 * v + 2]);
     if (push.morph_entry >= 0) {
         vec3 normal = vec3(0.0);

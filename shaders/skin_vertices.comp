@@ -73,6 +73,7 @@ void main() {
         add_influences(m, base, joints1, weights1);
         weight += weight_of(shown, joints1, weights1);
     }
+    end_skin(m);
     vec3 position = uintBitsToFloat(a.xyz);
     vec3 normal = uintBitsToFloat(uvec3(a.w, b.xy));
     vec4 uv = uintBitsToFloat(texelFetch(vertices, t + 4));  // set 0, set 1

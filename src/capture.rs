@@ -16,7 +16,7 @@ use crate::model::{Model, Projection};
 use crate::output::{write_whole, OutputError};
 use crate::render::{
     default_samples, premultiplied_to_straight, Camera, Framing, Offscreen, Overlays, Shot,
-    Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    SkinSetup, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -89,7 +89,8 @@ pub struct CaptureJob {
     pub instances: u32,
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
-    pub skinning: Skinning,
+    /// The skinning path and method.
+    pub setup: SkinSetup,
     pub camera: Viewpoint,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,
@@ -277,7 +278,7 @@ impl Capture {
             OFFSCREEN_FORMAT,
             target.samples,
             FRAMES_IN_FLIGHT,
-            job.skinning,
+            job.setup,
         );
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {

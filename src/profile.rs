@@ -11,7 +11,8 @@ use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Framing, Offscreen, Overlays, Shot, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
+    OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use std::sync::Arc;
@@ -34,7 +35,8 @@ pub struct ProfileJob<'a> {
     pub instances: u32,
     /// Instance i plays the clip i places after `clip`.
     pub mixed_clips: bool,
-    pub skinning: Skinning,
+    /// The skinning path and method.
+    pub setup: SkinSetup,
     /// Image width and height in pixels.
     pub size: (u32, u32),
     /// Frames drawn before measuring (shader compilation, caches).
@@ -135,7 +137,7 @@ impl<'a> Profiler<'a> {
             OFFSCREEN_FORMAT,
             vk::SampleCountFlags::TYPE_1,
             FRAMES_IN_FLIGHT,
-            job.skinning,
+            job.setup,
         );
         let warnings = stage.add(
             job.model.clone(),
@@ -226,7 +228,7 @@ impl<'a> Profiler<'a> {
                     .flatten();
                 if let Some(marks) = marks {
                     // Other paths record nothing between the first two marks.
-                    let compute = if self.job.skinning == Skinning::Compute {
+                    let compute = if self.job.setup.skinning == Skinning::Compute {
                         marks[1]
                     } else {
                         0.0

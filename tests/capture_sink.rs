@@ -7,7 +7,7 @@ use common::*;
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress, Viewpoint};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
-use marrow::render::Skinning;
+use marrow::render::{SkinSetup, Skinning};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -45,7 +45,7 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
         }],
         instances: 1,
         mixed_clips: false,
-        skinning: Skinning::Vertex,
+        setup: SkinSetup::new(Skinning::Vertex),
         camera: Viewpoint::default(),
         times,
         looped: true,

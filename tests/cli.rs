@@ -481,19 +481,23 @@ fn pose_takes_a_skinning_method() {
     };
     assert!(radius(&at("linear")) < 0.01);
     assert!((radius(&at("dual-quaternion")) - 0.1).abs() < 1e-6);
-    let out = marrow(&[
-        "pose",
-        "--gpu",
-        "--skinning-method",
-        "dual-quaternion",
-        "--time",
-        "0",
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert_eq!(
-        stderr(&out).trim(),
-        "marrow: --gpu skins with linear blending only; --skinning-method dual-quaternion is evaluated on the CPU"
-    );
+    // `pose --gpu` skins by either method with the renderer's shader.
+    let gpu = |method: &str| -> Value {
+        pose(&[
+            "pose",
+            file,
+            "--clip",
+            "Twist",
+            "--time",
+            "1",
+            "--skinning-method",
+            method,
+            "--json",
+            "--gpu",
+        ])
+    };
+    assert!(radius(&gpu("linear")) < 0.01);
+    assert!((radius(&gpu("dual-quaternion")) - 0.1).abs() < 1e-5);
     let bad = marrow(&["pose", "--skinning-method", "quadratic", "--time", "0"]);
     assert_eq!(bad.status.code(), Some(2));
 }

@@ -1,10 +1,12 @@
 //! GPU = CPU: positions skinned by `skinning.glsl` on the Vulkan device (lavapipe in CI) and
-//! read back equal the CPU reference skinning within 1e-5 of the model's size, with the
-//! validation layer on and no validation error.
+//! read back equal the CPU reference skinning of the same method (linear blending, dual
+//! quaternions) within 1e-5 of the model's size, with the validation layer on and no validation
+//! error.
 
 mod common;
 use common::*;
-use marrow::evaluate::cpu_pose;
+use marrow::anim::SkinningMethod;
+use marrow::evaluate::cpu_pose_by;
 use marrow::gpu::{Context, ContextOptions};
 use marrow::render::gpu_pose;
 use std::path::PathBuf;
@@ -23,6 +25,8 @@ fn models() -> Vec<PathBuf> {
     m
 }
 
+const METHODS: [SkinningMethod; 2] = [SkinningMethod::Linear, SkinningMethod::DualQuaternion];
+
 #[test]
 fn gpu_skinning_equals_cpu_skinning() {
     let ctx = Context::new(&ContextOptions {
@@ -37,11 +41,11 @@ fn gpu_skinning_equals_cpu_skinning() {
         } else {
             (0..model.clips.len()).map(Some).collect()
         };
-        for clip in clips {
+        for (clip, method) in clips.iter().flat_map(|&c| METHODS.map(|m| (c, m))) {
             let d = clip.map_or(0.0, |c| model.clips[c].duration());
             for t in [0.0, d * 0.3, d * 0.77] {
-                let cpu = cpu_pose(&model, clip, t);
-                let gpu = gpu_pose(&ctx, &model, clip, t)
+                let cpu = cpu_pose_by(&model, clip, t, method);
+                let gpu = gpu_pose(&ctx, &model, clip, t, method)
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
                 for m in &cpu.meshes {
@@ -57,7 +61,7 @@ fn gpu_skinning_equals_cpu_skinning() {
                         let err = (glam::Vec3::from(*a) - glam::Vec3::from(*b)).length() / size;
                         assert!(
                             err <= 1e-5,
-                            "{} clip {clip:?} t {t}: vertex {i} cpu {a:?} gpu {b:?}",
+                            "{} {method:?} clip {clip:?} t {t}: vertex {i} cpu {a:?} gpu {b:?}",
                             path.display()
                         );
                     }
@@ -231,11 +235,12 @@ fn a_lost_device_is_one_clear_line_and_a_clean_exit() {
 }
 
 /// Every vertex of every instance of a crowd, as the vertex path's shader and the compute
-/// path's pass compute it on the GPU (read back), equals the CPU reference skinning of that
-/// instance's clip time plus its grid offset, within 1e-5 of the model's size.
+/// path's pass compute it on the GPU (read back) by each method, equals the CPU reference
+/// skinning by that method of that instance's clip time plus its grid offset, within 1e-5 of
+/// the model's size.
 #[test]
 fn crowd_skinning_paths_equal_cpu_skinning() {
-    use marrow::render::{Overlays, Skinning, Stage, OFFSCREEN_FORMAT};
+    use marrow::render::{Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT};
     let ctx = Context::new(&ContextOptions {
         validation: true,
         ..Default::default()
@@ -273,13 +278,16 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         let t = clip.map_or(0.0, |c| model.clips[c].duration() * 0.4);
         let instances = 5;
         let mut readbacks = Vec::new();
-        for skinning in [Skinning::Vertex, Skinning::Compute] {
+        let setups = [Skinning::Vertex, Skinning::Compute]
+            .into_iter()
+            .flat_map(|skinning| METHODS.map(|method| SkinSetup { skinning, method }));
+        for setup in setups {
             let mut stage = Stage::new(
                 &ctx,
                 OFFSCREEN_FORMAT,
                 ash::vk::SampleCountFlags::TYPE_1,
                 1,
-                skinning,
+                setup,
             );
             stage
                 .add(model.clone(), None, clip, instances, true)
@@ -292,13 +300,13 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
                 .read_back_positions(0)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert_eq!(positions.len(), instances as usize * total);
-            readbacks.push((skinning, positions, crowd));
+            readbacks.push((setup, positions, crowd));
         }
-        for (skinning, gpu, crowd) in &readbacks {
+        for (setup, gpu, crowd) in &readbacks {
             let mut compared = 0;
             for i in 0..instances {
                 let (clip, t) = crowd.clip_time(&model, i as usize, (clip, t));
-                let cpu = cpu_pose(&model, clip, t);
+                let cpu = cpu_pose_by(&model, clip, t, setup.method);
                 let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
                 for p in cpu.meshes.iter().flat_map(|m| &m.positions) {
                     lo = lo.min(glam::Vec3::from(*p));
@@ -319,7 +327,7 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
                         let err = (g - expected).length() / size;
                         assert!(
                             err <= 1e-5,
-                            "{} {skinning:?} instance {i} vertex {v}: gpu {g} cpu {expected}",
+                            "{} {setup:?} instance {i} vertex {v}: gpu {g} cpu {expected}",
                             path.display()
                         );
                         compared += 1;

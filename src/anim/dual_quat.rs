@@ -8,8 +8,14 @@
 //! hemisphere as its first influence's (the antipodality fix), then normalises: rotations
 //! twist and bend without the volume loss of linear blending.
 
+use super::clip::{Clip, Interpolation};
+use super::skeleton::{Skeleton, Skin};
 use super::skin_cpu::{one_per_vertex, Influences};
-use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{Affine3A, Mat3, Mat4, Quat, Vec3, Vec4};
+
+/// How far from the identity a linear part may be and still be left out: its effect on a
+/// point is at most this fraction of the point's distance from the joint.
+const RIGID_TOLERANCE: f32 = 1e-6;
 
 /// One joint's skinning matrix as a unit dual quaternion after a linear part.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,6 +59,40 @@ fn rotation_of(a: Mat3) -> Quat {
         .try_normalize()
         .unwrap_or_else(|| x.any_orthonormal_vector());
     Quat::from_mat3(&Mat3::from_cols(x, y, x.cross(y))).normalize()
+}
+
+/// True when some skinning matrix of these nodes and skins may have a linear part other than the
+/// identity, in some pose of some clip: a node's rest scale or a scale key (or CUBICSPLINE
+/// tangent) away from 1 (0 for tangents), or an inverse bind matrix that is not a rotation and a
+/// translation. When false, every palette matrix built from them — a skin's joint or a mesh
+/// node's world — is rigid and dual quaternions alone carry it (the linear parts are the
+/// identity within [`RIGID_TOLERANCE`]). Rotations and translations never scale, and blending
+/// unit scales gives unit scales, so no pose is missed.
+pub fn palettes_may_scale(skeleton: &Skeleton, skins: &[Skin], clips: &[Clip]) -> bool {
+    let unit = |s: Vec3| s.abs_diff_eq(Vec3::ONE, RIGID_TOLERANCE);
+    let rest = skeleton.rest.iter().any(|t| !unit(t.scale));
+    let keys = clips.iter().flat_map(Clip::scales).any(|track| {
+        let values = track.values();
+        match track.interpolation() {
+            Interpolation::CubicSpline => values.chunks(3).any(|key| {
+                let flat = |tangent: Vec3| tangent.abs().max_element() <= RIGID_TOLERANCE;
+                !flat(key[0]) || !unit(key[1]) || !flat(key[2])
+            }),
+            _ => values.iter().any(|&v| !unit(v)),
+        }
+    });
+    let binds = skins
+        .iter()
+        .flat_map(|s| &s.inverse_bind)
+        .any(|m| !is_rigid(m));
+    rest || keys || binds
+}
+
+/// True when `m`'s linear part is a rotation (orthonormal, not mirrored) within
+/// [`RIGID_TOLERANCE`].
+fn is_rigid(m: &Affine3A) -> bool {
+    let a = Mat3::from(m.matrix3);
+    (a.transpose() * a).abs_diff_eq(Mat3::IDENTITY, 2.0 * RIGID_TOLERANCE) && a.determinant() > 0.0
 }
 
 /// The Hamilton product of two quaternions stored (x, y, z, w).
@@ -180,6 +220,61 @@ mod tests {
         assert!((dq.length() - 1.0).abs() < 1e-5, "{dq}");
         let linear = (palette[0] * 0.5 + palette[1] * 0.5).transform_point3(p);
         assert!(linear.length() < 0.1, "{linear}");
+    }
+
+    #[test]
+    fn palettes_scale_with_a_scaled_node_key_or_bind_matrix() {
+        use crate::anim::{Timeline, Track, Transform};
+        let skeleton = |scale: Vec3| Skeleton {
+            parents: vec![crate::anim::NO_PARENT],
+            rest: vec![Transform {
+                scale,
+                ..Transform::IDENTITY
+            }],
+            rest_weights: vec![Vec::new()],
+        };
+        let skin = |m: Affine3A| Skin {
+            name: None,
+            joints: vec![0],
+            inverse_bind: vec![m],
+        };
+        let clip = |keys: Vec<Vec3>| {
+            let timeline = Timeline::new(vec![0.0, 1.0]).unwrap();
+            let track = Track::new(0, 0, &timeline, Interpolation::Linear, 1, keys).unwrap();
+            Clip::new(
+                None,
+                vec![timeline],
+                Vec::new(),
+                Vec::new(),
+                vec![track],
+                Vec::new(),
+            )
+            .unwrap()
+        };
+        let rigid = Affine3A::from_rotation_translation(Quat::from_rotation_z(0.7), Vec3::X);
+        let unit = clip(vec![Vec3::ONE; 2]);
+        assert!(!palettes_may_scale(
+            &skeleton(Vec3::ONE),
+            &[skin(rigid)],
+            std::slice::from_ref(&unit)
+        ));
+        assert!(palettes_may_scale(
+            &skeleton(Vec3::splat(2.0)),
+            &[skin(rigid)],
+            &[]
+        ));
+        let mirror = Affine3A::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+        assert!(palettes_may_scale(
+            &skeleton(Vec3::ONE),
+            &[skin(mirror)],
+            &[]
+        ));
+        let keys = clip(vec![Vec3::ONE, Vec3::new(1.0, 1.5, 1.0)]);
+        assert!(palettes_may_scale(
+            &skeleton(Vec3::ONE),
+            &[skin(rigid)],
+            &[unit, keys]
+        ));
     }
 
     #[test]

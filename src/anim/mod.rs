@@ -32,7 +32,9 @@ pub use clip::{
     Channel, Clip, ClipError, Interpolation, Property, Timeline, TimelineError, Track, TrackError,
 };
 pub use crossfade::{CrossFadeClock, FadeSample};
-pub use dual_quat::{dual_quat_palette, skin_vertices_dual_quat, JointDualQuat};
+pub use dual_quat::{
+    dual_quat_palette, palettes_may_scale, skin_vertices_dual_quat, JointDualQuat,
+};
 pub use hierarchy::{local_to_world, NO_PARENT};
 pub use morph::morph_vertices;
 pub use palette::palette;

@@ -3,11 +3,11 @@
 //! CSV and an SVG plot.
 
 use super::capture::parse_size;
-use super::{choose_clip, ClipsArg, ModelArg};
+use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodFlag};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
-use crate::render::Skinning;
+use crate::render::{SkinSetup, Skinning};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
@@ -46,7 +46,7 @@ pub struct BenchArgs {
     warmup: Option<u32>,
     /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
     /// no drawing; per character and per skin joint
-    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "mixed_clips", "plain", "csv", "plot", "device"])]
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "skinning_method", "mixed_clips", "plain", "csv", "plot", "device"])]
     animation_only: bool,
     /// With --animation-only: threads the characters are split over (pins nothing: run it
     /// under `taskset -c CPU` to hold it to one core)
@@ -59,6 +59,8 @@ pub struct BenchArgs {
     /// Skinning paths to measure
     #[arg(long, value_enum, value_name = "PATH", default_value = "all")]
     skinning: PathChoice,
+    #[command(flatten)]
+    method: SkinningMethodFlag,
     /// Clip name or index (default: the first)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -233,6 +235,8 @@ pub struct BenchReport {
     pub joints_per_instance: usize,
     pub clip: Option<String>,
     pub mixed_clips: bool,
+    /// How every configuration's vertices blend their joints (`--skinning-method`).
+    pub skinning_method: &'static str,
     /// Textures off (`--plain`).
     pub plain: bool,
     pub width: u32,
@@ -354,6 +358,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .map_or_else(|| c.to_string(), str::to_string)
         }),
         mixed_clips: args.mixed_clips,
+        skinning_method: args.method.method().name(),
         plain: args.plain,
         width: args.size.0,
         height: args.size.1,
@@ -530,7 +535,10 @@ fn measure_in_turns(
             clip,
             instances,
             mixed_clips: args.mixed_clips,
-            skinning,
+            setup: SkinSetup {
+                method: args.method.method(),
+                ..SkinSetup::new(skinning)
+            },
             size: args.size,
             warmup: args.gpu_warmup(),
             frames: args.gpu_frames(),
@@ -616,7 +624,7 @@ fn report(
 
 fn print_table(r: &BenchReport) {
     println!(
-        "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance",
+        "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance, {} skinning",
         r.model,
         r.device.name,
         r.device.driver,
@@ -624,7 +632,8 @@ fn print_table(r: &BenchReport) {
         r.height,
         r.frames,
         r.warmup,
-        r.vertices_per_instance
+        r.vertices_per_instance,
+        r.skinning_method
     );
     println!(
         "{:>9} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",

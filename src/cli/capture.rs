@@ -764,7 +764,7 @@ impl<'a> Runner<'a> {
             models,
             instances: args.crowd.instances,
             mixed_clips: args.crowd.mixed_clips,
-            skinning: args.crowd.skinning(),
+            setup: args.crowd.setup(),
             camera,
             times,
             looped: args.time.is_none(),

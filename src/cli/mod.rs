@@ -12,7 +12,7 @@ mod view;
 use crate::anim::SkinningMethod;
 use crate::import;
 use crate::model::Model;
-use crate::render::Skinning;
+use crate::render::{SkinSetup, Skinning};
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -101,16 +101,38 @@ pub struct CrowdArgs {
     /// Where vertices are skinned; 'marrow bench' measures each path on the device
     #[arg(long, value_enum, value_name = "PATH", default_value = "vertex")]
     skinning: SkinningArg,
+    #[command(flatten)]
+    pub method: SkinningMethodFlag,
 }
 
 impl CrowdArgs {
-    /// The skinning path asked for.
-    pub fn skinning(&self) -> Skinning {
-        match self.skinning {
+    /// The skinning path and method asked for.
+    pub fn setup(&self) -> SkinSetup {
+        let skinning = match self.skinning {
             SkinningArg::Vertex => Skinning::Vertex,
             SkinningArg::Compute => Skinning::Compute,
             SkinningArg::None => Skinning::None,
+        };
+        SkinSetup {
+            method: self.method.method(),
+            ..SkinSetup::new(skinning)
         }
+    }
+}
+
+/// `--skinning-method`, shared by `pose`, `view`, `capture` and `bench`: one method for the
+/// whole run.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct SkinningMethodFlag {
+    /// How skinned vertices blend their joints: linear blending (glTF's definition) or dual quaternions, which keep the volume where joints twist
+    #[arg(long, value_enum, value_name = "METHOD", default_value_t = SkinningMethodArg::Linear)]
+    skinning_method: SkinningMethodArg,
+}
+
+impl SkinningMethodFlag {
+    /// The method asked for.
+    pub fn method(&self) -> SkinningMethod {
+        self.skinning_method.into()
     }
 }
 
@@ -128,7 +150,7 @@ enum SkinningArg {
 
 /// `--skinning-method`: the command line's names for [`SkinningMethod`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum SkinningMethodArg {
+enum SkinningMethodArg {
     /// Linear blending of the joint matrices (glTF's definition).
     #[default]
     Linear,

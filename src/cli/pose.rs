@@ -1,7 +1,6 @@
 //! `marrow pose`: the pose of every node and the skinned positions of every mesh at one time.
 
-use super::{choose_clip, print_out, ClipsArg, ModelArg, SkinningMethodArg};
-use crate::anim::SkinningMethod;
+use super::{choose_clip, print_out, ClipsArg, ModelArg, SkinningMethodFlag};
 use crate::evaluate::{cpu_pose_by, PoseReport};
 use crate::gpu::{Context, ContextOptions};
 use crate::render::gpu_pose;
@@ -27,9 +26,8 @@ pub struct PoseArgs {
     /// Skin on the GPU, with the renderer's skinning shader, and read the positions back
     #[arg(long)]
     gpu: bool,
-    /// How skinned vertices blend their joints
-    #[arg(long, value_enum, default_value_t = SkinningMethodArg::Linear, value_name = "METHOD")]
-    skinning_method: SkinningMethodArg,
+    #[command(flatten)]
+    method: SkinningMethodFlag,
     /// Vulkan device to use with --gpu (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX", requires = "gpu")]
     device: Option<usize>,
@@ -42,19 +40,13 @@ pub fn run(args: &PoseArgs) -> Result<()> {
             args.time
         );
     }
-    let method = SkinningMethod::from(args.skinning_method);
-    if args.gpu && method != SkinningMethod::Linear {
-        bail!(
-            "--gpu skins with linear blending only; --skinning-method {} is evaluated on the CPU",
-            method.name()
-        );
-    }
+    let method = args.method.method();
     let mut model = args.model.load()?;
     args.clips.add_to(&mut model)?;
     let clip = choose_clip(&model, args.clip.as_deref())?;
     let report = if args.gpu {
         let ctx = Context::new(&ContextOptions::from_env(args.device))?;
-        gpu_pose(&ctx, &model, clip, args.time)?
+        gpu_pose(&ctx, &model, clip, args.time, method)?
     } else {
         cpu_pose_by(&model, clip, args.time, method)
     };

@@ -25,6 +25,19 @@ impl ComputePipeline {
         bindings: &[vk::DescriptorType],
         push_bytes: u32,
     ) -> Result<Self, GpuError> {
+        Self::specialized(ctx, name, spirv, bindings, push_bytes, &[])
+    }
+
+    /// [`ComputePipeline::new`] with the shader's specialization constants 0, 1, … set to
+    /// `specialization` (32-bit each).
+    pub fn specialized(
+        ctx: &Arc<Context>,
+        name: &str,
+        spirv: &[u8],
+        bindings: &[vk::DescriptorType],
+        push_bytes: u32,
+        specialization: &[u32],
+    ) -> Result<Self, GpuError> {
         let device = &ctx.device;
         let module = shader_module(ctx, name, spirv)?;
         let mut pipeline = Self {
@@ -49,15 +62,29 @@ impl ComputePipeline {
             // SAFETY: one set layout of this device, and a push range of non-zero size only.
             pipeline.layout = unsafe { device.create_pipeline_layout(&info, None) }
                 .check(format!("creating the layout of {name}"))?;
+            let entries: Vec<vk::SpecializationMapEntry> = (0u32..)
+                .zip(specialization)
+                .map(|(id, _)| {
+                    vk::SpecializationMapEntry::default()
+                        .constant_id(id)
+                        .offset(4 * id)
+                        .size(4)
+                })
+                .collect();
+            let constants = vk::SpecializationInfo::default()
+                .map_entries(&entries)
+                .data(bytemuck::cast_slice(specialization));
             let stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
-                .name(c"main");
+                .name(c"main")
+                .specialization_info(&constants);
             let info = vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(pipeline.layout);
             // SAFETY: `module` is a compute shader with entry point `main` whose bindings and
-            // push block fit `pipeline.layout`, as the shaders in shaders/ are written.
+            // push block fit `pipeline.layout` and whose specialization constants are 32-bit,
+            // as the shaders in shaders/ are written.
             pipeline.pipeline = unsafe {
                 device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
             }

@@ -10,7 +10,7 @@ use super::layout::{
     weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
     VERTEX_TEXELS,
 };
-use super::palette::PaletteRing;
+use super::palette::{PaletteLayout, PaletteRing};
 use super::scene::Draw;
 use super::HeatMap;
 use crate::gpu::{
@@ -50,16 +50,17 @@ pub struct ComputeSkinning {
 
 impl ComputeSkinning {
     /// Outputs for `instances` copies of every draw of `draws` (in the order they are drawn),
-    /// each reading `instance_joints` palette entries per instance from `palettes`.
+    /// each reading its instance's palette, laid out as `palette`, from `palettes`.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
         palettes: &PaletteRing,
-        instance_joints: u32,
+        palette: &PaletteLayout,
         instances: u32,
     ) -> Result<Self, GpuError> {
+        let instance_joints = palette.len as u32;
         let skinned_vertices: u64 = draws
             .iter()
             .map(|d| geometry.primitives[d.primitive].vertex_count as u64)
@@ -74,7 +75,8 @@ impl ComputeSkinning {
                  --skinning vertex"
             )));
         }
-        let pipeline = ComputePipeline::new(
+        let [joint_form, rows_per_joint] = palette.form.constants();
+        let pipeline = ComputePipeline::specialized(
             ctx,
             "skin_vertices.comp",
             crate::shaders::SKIN_VERTICES_COMP,
@@ -85,6 +87,8 @@ impl ComputeSkinning {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ],
             std::mem::size_of::<SkinPush>() as u32,
+            // skinning.glsl's constants 1 and 2.
+            &[0, joint_form, rows_per_joint],
         )?;
         let in_flight = palettes.in_flight();
         let pool = DescriptorPool::new(ctx, in_flight as u32, 4)?;

@@ -1,28 +1,130 @@
-//! Joint palettes on the GPU: where each skin's and rigid node's matrices and each morphing
-//! node's list of active targets sit, and one palette buffer per frame in flight, because the CPU writes frame N+1's matrices while the GPU
-//! may still read frame N's.
+//! Joint palettes on the GPU: what a joint's rows hold for each skinning method ([`JointForm`],
+//! mirrored by `skinning.glsl`), where each skin's and rigid node's joints and each morphing
+//! node's list of active targets sit, and one palette buffer per frame in flight, because the
+//! CPU writes frame N+1's palettes while the GPU may still read frame N's.
 
 use super::morph::MorphLayout;
-use crate::anim::Pose;
+use crate::anim::{palettes_may_scale, JointDualQuat, Pose, SkinningMethod};
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, PerFrame, TexelView};
 use crate::model::Model;
 use ash::vk;
-use glam::{Mat4, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
 
-/// A joint's skinning matrix as the shaders read it: the top three rows of the affine matrix
-/// (`skinning.glsl`).
+/// One palette entry: three rows, the unit palettes are counted in (a linear-blending joint's
+/// matrix, a morph list's rows, a dual-quaternion joint's half or whole; `skinning.glsl`).
 pub type JointRows = [Vec4; 3];
 
-/// The shaders' form of an affine matrix.
+/// The shaders' form of an affine matrix: its top three rows.
 pub fn rows(m: &Mat4) -> JointRows {
     [m.row(0), m.row(1), m.row(2)]
 }
 
-/// Where each skin's and each rigid node's matrices, and each morphing node's target list
-/// (`super::morph`), sit in the frame's palette.
+/// What a joint's rows hold, as the skinning shaders are specialised for it (their constant
+/// `JOINT_FORM`; `skinning.glsl` says the rows' layout): one per skinning method, dual
+/// quaternions in two forms so that a model whose palettes never scale pays for no linear part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum JointForm {
+    /// Linear blending: the matrix's top three rows ([`rows`]).
+    Matrix,
+    /// Dual quaternions of rigid joints: the real part, the dual part, a spare row.
+    DualQuat,
+    /// Dual quaternions after a linear part ([`JointDualQuat`]): the real part, the dual part,
+    /// the linear part's three rows, a spare row.
+    DualQuatLinear,
+}
+
+impl JointForm {
+    /// The form `method` skins `model` with: dual quaternions without linear parts where no
+    /// palette matrix of the model can scale ([`palettes_may_scale`]).
+    pub fn of(method: SkinningMethod, model: &Model) -> Self {
+        match method {
+            SkinningMethod::Linear => JointForm::Matrix,
+            SkinningMethod::DualQuaternion
+                if palettes_may_scale(&model.skeleton, &model.skins, &model.clips) =>
+            {
+                JointForm::DualQuatLinear
+            }
+            SkinningMethod::DualQuaternion => JointForm::DualQuat,
+        }
+    }
+
+    /// The skinning shaders' specialization constants 1 and 2: `JOINT_FORM` and
+    /// `ROWS_PER_JOINT`.
+    pub fn constants(self) -> [u32; 2] {
+        let form = match self {
+            JointForm::Matrix => 0,
+            JointForm::DualQuat => 1,
+            JointForm::DualQuatLinear => 2,
+        };
+        [form, rows_per_joint(self)]
+    }
+
+    /// Palette entries one joint takes.
+    pub fn entries(self) -> usize {
+        (rows_per_joint(self) / 3) as usize
+    }
+
+    /// Writes skinning matrix `m` in this form into `out` ([`JointForm::entries`] entries).
+    pub fn write(self, m: &Mat4, out: &mut [JointRows]) {
+        match self {
+            JointForm::Matrix => out[0] = rows(m),
+            JointForm::DualQuat => {
+                let q = JointDualQuat::from_matrix(m);
+                out[0] = [q.real, q.dual, Vec4::ZERO];
+            }
+            JointForm::DualQuatLinear => {
+                let q = JointDualQuat::from_matrix(m);
+                let l = q.linear.transpose();
+                let row = |v: Vec3| v.extend(0.0);
+                out[0] = [q.real, q.dual, row(l.x_axis)];
+                out[1] = [row(l.y_axis), row(l.z_axis), Vec4::ZERO];
+            }
+        }
+    }
+
+    /// Where the joint [`JointForm::write`] wrote into `entries` puts point `p`.
+    pub fn transform_point(self, entries: &[JointRows], p: Vec3) -> Vec3 {
+        let dot3 = |r: Vec4| r.truncate().dot(p);
+        let rigid = |real: Vec4, dual: Vec4, p: Vec3| {
+            let (rv, dv) = (real.truncate(), dual.truncate());
+            let translation = 2.0 * (real.w * dv - dual.w * rv + rv.cross(dv));
+            glam::Quat::from_vec4(real) * p + translation
+        };
+        match self {
+            JointForm::Matrix => {
+                let c = p.extend(1.0);
+                let r = &entries[0];
+                Vec3::new(r[0].dot(c), r[1].dot(c), r[2].dot(c))
+            }
+            JointForm::DualQuat => rigid(entries[0][0], entries[0][1], p),
+            JointForm::DualQuatLinear => {
+                let linear = Vec3::new(
+                    dot3(entries[0][2]),
+                    dot3(entries[1][0]),
+                    dot3(entries[1][1]),
+                );
+                rigid(entries[0][0], entries[0][1], linear)
+            }
+        }
+    }
+}
+
+/// Palette rows one joint takes in `form`: `ROWS_PER_JOINT` of `skinning.glsl`, which
+/// [`JointForm::constants`] sets.
+pub const fn rows_per_joint(form: JointForm) -> u32 {
+    match form {
+        JointForm::Matrix | JointForm::DualQuat => 3,
+        JointForm::DualQuatLinear => 6,
+    }
+}
+
+/// Where each skin's and each rigid node's joints (in [`PaletteLayout::form`]), and each
+/// morphing node's target list (`super::morph`), sit in the frame's palette, in entries.
 pub struct PaletteLayout {
+    /// What each joint's entries hold.
+    pub form: JointForm,
     pub(super) skin_base: Vec<u32>,
     /// (node, entry) for mesh nodes drawn without a skin.
     pub(super) rigid: Vec<(usize, u32)>,
@@ -33,14 +135,15 @@ pub struct PaletteLayout {
 }
 
 impl PaletteLayout {
-    pub(super) fn new(model: &Model, drawn: &[bool]) -> Self {
+    pub(super) fn new(model: &Model, drawn: &[bool], form: JointForm) -> Self {
+        let per_joint = form.entries() as u32;
         let mut len = 0u32;
         let skin_base = model
             .skins
             .iter()
             .map(|s| {
                 let base = len;
-                len += s.joints.len() as u32;
+                len += s.joints.len() as u32 * per_joint;
                 base
             })
             .collect();
@@ -50,8 +153,8 @@ impl PaletteLayout {
             .enumerate()
             .filter(|(i, n)| drawn[*i] && n.mesh.is_some() && n.skin.is_none())
             .map(|(i, _)| {
-                len += 1;
-                (i, len - 1)
+                len += per_joint;
+                (i, len - per_joint)
             })
             .collect();
         let morphs = model
@@ -70,6 +173,7 @@ impl PaletteLayout {
             })
             .collect();
         Self {
+            form,
             skin_base,
             rigid,
             morphs,
@@ -87,17 +191,17 @@ impl PaletteLayout {
 
     /// Fills `out` (`len` entries) from an evaluated pose.
     pub fn fill(&self, pose: &Pose, out: &mut [JointRows]) {
+        let per_joint = self.form.entries();
         for (skin, &base) in self.skin_base.iter().enumerate() {
             let p = pose.palette(skin);
-            for (slot, m) in out[base as usize..base as usize + p.len()]
-                .iter_mut()
-                .zip(p)
-            {
-                *slot = rows(m);
+            let joints = &mut out[base as usize..base as usize + p.len() * per_joint];
+            for (slot, m) in joints.chunks_exact_mut(per_joint).zip(p) {
+                self.form.write(m, slot);
             }
         }
         for &(node, entry) in &self.rigid {
-            out[entry as usize] = rows(&Mat4::from(pose.worlds()[node]));
+            let slot = &mut out[entry as usize..entry as usize + per_joint];
+            self.form.write(&Mat4::from(pose.worlds()[node]), slot);
         }
         for &(node, entry, layout) in &self.morphs {
             let entries = &mut out[entry as usize..(entry + layout.list_entries()) as usize];
@@ -197,5 +301,33 @@ impl PaletteRing {
     /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
     pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
         self.frames[f].buffer.write(&self.staging)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{EulerRot, Quat};
+
+    #[test]
+    fn each_form_places_points_as_its_matrix_does() {
+        let rotation = Quat::from_euler(EulerRot::XYZ, 0.4, -2.1, 1.3);
+        let rigid = Mat4::from_rotation_translation(rotation, Vec3::new(1.0, -2.0, 0.5));
+        let scaled = rigid * Mat4::from_scale(Vec3::new(2.0, 0.5, -1.5));
+        let p = Vec3::new(0.3, 0.8, -0.6);
+        for (form, m) in [
+            (JointForm::Matrix, scaled),
+            (JointForm::DualQuat, rigid),
+            (JointForm::DualQuatLinear, scaled),
+        ] {
+            assert_eq!(rows_per_joint(form) as usize, 3 * form.entries());
+            let mut entries = vec![[Vec4::splat(f32::NAN); 3]; form.entries()];
+            form.write(&m, &mut entries);
+            let got = form.transform_point(&entries, p);
+            assert!(
+                got.abs_diff_eq(m.transform_point3(p), 1e-5),
+                "{form:?}: {got}"
+            );
+        }
     }
 }

@@ -11,8 +11,9 @@ use super::layout::{
     IndirectDraw, MeshPush, SkinnedVertex, Vertex, FLAT_NORMALS, NO_TEXCOORD_1, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
-use super::palette::{PaletteLayout, PaletteRing};
+use super::palette::{JointForm, PaletteLayout, PaletteRing};
 use super::pass::DEPTH_FORMAT;
+use crate::anim::SkinningMethod;
 use crate::gpu::{Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc};
 use crate::model::{AlphaMode, Model};
 use ash::vk;
@@ -40,6 +41,26 @@ impl Skinning {
             Skinning::Vertex => "vertex",
             Skinning::Compute => "compute",
             Skinning::None => "none",
+        }
+    }
+}
+
+/// How a stage's frames are skinned: the path and the method, one choice for every model on it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SkinSetup {
+    /// Where vertices are skinned.
+    pub skinning: Skinning,
+    /// How each vertex blends its joints (on the vertex and compute paths; the unskinned path
+    /// blends none).
+    pub method: SkinningMethod,
+}
+
+impl SkinSetup {
+    /// Skinning on `skinning`'s path, every other choice at its default (linear blending).
+    pub fn new(skinning: Skinning) -> Self {
+        Self {
+            skinning,
+            method: SkinningMethod::Linear,
         }
     }
 }
@@ -111,7 +132,7 @@ pub(super) struct DrawInputs<'a> {
 /// A model's instances on the GPU and the recording of their draws.
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
-    pub skinning: Skinning,
+    pub setup: SkinSetup,
     /// Indexed by [`Draw::pipeline`]: back faces culled or not, opaque or blended, textures on
     /// set 0 as stored or each on its own coordinates (`mesh.frag`'s `OWN_UV`). The first is
     /// always made, since the sets are made with its layouts; the others only when a draw uses
@@ -128,18 +149,20 @@ pub struct SceneRenderer {
 }
 
 impl SceneRenderer {
-    /// Uploads `model` to draw `instances` of it by `skinning` into `color_format` passes of
-    /// `samples` samples per pixel, with palettes for `in_flight` frames.
+    /// Uploads `model` to draw `instances` of it skinned as `setup` says into `color_format`
+    /// passes of `samples` samples per pixel, with palettes for `in_flight` frames.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
         model: &Model,
         color_format: vk::Format,
         samples: vk::SampleCountFlags,
-        skinning: Skinning,
+        setup: SkinSetup,
         instances: u32,
         in_flight: usize,
     ) -> Result<Self, GpuError> {
+        let skinning = setup.skinning;
+        let form = JointForm::of(setup.method, model);
         // The palette, then the morph deltas.
         let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER; 2];
         // mesh_unskinned.vert's constant 0: whether positions carry a heat-map weight.
@@ -166,7 +189,12 @@ impl SceneRenderer {
                 0,
             ),
         };
-        let specialization = [weight_in_position];
+        // mesh.vert's constants 1 and 2 (skinning.glsl), mesh_unskinned.vert's 0.
+        let [joint_form, rows_per_joint] = form.constants();
+        let specialization = match skinning {
+            Skinning::Vertex => vec![0, joint_form, rows_per_joint],
+            _ => vec![weight_in_position],
+        };
         let own_uv_values = [[0], [1]];
         let desc = |name, cull_back, blend, own_uv: bool| GraphicsPipelineDesc {
             name,
@@ -208,7 +236,7 @@ impl SceneRenderer {
         let materials = Materials::new(ctx, model, fragment_set_layout)?;
         let own_uv = |m: Option<u32>| materials.own_uv(m);
         let drawn = super::drawn_nodes(model);
-        let palette = PaletteLayout::new(model, &drawn);
+        let palette = PaletteLayout::new(model, &drawn, form);
         let geometry = Geometry::new(ctx, model)?;
         let mut draws = Vec::new();
         let mut skinned_vertices = 0u64;
@@ -272,14 +300,14 @@ impl SceneRenderer {
                 &geometry,
                 &draws,
                 &palettes,
-                palette.len as u32,
+                &palette,
                 instances,
             )?),
             _ => None,
         };
         Ok(Self {
             ctx: ctx.clone(),
-            skinning,
+            setup,
             pipelines,
             materials,
             geometry,
@@ -408,13 +436,13 @@ impl SceneRenderer {
         // Each draw's centre placed by its first palette entry (a rigid node's world, a skin's
         // first joint) of instance 0, as last animated.
         let rows = self.palettes.staging();
+        let form = self.palette.form;
         let depth = |d: &usize| {
             let draw = &self.draws[*d];
-            let c = draw.centre.extend(1.0);
             let placed = rows
-                .get(draw.palette_base as usize)
-                .map_or(draw.centre, |r| {
-                    Vec3::new(r[0].dot(c), r[1].dot(c), r[2].dot(c))
+                .get(draw.palette_base as usize..draw.palette_base as usize + form.entries())
+                .map_or(draw.centre, |joint| {
+                    form.transform_point(joint, draw.centre)
                 });
             view.view_proj.project_point3(placed).z
         };
@@ -472,7 +500,7 @@ impl SceneRenderer {
                     bytemuck::bytes_of(&push),
                 );
             }
-            match (self.skinning, indirect) {
+            match (self.setup.skinning, indirect) {
                 // Each instance's skinned copy sits at its own vertex offset.
                 (Skinning::Compute, Some(commands)) => {
                     let stride = std::mem::size_of::<IndirectDraw>();

@@ -12,9 +12,10 @@ use super::layout::{
 };
 use super::material::MATERIAL_BINDINGS;
 use super::morph::MorphLayout;
-use super::palette::{rows, JointRows};
+use super::palette::{JointForm, JointRows};
 use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use super::scene::{DrawInputs, FrameView, SceneRenderer, Skinning};
+use crate::anim::SkinningMethod;
 use crate::evaluate::{report, Placement, PoseReport};
 use crate::gpu::{
     memory_barrier, submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool,
@@ -30,20 +31,25 @@ use std::sync::Arc;
 pub struct SkinReadback {
     ctx: Arc<Context>,
     pipeline: ComputePipeline,
+    form: JointForm,
 }
 
 impl SkinReadback {
-    /// Builds the `skin_pose.comp` pipeline.
-    pub fn new(ctx: &Arc<Context>) -> Result<Self, GpuError> {
+    /// Builds the `skin_pose.comp` pipeline for joints in `form`.
+    pub fn new(ctx: &Arc<Context>, form: JointForm) -> Result<Self, GpuError> {
+        let [joint_form, rows_per_joint] = form.constants();
         Ok(Self {
             ctx: ctx.clone(),
-            pipeline: ComputePipeline::new(
+            pipeline: ComputePipeline::specialized(
                 ctx,
                 "skin_pose.comp",
                 crate::shaders::SKIN_POSE_COMP,
                 &[vk::DescriptorType::STORAGE_BUFFER; 6],
                 std::mem::size_of::<SkinPosePush>() as u32,
+                // skinning.glsl's constants 1 and 2.
+                &[0, joint_form, rows_per_joint],
             )?,
+            form,
         })
     }
 
@@ -57,10 +63,15 @@ impl SkinReadback {
     ) -> Result<Vec<Vec3>, GpuError> {
         let n = primitive.vertex_count();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let (mut palette, sets): (Vec<JointRows>, usize) = match placement {
-            Placement::Skinned(p) => (p.iter().map(rows).collect(), primitive.influences.len()),
-            Placement::Rigid(m) => (vec![rows(&m)], 0),
+        let (matrices, sets) = match placement {
+            Placement::Skinned(p) => (p, primitive.influences.len()),
+            Placement::Rigid(ref m) => (std::slice::from_ref(m), 0),
         };
+        let per_joint = self.form.entries();
+        let mut palette: Vec<JointRows> = vec![[Vec4::ZERO; 3]; matrices.len() * per_joint];
+        for (m, slot) in matrices.iter().zip(palette.chunks_exact_mut(per_joint)) {
+            self.form.write(m, slot);
+        }
         // The target list follows the matrices; the deltas start at texel 0.
         let morph = MorphLayout::of(std::slice::from_ref(primitive));
         let morph_entry = morph_entry(morph.map(|_| palette.len() as u32));
@@ -122,15 +133,16 @@ impl SkinReadback {
     }
 }
 
-/// The pose of [`crate::evaluate::cpu_pose`] with positions skinned by the GPU through
-/// `skinning.glsl` and read back; checks that every GPU object was released.
+/// The pose of [`crate::evaluate::cpu_pose_by`] with positions skinned by `method` on the GPU
+/// through `skinning.glsl` and read back; checks that every GPU object was released.
 pub fn gpu_pose(
     ctx: &Arc<Context>,
     model: &Model,
     clip: Option<usize>,
     time: f32,
+    method: SkinningMethod,
 ) -> Result<PoseReport, GpuError> {
-    let readback = SkinReadback::new(ctx)?;
+    let readback = SkinReadback::new(ctx, JointForm::of(method, model))?;
     let report = report(model, clip, time, |prim, placement, weights| {
         readback.positions(prim, placement, weights)
     })?;
@@ -151,7 +163,7 @@ impl SceneRenderer {
         crowd: &Crowd,
         view: &FrameView,
     ) -> Result<Vec<Vec3>, GpuError> {
-        match self.skinning {
+        match self.setup.skinning {
             Skinning::Compute => self.read_back_compute(f, crowd, view),
             Skinning::Vertex => self.read_back_vertex(f, crowd, view),
             Skinning::None => Err(GpuError::Unsupported(
@@ -266,7 +278,12 @@ impl SceneRenderer {
                 bindings: &bindings,
                 fragment_bindings: &MATERIAL_BINDINGS,
                 blend: false,
-                specialization: &[vertex_count],
+                // RECORD_STRIDE, then skinning.glsl's constants.
+                specialization: &[
+                    vertex_count,
+                    self.palette.form.constants()[0],
+                    self.palette.form.constants()[1],
+                ],
                 // mesh.frag's OWN_UV left at 1: right for every material.
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,

@@ -4,7 +4,7 @@
 
 use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
-use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, Skinning};
+use super::{FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, SkinSetup, Skinning};
 use crate::anim::{Pose, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
@@ -75,7 +75,7 @@ impl Actor {
     /// Vertices skinned each frame (none when drawn in bind pose) and draw calls recorded for
     /// the meshes of every instance.
     pub fn workload(&self) -> (u64, u32) {
-        let vertices = match self.renderer.skinning {
+        let vertices = match self.renderer.setup.skinning {
             Skinning::None => 0,
             _ => super::drawn_vertices(&self.model) * self.crowd.count as u64,
         };
@@ -163,26 +163,26 @@ pub struct Stage {
     /// Samples per pixel of the passes it draws into.
     samples: vk::SampleCountFlags,
     in_flight: usize,
-    skinning: Skinning,
+    setup: SkinSetup,
     pub actors: Vec<Actor>,
 }
 
 impl Stage {
     /// An empty stage drawing into `color_format` passes of `samples` samples per pixel, with
-    /// `in_flight` frames of palettes.
+    /// `in_flight` frames of palettes, every model skinned as `setup` says.
     pub fn new(
         ctx: &Arc<Context>,
         color_format: vk::Format,
         samples: vk::SampleCountFlags,
         in_flight: usize,
-        skinning: Skinning,
+        setup: SkinSetup,
     ) -> Self {
         Self {
             ctx: ctx.clone(),
             color_format,
             samples,
             in_flight,
-            skinning,
+            setup,
             actors: Vec::new(),
         }
     }
@@ -222,7 +222,7 @@ impl Stage {
             &model,
             self.color_format,
             self.samples,
-            self.skinning,
+            self.setup,
             crowd.count,
             self.in_flight,
         )?;
@@ -276,14 +276,14 @@ impl Stage {
     /// (for screenshots).
     pub fn twin(&self, color_format: vk::Format, in_flight: usize) -> Result<Self, GpuError> {
         let one = vk::SampleCountFlags::TYPE_1;
-        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.skinning);
+        let mut twin = Self::new(&self.ctx, color_format, one, in_flight, self.setup);
         for a in &self.actors {
             let mut renderer = SceneRenderer::new(
                 &self.ctx,
                 &a.model,
                 color_format,
                 one,
-                a.renderer.skinning,
+                a.renderer.setup,
                 a.crowd.count,
                 in_flight,
             )?;

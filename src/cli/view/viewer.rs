@@ -113,7 +113,7 @@ impl Viewer {
             target.color_format(),
             vk::SampleCountFlags::TYPE_1,
             target.in_flight(),
-            args.crowd.skinning(),
+            args.crowd.setup(),
         );
         let keys = TextOverlay::new(ctx, target.color_format(), target.in_flight())?;
         let panel_renderer = PanelRenderer::new(ctx, target.color_format(), target.in_flight())?;
