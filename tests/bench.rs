@@ -142,6 +142,37 @@ fn a_short_sweep_reports_every_figure() {
 }
 
 #[test]
+fn a_run_skins_by_the_method_asked_for_and_says_so() {
+    let dir = scratch("bench_method");
+    let json = dir.join("b.json");
+    let o = bench(&[
+        "--instances",
+        "2",
+        "--frames",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--skinning-method",
+        "dual-quaternion",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("dual-quaternion skinning"),
+        "{}",
+        stdout(&o)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(r["skinning_method"], "dual-quaternion");
+    assert_eq!(r["configs"].as_array().unwrap().len(), 3);
+    let o = bench(&["--skinning-method", "quadratic"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
 fn bad_requests_fail_before_measuring() {
     let o = bench(&["--sweep", "1,0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -213,6 +244,7 @@ fn the_animation_step_alone_needs_no_device() {
 fn animation_only_refuses_what_it_does_not_measure() {
     for args in [
         &["--animation-only", "--skinning", "vertex"][..],
+        &["--animation-only", "--skinning-method", "dual-quaternion"],
         &["--animation-only", "--sweep", "1,2"],
         &["--animation-only", "--size", "64x64"],
         &["--threads", "2"],

@@ -483,6 +483,62 @@ fn a_crowd_looks_the_same_by_every_skinning_path() {
     );
 }
 
+/// The candy wrapper twisted 170°, standing up the picture: dual quaternions keep its middle as
+/// wide as its ends on the vertex and the compute path alike, and linear blending's middle
+/// collapses.
+#[test]
+fn dual_quaternions_keep_the_twisted_middle_wide_on_both_paths() {
+    let dir = scratch("skinning_method");
+    let render = |skinning: &str, method: &str| {
+        let out = dir.join(format!("{skinning}_{method}"));
+        succeeded(&capture(&[
+            "tests/assets/CandyWrapper.gltf",
+            "--clip",
+            "Twist",
+            "--time",
+            "1",
+            "--skinning",
+            skinning,
+            "--skinning-method",
+            method,
+            "--transparent",
+            "--size",
+            "160x160",
+            "--msaa",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        decode(&out.join("frame_0000.png"))
+    };
+    // Covered pixels per row, and the middle covered row's count over the widest row's.
+    let middle_over_widest = |(width, _, pixels): &(u32, u32, Vec<u8>)| {
+        let rows: Vec<usize> = pixels
+            .chunks_exact(4 * *width as usize)
+            .map(|row| row.chunks_exact(4).filter(|p| p[3] > 0).count())
+            .collect();
+        let first = rows.iter().position(|&n| n > 0).unwrap();
+        let last = rows.iter().rposition(|&n| n > 0).unwrap();
+        rows[(first + last) / 2] as f32 / *rows.iter().max().unwrap() as f32
+    };
+    let vertex = render("vertex", "dual-quaternion");
+    let compute = render("compute", "dual-quaternion");
+    for (path, image) in [("vertex", &vertex), ("compute", &compute)] {
+        let ratio = middle_over_widest(image);
+        assert!(
+            ratio > 0.8,
+            "{path}: the middle is {ratio} of the widest row"
+        );
+    }
+    let share = differing(&vertex.2, &compute.2, 8);
+    assert!(share < 0.005, "the paths differ at {:.2}%", share * 100.0);
+    let linear = middle_over_widest(&render("vertex", "linear"));
+    assert!(
+        linear < 0.5,
+        "linear blending keeps {linear} of the widest row"
+    );
+}
+
 /// A missing image file and a corrupt embedded image: one warning line each, naming the model
 /// and the image, and the model still renders, its materials with their factors alone.
 #[test]

@@ -420,6 +420,58 @@ fn several_placed_models_look_the_same_in_view_and_capture() {
     assert!(stderr(&bad).contains("X,Y,Z"), "{}", stderr(&bad));
 }
 
+/// The candy wrapper twisted by dual quaternions looks in the window as a capture by the same
+/// method does (`tests/capture.rs` checks that picture), not as linear blending's.
+#[test]
+fn the_viewer_skins_by_the_method_asked_for() {
+    let _one_at_a_time = serial();
+    let display = Display::get();
+    let dir = scratch("view_method");
+    let shot = dir.join("shot.png");
+    let moment = [
+        "tests/assets/CandyWrapper.gltf",
+        "--clip",
+        "Twist",
+        "--time",
+        "1",
+        "--size",
+        "320x240",
+    ];
+    view_cleanly(
+        &display,
+        &[
+            &moment[..],
+            &["--skinning-method", "dual-quaternion"],
+            &["--paused", "--exit-after-frames", "4"],
+            &["--screenshot-at-exit", shot.to_str().unwrap()],
+        ],
+    );
+    let capture = |method: &str| {
+        let frames = dir.join(method);
+        let cap = Command::new(env!("CARGO_BIN_EXE_marrow"))
+            .arg("capture")
+            .args(moment)
+            .args(["--skinning-method", method, "--msaa", "1"])
+            .args(["--out", frames.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(cap.status.success(), "{}", stderr(&cap));
+        pixels(&frames.join("frame_0000.png")).2
+    };
+    let shot = pixels(&shot).2;
+    // The twisted middle's folds are fine detail, so a few of their edge pixels may differ;
+    // linear blending's collapsed middle differs far more.
+    let same = differing(&shot, &capture("dual-quaternion"), 8);
+    let other = differing(&shot, &capture("linear"), 8);
+    assert!(
+        same < 0.01 && other > 4.0 * same,
+        "{:.2}% of pixels differ from the capture by the same method, {:.2}% from linear \
+         blending's",
+        same * 100.0,
+        other * 100.0
+    );
+}
+
 /// The crowd of the capture golden, in the window, by both skinning paths.
 #[test]
 fn a_crowd_in_the_window_matches_the_capture_golden() {

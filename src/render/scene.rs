@@ -1,7 +1,8 @@
 //! The mesh pass: a model's instances drawn into a colour and depth target by one of three
-//! [`Skinning`] paths, with their materials, from the model's packed geometry and its
-//! instances' palettes (one per frame in flight). Owns the pass's pipelines and the list of
-//! draws, and records them: opaque first, blended ones sorted back to front.
+//! [`Skinning`] paths and one skinning method ([`SkinSetup`]), with their materials, from the
+//! model's packed geometry and its instances' palettes (one per frame in flight). Owns the
+//! pass's pipelines and the list of draws, and records them: opaque first, blended ones sorted
+//! back to front.
 
 use super::compute_skinning::ComputeSkinning;
 use super::crowd::Crowd;

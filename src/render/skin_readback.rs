@@ -267,6 +267,7 @@ impl SceneRenderer {
             vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             vk::DescriptorType::STORAGE_BUFFER,
         ];
+        let [joint_form, rows_per_joint] = self.palette.form.constants();
         let pipeline = GraphicsPipeline::new(
             ctx,
             &GraphicsPipelineDesc {
@@ -279,11 +280,7 @@ impl SceneRenderer {
                 fragment_bindings: &MATERIAL_BINDINGS,
                 blend: false,
                 // RECORD_STRIDE, then skinning.glsl's constants.
-                specialization: &[
-                    vertex_count,
-                    self.palette.form.constants()[0],
-                    self.palette.form.constants()[1],
-                ],
+                specialization: &[vertex_count, joint_form, rows_per_joint],
                 // mesh.frag's OWN_UV left at 1: right for every material.
                 fragment_specialization: &[],
                 push_bytes: std::mem::size_of::<MeshPush>() as u32,
