@@ -1,10 +1,11 @@
 // The vertex shader of the skinned mesh pass (mesh.vert, and mesh_record.vert, which also
 // stores what it computes): every vertex is morphed by its instance's active targets
 // (morphing.glsl), placed by its instance's palette slice through skinning.glsl, then moved to
-// its instance's place in the grid. Rigid meshes use a one-entry
-// slice (their node's world matrix) and weight (1, 0, 0, 0). Baked, every instance reads the
-// one palette of its own clip time from the bake instead (baked.glsl); with baked vertices it
-// skins nothing and reads its morphed, skinned vertex from the bake.
+// its instance's place in the grid. Rigid meshes use a one-joint slice (their node's world
+// matrix) and weight (1, 0, 0, 0). Baked, every instance reads the one palette of its own clip
+// time from the bake instead (baked.glsl); with baked vertices it skins nothing and reads its
+// morphed, skinned vertex from the bake. Specialization constant 0 is mesh_record.vert's
+// RECORD_STRIDE; 1 and 2 are skinning.glsl's; 3 is ANIMATION.
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
@@ -20,7 +21,7 @@ layout(location = 7) in vec4 in_tangent;
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
 
 // How the crowd is animated: EXACT, BAKED_PALETTES or BAKED_VERTICES (baked.glsl).
-layout(constant_id = 1) const uint ANIMATION = 0u;
+layout(constant_id = 3) const uint ANIMATION = 0u;
 
 #include "baked.glsl"
 
@@ -83,6 +84,7 @@ void main() {
         if (in_weights1 != vec4(0.0)) {
             add_influences(m, base, in_joints1, in_weights1);
         }
+        end_skin(m);
         position = skin_point(m, position);
         normal = normal_matrix(m) * normal;
         tangent = skin_direction(m, tangent);

@@ -15,8 +15,8 @@ use crate::gpu::{Context, GpuError};
 use crate::model::{Model, Projection};
 use crate::output::{write_whole, OutputError};
 use crate::render::{
-    default_samples, premultiplied_to_straight, Animation, Camera, Framing, Offscreen, Overlays,
-    Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
+    default_samples, premultiplied_to_straight, Camera, Framing, Offscreen, Overlays, Shot,
+    SkinSetup, Stage, FRAMES_IN_FLIGHT, OFFSCREEN_FORMAT,
 };
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -89,9 +89,8 @@ pub struct CaptureJob {
     pub instances: u32,
     /// In a crowd, instance i plays the clip i places after its model's own.
     pub mixed_clips: bool,
-    pub skinning: Skinning,
-    /// Posed on the CPU each frame, or played from a bake.
-    pub animation: Animation,
+    /// The skinning path and method.
+    pub setup: SkinSetup,
     pub camera: Viewpoint,
     /// Clip time of each frame, in seconds: one frame per entry.
     pub times: Vec<f32>,
@@ -283,10 +282,7 @@ impl Capture {
             OFFSCREEN_FORMAT,
             target.samples,
             FRAMES_IN_FLIGHT,
-            SkinSetup {
-                skinning: job.skinning,
-                animation: job.animation,
-            },
+            job.setup,
         );
         let mut clips = Vec::with_capacity(job.models.len());
         for model in job.models {

@@ -11,7 +11,7 @@ use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Animation, Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
+    Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
     OFFSCREEN_FORMAT,
 };
 use ash::vk;
@@ -35,9 +35,8 @@ pub struct ProfileJob<'a> {
     pub instances: u32,
     /// Instance i plays the clip i places after `clip`.
     pub mixed_clips: bool,
-    pub skinning: Skinning,
-    /// Posed on the CPU each frame, or played from a bake.
-    pub animation: Animation,
+    /// The skinning path and method.
+    pub setup: SkinSetup,
     /// Image width and height in pixels.
     pub size: (u32, u32),
     /// Frames drawn before measuring (shader compilation, caches).
@@ -152,10 +151,7 @@ impl<'a> Profiler<'a> {
             OFFSCREEN_FORMAT,
             vk::SampleCountFlags::TYPE_1,
             FRAMES_IN_FLIGHT,
-            SkinSetup {
-                skinning: job.skinning,
-                animation: job.animation,
-            },
+            job.setup,
         );
         let warnings = stage.add(
             job.model.clone(),
@@ -247,7 +243,7 @@ impl<'a> Profiler<'a> {
                     .flatten();
                 if let Some(marks) = marks {
                     // Other paths record nothing between the first two marks.
-                    let compute = if self.job.skinning == Skinning::Compute {
+                    let compute = if self.job.setup.skinning == Skinning::Compute {
                         marks[1]
                     } else {
                         0.0

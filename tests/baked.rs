@@ -77,8 +77,8 @@ fn baked_crowds_play_what_the_bake_holds() {
                 ash::vk::SampleCountFlags::TYPE_1,
                 1,
                 SkinSetup {
-                    skinning,
                     animation,
+                    ..SkinSetup::new(skinning)
                 },
             );
             stage
@@ -147,8 +147,8 @@ fn baked_crowds_pose_nothing_on_the_cpu() {
         ash::vk::SampleCountFlags::TYPE_1,
         1,
         SkinSetup {
-            skinning: Skinning::Vertex,
             animation: Animation::Baked { fps: 60 },
+            ..SkinSetup::new(Skinning::Vertex)
         },
     );
     stage.add(model.clone(), None, Some(1), 100, false).unwrap();

@@ -73,8 +73,8 @@ fn a_crowd_seen_in_part_draws_fewer_instances_and_the_same_picture() {
     ];
     for (skinning, animation) in setups {
         let setup = SkinSetup {
-            skinning,
             animation,
+            ..SkinSetup::new(skinning)
         };
         let mut stage = Stage::new(
             &ctx,
@@ -127,10 +127,7 @@ fn a_character_that_leaves_its_rest_box_is_drawn_where_it_went() {
         OFFSCREEN_FORMAT,
         ash::vk::SampleCountFlags::TYPE_1,
         1,
-        SkinSetup {
-            skinning: Skinning::Vertex,
-            animation: Animation::Exact,
-        },
+        SkinSetup::new(Skinning::Vertex),
     );
     stage.add(model.clone(), None, Some(0), 1, false).unwrap();
     let t = model.clips[0].duration();

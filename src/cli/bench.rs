@@ -3,11 +3,11 @@
 //! CSV and an SVG plot.
 
 use super::capture::parse_size;
-use super::{choose_clip, ClipsArg, ModelArg};
+use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodFlag};
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
-use crate::render::{Animation, Skinning};
+use crate::render::{Animation, SkinSetup, Skinning};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
@@ -46,7 +46,7 @@ pub struct BenchArgs {
     warmup: Option<u32>,
     /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
     /// no drawing; per character and per skin joint
-    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "animation", "mixed_clips", "plain", "csv", "plot", "device"])]
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "skinning_method", "animation", "mixed_clips", "plain", "csv", "plot", "device"])]
     animation_only: bool,
     /// With --animation-only: threads the characters are split over (pins nothing: run it
     /// under `taskset -c CPU` to hold it to one core)
@@ -63,6 +63,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "MODE,...", value_delimiter = ',', default_value = "exact",
           value_parser = super::parse_animation)]
     animation: Vec<Animation>,
+    #[command(flatten)]
+    method: SkinningMethodFlag,
     /// Clip name or index (default: the first)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -302,6 +304,8 @@ pub struct BenchReport {
     pub joints_per_instance: usize,
     pub clip: Option<String>,
     pub mixed_clips: bool,
+    /// How every configuration's vertices blend their joints (`--skinning-method`).
+    pub skinning_method: &'static str,
     /// Textures off (`--plain`).
     pub plain: bool,
     pub width: u32,
@@ -503,6 +507,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .map_or_else(|| c.to_string(), str::to_string)
         }),
         mixed_clips: args.mixed_clips,
+        skinning_method: args.method.method().name(),
         plain: args.plain,
         width: args.size.0,
         height: args.size.1,
@@ -687,8 +692,11 @@ fn measure_in_turns(
             clip,
             instances,
             mixed_clips: args.mixed_clips,
-            skinning,
-            animation,
+            setup: SkinSetup {
+                skinning,
+                method: args.method.method(),
+                animation,
+            },
             cull,
             pan: args.pan,
             size: args.size,
@@ -788,7 +796,7 @@ fn report(
 
 fn print_table(r: &BenchReport) {
     println!(
-        "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance",
+        "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance, {} skinning",
         r.model,
         r.device.name,
         r.device.driver,
@@ -796,7 +804,8 @@ fn print_table(r: &BenchReport) {
         r.height,
         r.frames,
         r.warmup,
-        r.vertices_per_instance
+        r.vertices_per_instance,
+        r.skinning_method
     );
     println!(
         "{:>9} {:>8} {:>15} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",

@@ -108,6 +108,8 @@ pub struct CrowdArgs {
     /// How crowds are animated: exact (posed on the CPU every frame), baked[=FPS] (each clip's palettes sampled FPS times a second at load, 60 without FPS, and played on the GPU) or vertex-baked[=FPS] (each clip's skinned vertices sampled so)
     #[arg(long, value_name = "MODE", default_value = "exact", value_parser = parse_animation)]
     pub animation: Animation,
+    #[command(flatten)]
+    pub method: SkinningMethodFlag,
 }
 
 impl CrowdArgs {
@@ -125,10 +127,11 @@ impl CrowdArgs {
         !self.no_cull
     }
 
-    /// The skinning path and animation asked for.
+    /// The skinning path, method and animation asked for.
     pub fn setup(&self) -> SkinSetup {
         SkinSetup {
             skinning: self.skinning(),
+            method: self.method.method(),
             animation: self.animation,
         }
     }
@@ -160,6 +163,22 @@ pub fn parse_animation(s: &str) -> std::result::Result<Animation, String> {
     }
 }
 
+/// `--skinning-method`, shared by `pose`, `view`, `capture` and `bench`: one method for the
+/// whole run.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct SkinningMethodFlag {
+    /// How skinned vertices blend their joints: linear blending (glTF's definition) or dual quaternions, which keep the volume where joints twist
+    #[arg(long, value_enum, value_name = "METHOD", default_value_t = SkinningMethodArg::Linear)]
+    skinning_method: SkinningMethodArg,
+}
+
+impl SkinningMethodFlag {
+    /// The method asked for.
+    pub fn method(&self) -> SkinningMethod {
+        self.skinning_method.into()
+    }
+}
+
 /// `--skinning`: the command line's names for [`Skinning`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum SkinningArg {
@@ -174,7 +193,7 @@ enum SkinningArg {
 
 /// `--skinning-method`: the command line's names for [`SkinningMethod`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum SkinningMethodArg {
+enum SkinningMethodArg {
     /// Linear blending of the joint matrices (glTF's definition).
     #[default]
     Linear,

@@ -11,7 +11,7 @@
 //! Samples the clips through [`crate::anim`]; records no commands.
 
 use super::geometry::first_vertices;
-use super::palette::{JointRows, PaletteLayout, ROWS_PER_JOINT};
+use super::palette::{JointForm, JointRows, PaletteLayout, ROWS_PER_ENTRY};
 use super::Animation;
 use crate::anim::{morph_vertices, skin_directions, skin_vertices, BakeTimes, Influences, Pose};
 use crate::gpu::{Binding, Buffer, Context, DescriptorPool, GpuError, TexelView};
@@ -62,8 +62,8 @@ fn texels_per_sample(model: &Model, animation: Animation) -> u64 {
     match animation {
         Animation::Exact => 0,
         Animation::Baked { .. } => {
-            let layout = PaletteLayout::new(model, &model.drawn_nodes());
-            ROWS_PER_JOINT as u64 * layout.len.max(1) as u64
+            let layout = PaletteLayout::new(model, &model.drawn_nodes(), JointForm::Matrix);
+            ROWS_PER_ENTRY as u64 * layout.len.max(1) as u64
         }
         Animation::VertexBaked { .. } => {
             let vertices: u64 = model
@@ -144,7 +144,7 @@ fn for_each_sample(
 /// `layout` ([`PaletteLayout::fill_baked`]), after the header.
 pub fn palette_bake(model: &Model, layout: &PaletteLayout, fps: u32) -> Vec<Vec4> {
     let times = bake_times(model, fps);
-    let per_sample = ROWS_PER_JOINT as u64 * layout.len.max(1) as u64;
+    let per_sample = ROWS_PER_ENTRY as u64 * layout.len.max(1) as u64;
     let (mut texels, firsts) = header(&times, per_sample, 0);
     for_each_sample(
         model,
@@ -374,7 +374,7 @@ mod tests {
     #[test]
     fn the_header_lists_every_clip_then_the_rest_pose() {
         let model = fox();
-        let layout = PaletteLayout::new(&model, &model.drawn_nodes());
+        let layout = PaletteLayout::new(&model, &model.drawn_nodes(), JointForm::Matrix);
         let texels = palette_bake(&model, &layout, 30);
         assert_eq!(
             texels.len() as u64 * TEXEL_BYTES,
@@ -405,7 +405,7 @@ mod tests {
     #[test]
     fn palette_samples_are_exact_poses_at_their_times() {
         let model = fox();
-        let layout = PaletteLayout::new(&model, &model.drawn_nodes());
+        let layout = PaletteLayout::new(&model, &model.drawn_nodes(), JointForm::Matrix);
         let texels = palette_bake(&model, &layout, 15);
         let times = bake_times(&model, 15);
         let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);

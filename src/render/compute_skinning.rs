@@ -13,6 +13,7 @@ use super::layout::{
     weight_joint, IndirectDraw, SkinPush, SkinnedVertex, BAKED_PALETTES, EXACT, SKINNED_TEXELS,
     SKIN_WORKGROUP, VERTEX_TEXELS,
 };
+use super::palette::PaletteLayout;
 use super::scene::Draw;
 use super::HeatMap;
 use crate::gpu::{
@@ -55,18 +56,19 @@ pub struct ComputeSkinning {
 
 impl ComputeSkinning {
     /// Outputs for a copy of every draw of `draws` (in the order they are drawn) for each
-    /// instance `drawn` chooses from, one per frame in flight, frame f's reading
-    /// `instance_joints` palette entries per instance from `palettes[f]` (or the bake).
+    /// instance `drawn` chooses from, one per frame in flight, frame f's reading its instance's
+    /// palette, laid out as `palette`, from `palettes[f]` (or the bake).
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
         geometry: &Geometry,
         draws: &[Draw],
         palettes: &[vk::BufferView],
+        palette: &PaletteLayout,
         drawn: &InstanceList,
-        instance_joints: u32,
     ) -> Result<Self, GpuError> {
         let instances = drawn.instances();
+        let instance_joints = palette.len as u32;
         let skinned_vertices: u64 = draws
             .iter()
             .map(|d| geometry.primitives[d.primitive].vertex_count as u64)
@@ -81,7 +83,8 @@ impl ComputeSkinning {
                  --skinning vertex"
             )));
         }
-        let pipeline = ComputePipeline::new(
+        let [joint_form, rows_per_joint] = palette.form.constants();
+        let pipeline = ComputePipeline::specialized(
             ctx,
             "skin_vertices.comp",
             crate::shaders::SKIN_VERTICES_COMP,
@@ -93,6 +96,8 @@ impl ComputeSkinning {
                 vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             ],
             std::mem::size_of::<SkinPush>() as u32,
+            // skinning.glsl's constants 1 and 2.
+            &[0, joint_form, rows_per_joint],
         )?;
         let in_flight = palettes.len();
         let pool = DescriptorPool::new(ctx, in_flight as u32, 5)?;

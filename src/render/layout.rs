@@ -592,7 +592,8 @@ mod tests {
                 "{name}"
             );
         }
-        assert!(code(MESH_SKINNED).contains("layout(constant_id = 1) const uint ANIMATION"));
+        // The fourth specialization constant the mesh pipelines set (`SceneRenderer::new`).
+        assert!(code(MESH_SKINNED).contains("layout(constant_id = 3) const uint ANIMATION"));
         assert_eq!(
             animation_code(Animation::VertexBaked { fps: 3 }),
             BAKED_VERTICES

@@ -1,9 +1,9 @@
 //! The mesh pass: a model's instances drawn into a colour and depth target by one of three
-//! [`Skinning`] paths, with their materials, from the model's packed geometry and its
-//! instances' palettes (one per frame in flight) or, by [`Animation`], its bake and the clock
-//! it plays. Owns the pass's pipelines and the list of draws, and records them for the
-//! instances each frame draws (`cull`'s list, which the shaders read through
-//! `instance_index()`): opaque first, blended ones sorted back to front.
+//! [`Skinning`] paths and one skinning method ([`SkinSetup`]), with their materials, from the
+//! model's packed geometry and its instances' palettes (one per frame in flight) or, by
+//! [`Animation`], its bake and the clock it plays. Owns the pass's pipelines and the list of
+//! draws, and records them for the instances each frame draws (`cull`'s list, which the shaders
+//! read through `instance_index()`): opaque first, blended ones sorted back to front.
 
 use super::baked::{clip_code, Bake};
 use super::compute_skinning::ComputeSkinning;
@@ -16,8 +16,9 @@ use super::layout::{
     INSTANCE_LOCATION, NO_TEXCOORD_1, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
-use super::palette::{PaletteLayout, PaletteRing};
+use super::palette::{JointForm, PaletteLayout, PaletteRing};
 use super::pass::DEPTH_FORMAT;
+use crate::anim::SkinningMethod;
 use crate::gpu::{Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc};
 use crate::model::{AlphaMode, Model};
 use ash::vk;
@@ -88,11 +89,29 @@ impl std::fmt::Display for Animation {
     }
 }
 
-/// How every frame of a stage is skinned and animated.
+/// How a stage's frames are skinned and animated: the path, the method and the animation, one
+/// choice for every model on it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SkinSetup {
+    /// Where vertices are skinned.
     pub skinning: Skinning,
+    /// How each vertex blends its joints (on the vertex and compute paths; the unskinned path
+    /// blends none).
+    pub method: SkinningMethod,
+    /// Posed on the CPU every frame, or played from a bake.
     pub animation: Animation,
+}
+
+impl SkinSetup {
+    /// Skinning on `skinning`'s path, every other choice at its default (linear blending,
+    /// exact animation).
+    pub fn new(skinning: Skinning) -> Self {
+        Self {
+            skinning,
+            method: SkinningMethod::Linear,
+            animation: Animation::Exact,
+        }
+    }
 }
 
 /// One primitive of one drawn node, drawn for every instance.
@@ -167,8 +186,7 @@ pub(super) struct DrawInputs<'a> {
 /// A model's instances on the GPU and the recording of their draws.
 pub struct SceneRenderer {
     pub(super) ctx: Arc<Context>,
-    pub skinning: Skinning,
-    pub animation: Animation,
+    pub setup: SkinSetup,
     /// Indexed by [`Draw::pipeline`]: back faces culled or not, opaque or blended, textures on
     /// set 0 as stored or each on its own coordinates (`mesh.frag`'s `OWN_UV`). The first is
     /// always made, since the sets are made with its layouts; the others only when a draw uses
@@ -199,7 +217,8 @@ impl SceneRenderer {
     /// Uploads `model` to draw `instances` of it as `setup` says into `color_format` passes of
     /// `samples` samples per pixel, with palettes for `in_flight` frames (baking its clips
     /// first for the baked modes). One line for a setup that cannot be drawn: a bake without
-    /// skinning, baked vertices on the compute path, a bake above its cap.
+    /// skinning or of dual quaternions, baked vertices on the compute path, a bake above its
+    /// cap.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctx: &Arc<Context>,
@@ -212,8 +231,17 @@ impl SceneRenderer {
     ) -> Result<Self, GpuError> {
         let SkinSetup {
             skinning,
+            method,
             animation,
         } = setup;
+        let form = JointForm::of(method, model);
+        if animation != Animation::Exact && method != SkinningMethod::Linear {
+            return Err(GpuError::Unsupported(format!(
+                "--animation {animation} bakes linear blending; --skinning-method {} is \
+                 played exactly (--animation exact)",
+                method.name()
+            )));
+        }
         match (skinning, animation) {
             (_, Animation::Exact)
             | (Skinning::Vertex, _)
@@ -257,7 +285,12 @@ impl SceneRenderer {
                 0,
             ),
         };
-        let specialization = [weight_in_position, animation_code(animation)];
+        // mesh.vert's constants 1 and 2 (skinning.glsl) and 3 (ANIMATION), mesh_unskinned.vert's 0.
+        let [joint_form, rows_per_joint] = form.constants();
+        let specialization = match skinning {
+            Skinning::Vertex => vec![0, joint_form, rows_per_joint, animation_code(animation)],
+            _ => vec![weight_in_position],
+        };
         let own_uv_values = [[0], [1]];
         let desc = |name, cull_back, blend, own_uv: bool| GraphicsPipelineDesc {
             name,
@@ -300,7 +333,7 @@ impl SceneRenderer {
         let materials = Materials::new(ctx, model, fragment_set_layout)?;
         let own_uv = |m: Option<u32>| materials.own_uv(m);
         let drawn = model.drawn_nodes();
-        let palette = PaletteLayout::new(model, &drawn);
+        let palette = PaletteLayout::new(model, &drawn, form);
         let geometry = Geometry::new(ctx, model)?;
         let mut draws = Vec::new();
         let mut skinned_vertices = 0u64;
@@ -372,8 +405,8 @@ impl SceneRenderer {
                     &geometry,
                     &draws,
                     &views,
+                    &palette,
                     &drawn,
-                    palette.len as u32,
                 )?)
             }
             _ => None,
@@ -385,8 +418,7 @@ impl SceneRenderer {
         }
         Ok(Self {
             ctx: ctx.clone(),
-            skinning,
-            animation,
+            setup,
             bake,
             clock: (None, 0.0),
             clips: model.clips.len(),
@@ -567,13 +599,13 @@ impl SceneRenderer {
         // Each draw's centre placed by its first palette entry (a rigid node's world, a skin's
         // first joint) of instance 0, as last animated.
         let rows = self.palettes.staging();
+        let form = self.palette.form;
         let depth = |d: &usize| {
             let draw = &self.draws[*d];
-            let c = draw.centre.extend(1.0);
             let placed = rows
-                .get(draw.palette_base as usize)
-                .map_or(draw.centre, |r| {
-                    Vec3::new(r[0].dot(c), r[1].dot(c), r[2].dot(c))
+                .get(draw.palette_base as usize..draw.palette_base as usize + form.entries())
+                .map_or(draw.centre, |joint| {
+                    form.transform_point(joint, draw.centre)
                 });
             view.view_proj.project_point3(placed).z
         };
@@ -640,7 +672,7 @@ impl SceneRenderer {
                     bytemuck::bytes_of(&push),
                 );
             }
-            match (self.skinning, inputs.indirect) {
+            match (self.setup.skinning, inputs.indirect) {
                 // Each instance's skinned copy sits at its own vertex offset.
                 (Skinning::Compute, Some(commands)) => {
                     let stride = std::mem::size_of::<IndirectDraw>();

@@ -10,7 +10,7 @@ use super::cull::outside_view;
 use super::{
     Animation, FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, SkinSetup, Skinning,
 };
-use crate::anim::{Aabb, Pose, WeightOverride};
+use crate::anim::{Aabb, Pose, SkinningMethod, WeightOverride};
 use crate::gpu::{Context, GpuError};
 use crate::model::Model;
 use ash::vk;
@@ -91,7 +91,7 @@ impl Actor {
 
     /// Whether the GPU plays this crowd from a bake, with no pose on the CPU.
     pub fn baked(&self) -> bool {
-        self.renderer.animation != Animation::Exact
+        self.renderer.setup.animation != Animation::Exact
     }
 
     /// Baked, poses the first instance on the CPU at the clock (what [`Actor::pose`] returns
@@ -126,7 +126,7 @@ impl Actor {
     /// Vertices skinned each frame (none when drawn in bind pose) and draw calls recorded for
     /// the meshes of every instance.
     pub fn workload(&self) -> (u64, u32) {
-        let vertices = match self.renderer.skinning {
+        let vertices = match self.renderer.setup.skinning {
             Skinning::None => 0,
             _ => super::drawn_vertices(&self.model) * self.crowd.count as u64,
         };
@@ -378,12 +378,12 @@ impl Stage {
 
     /// Uploads frame `f`'s palettes as the actors were last animated (and writes the overlay
     /// lines, posing a baked actor's first instance for them); the GPU must be done with frame
-    /// `f`. With `cull`, the world-to-clip-space matrix
-    /// of the camera frame `f` is drawn with (its [`Shot::view_projection`] at the image's
-    /// aspect), frame `f` draws only the instances whose bounds reach into its view (see
-    /// [`Actor::drawn`]); without it, or for an actor with a morph weight set by hand outside
-    /// 0 to 1 (which its bounds do not cover), every instance. Returns the time the palette
-    /// uploads took (none for a bake).
+    /// `f`. With `cull`, the world-to-clip-space matrix of the camera frame `f` is drawn with
+    /// (its [`Shot::view_projection`] at the image's aspect), frame `f` draws only the instances
+    /// whose bounds reach into its view (see [`Actor::drawn`]); without it, for an actor with a
+    /// morph weight set by hand outside 0 to 1, or skinned by dual quaternions (which its bounds
+    /// do not cover), every instance. Returns the time the palette uploads took (none for a
+    /// bake).
     pub fn prepare(
         &mut self,
         f: usize,
@@ -398,12 +398,14 @@ impl Stage {
                 upload += started.elapsed();
             }
             let started = Instant::now();
-            // The node boxes hold morph weights between 0 and 1 (and those the clips reach);
-            // a weight typed in beyond them may move vertices outside, so nothing is culled.
-            let boxes_hold = a
-                .weight_overrides
-                .iter()
-                .all(|o| (0.0..=1.0).contains(&o.weight));
+            // The node boxes hold linear blends of morph weights between 0 and 1 (and those the
+            // clips reach); a weight typed in beyond them may move vertices outside, and a dual
+            // quaternion blend swings a vertex along an arc that may leave every box, so then
+            // nothing is culled.
+            let boxes_hold = a.renderer.setup.method == SkinningMethod::Linear
+                && a.weight_overrides
+                    .iter()
+                    .all(|o| (0.0..=1.0).contains(&o.weight));
             a.drawn = match cull.filter(|_| boxes_hold) {
                 Some(view_proj) => {
                     let clip_from_model = view_proj * a.model_to_world();
