@@ -15,19 +15,7 @@ use marrow::render::{Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_
 /// Where each mesh entry of a pose report (file node order, then primitives) starts in the
 /// renderer's shared vertex buffer.
 fn report_origins(model: &Model) -> Vec<usize> {
-    let mut first = Vec::new();
-    let mut total = 0;
-    for mesh in &model.meshes {
-        first.push(
-            mesh.primitives
-                .iter()
-                .map(|p| {
-                    total += p.vertex_count();
-                    total - p.vertex_count()
-                })
-                .collect::<Vec<_>>(),
-        );
-    }
+    let first = primitive_origins(model);
     model
         .by_source()
         .iter()

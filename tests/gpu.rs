@@ -260,20 +260,13 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         if drawn.iter().any(|&d| d > 1) || model.meshes.is_empty() {
             continue;
         }
-        // Where each mesh's primitives start in the renderer's shared vertex buffer.
-        let mut first = Vec::new();
-        let mut total = 0;
-        for mesh in &model.meshes {
-            first.push(
-                mesh.primitives
-                    .iter()
-                    .map(|p| {
-                        total += p.vertex_count();
-                        total - p.vertex_count()
-                    })
-                    .collect::<Vec<_>>(),
-            );
-        }
+        let first = primitive_origins(&model);
+        let total: usize = model
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .map(|p| p.vertex_count())
+            .sum();
         let clip = (!model.clips.is_empty()).then_some(0);
         let t = clip.map_or(0.0, |c| model.clips[c].duration() * 0.4);
         let instances = 5;
