@@ -56,6 +56,9 @@ pub struct ProfileJob<'a> {
 /// series are empty when the device cannot time its queue.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameSamples {
+    /// When each frame started on the CPU (after waiting for its slot), for laying frames out
+    /// on one clock.
+    pub start: Vec<Instant>,
     /// Start of one frame to the start of the next, frames in flight overlapping.
     pub frame: Vec<f64>,
     /// CPU time of sampling the clips, summed over the threads that ran it.
@@ -76,6 +79,9 @@ pub struct FrameSamples {
     pub upload: Vec<f64>,
     /// Recording and submitting the frame's commands.
     pub record: Vec<f64>,
+    /// Waiting, at the frame's end, for the GPU to finish the frame that last used the next
+    /// frame's slot.
+    pub wait: Vec<f64>,
     /// GPU time of the compute skinning pass; 0 on the other paths.
     pub gpu_compute: Vec<f64>,
     /// GPU time of the render pass.
@@ -88,6 +94,7 @@ impl FrameSamples {
     fn with_capacity(frames: usize) -> Self {
         let series = || Vec::with_capacity(frames);
         Self {
+            start: Vec::with_capacity(frames),
             frame: series(),
             sample: series(),
             hierarchy: series(),
@@ -98,6 +105,7 @@ impl FrameSamples {
             drawn: series(),
             upload: series(),
             record: series(),
+            wait: series(),
             gpu_compute: series(),
             gpu_pass: series(),
             gpu_total: series(),
@@ -233,7 +241,9 @@ impl<'a> Profiler<'a> {
         // the loop has stopped drawing.
         for j in 0..total + in_flight {
             let slot = ((base + j) % in_flight) as usize;
+            let waiting = Instant::now();
             self.target.wait(slot)?;
+            let waited = waiting.elapsed();
             if measured && j >= in_flight + lead {
                 let marks = self
                     .timer
@@ -256,6 +266,7 @@ impl<'a> Profiler<'a> {
             let now = Instant::now();
             if measured && j > lead && j <= total {
                 self.samples.frame.push(ms(now - frame_start));
+                self.samples.wait.push(ms(waited));
             }
             frame_start = now;
             if j >= total {
@@ -299,6 +310,7 @@ impl<'a> Profiler<'a> {
                 },
             )?;
             if measured && j >= lead {
+                self.samples.start.push(now);
                 self.samples.sample.push(ms(times.sample));
                 self.samples.hierarchy.push(ms(times.hierarchy));
                 self.samples.palette.push(ms(times.palette));

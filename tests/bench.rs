@@ -312,3 +312,107 @@ fn culled_and_unculled_crowds_side_by_side() {
         "{ratio}"
     );
 }
+
+/// `--trace` writes every measured frame as Chrome trace events: per configuration a process
+/// named by its label, its CPU stages on a "CPU" thread and its GPU passes on a "GPU" thread.
+#[test]
+fn a_trace_holds_every_measured_frame_of_every_configuration() {
+    let dir = scratch("bench_trace");
+    let trace = dir.join("t.json");
+    let o = bench(&[
+        "--instances",
+        "3",
+        "--frames",
+        "4",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&trace).unwrap()).unwrap();
+    let events = t["traceEvents"].as_array().unwrap();
+    let named = |what: &str, pid: &serde_json::Value| -> Vec<String> {
+        events
+            .iter()
+            .filter(|e| e["ph"] == "M" && e["name"] == what && &e["pid"] == pid)
+            .map(|e| e["args"]["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let processes: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["ph"] == "M" && e["name"] == "process_name")
+        .collect();
+    let labels: Vec<&str> = processes
+        .iter()
+        .map(|e| e["args"]["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["vertex ×3, culled", "compute ×3, culled", "none ×3, culled"]
+    );
+    for process in processes {
+        let pid = &process["pid"];
+        let mut threads = named("thread_name", pid);
+        threads.sort();
+        assert_eq!(threads, ["CPU", "GPU"]);
+        let tid_of = |name: &str| {
+            events
+                .iter()
+                .find(|e| e["ph"] == "M" && e["args"]["name"] == name && &e["pid"] == pid)
+                .map(|e| e["tid"].clone())
+                .unwrap()
+        };
+        let (cpu, gpu) = (tid_of("CPU"), tid_of("GPU"));
+        let complete: Vec<&serde_json::Value> = events
+            .iter()
+            .filter(|e| e["ph"] == "X" && &e["pid"] == pid)
+            .collect();
+        for e in &complete {
+            assert!(e["ts"].as_f64().unwrap() >= 0.0, "{e}");
+            assert!(e["dur"].as_f64().unwrap() >= 0.0, "{e}");
+            assert!(!e["cat"].as_str().unwrap().is_empty(), "{e}");
+        }
+        let count = |name: &str, tid: &serde_json::Value| {
+            complete
+                .iter()
+                .filter(|e| e["name"] == name && &e["tid"] == tid)
+                .count()
+        };
+        for name in [
+            "frame",
+            "animation",
+            "sample",
+            "hierarchy",
+            "palette",
+            "bounds",
+            "upload",
+            "cull",
+            "record",
+            "wait",
+        ] {
+            assert_eq!(count(name, &cpu), 4, "{name} in {process}");
+        }
+        assert_eq!(count("mesh pass", &gpu), 4, "{process}");
+        let compute = count("compute pass", &gpu);
+        let label = process["args"]["name"].as_str().unwrap();
+        assert_eq!(compute, if label.starts_with("compute") { 4 } else { 0 });
+        let frames: Vec<f64> = complete
+            .iter()
+            .filter(|e| e["name"] == "frame")
+            .map(|e| e["dur"].as_f64().unwrap())
+            .collect();
+        assert!(frames.iter().all(|&d| d > 0.0), "{frames:?}");
+    }
+    let o = bench(&[
+        "--trace",
+        "/nonexistent-folder/t.json",
+        "--frames",
+        "100000",
+    ]);
+    assert_one_line_error(&o, 1, "/nonexistent-folder/t.json", "does not exist");
+}

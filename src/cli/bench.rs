@@ -1,6 +1,6 @@
 //! `marrow bench`: the GPU-skinning profiler. Measures crowds of a model by each skinning path
 //! with [`crate::profile`] and reports the statistics of every frame's samples as a table, JSON,
-//! CSV and an SVG plot.
+//! CSV, an SVG plot and a Chrome trace of every measured frame.
 
 use super::capture::parse_size;
 use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodFlag};
@@ -46,7 +46,7 @@ pub struct BenchArgs {
     warmup: Option<u32>,
     /// Time the animation step alone (sample, local to world, palette) on the CPU: no device,
     /// no drawing; per character and per skin joint
-    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "skinning_method", "animation", "mixed_clips", "plain", "csv", "plot", "device"])]
+    #[arg(long, conflicts_with_all = ["sweep", "size", "skinning", "skinning_method", "animation", "mixed_clips", "plain", "csv", "plot", "trace", "device"])]
     animation_only: bool,
     /// With --animation-only: threads the characters are split over (pins nothing: run it
     /// under `taskset -c CPU` to hold it to one core)
@@ -91,6 +91,10 @@ pub struct BenchArgs {
     /// Plot median frame time against instance count, one line per path, as SVG
     #[arg(long, value_name = "PATH.svg")]
     plot: Option<PathBuf>,
+    /// Write every measured frame as Chrome trace events (for Perfetto or chrome://tracing):
+    /// its CPU stages and GPU passes, one process per configuration
+    #[arg(long, value_name = "PATH.json")]
+    trace: Option<PathBuf>,
     /// Vulkan device (an index from 'marrow devices')
     #[arg(long, value_name = "INDEX")]
     device: Option<usize>,
@@ -345,7 +349,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let clip = choose_clip(&model, args.clip.as_deref())?;
     let ctx = Context::new(&ContextOptions::from_env(args.device))?;
     // Output files are checked before minutes of measuring, not after.
-    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+    for path in [&args.json, &args.csv, &args.plot, &args.trace]
+        .into_iter()
+        .flatten()
+    {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
@@ -384,6 +391,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
     progress.finish();
     ctx.check_teardown()?;
+    if let Some(path) = &args.trace {
+        let traced: Vec<(String, &profile::FrameSamples)> = configs
+            .iter()
+            .zip(&profiles)
+            .map(|(c, p)| (label(c), &p.samples))
+            .collect();
+        let text = serde_json::to_string(&super::trace::chrome_trace(&traced))? + "\n";
+        output::write_whole(path, text.as_bytes())?;
+    }
     let turns: Vec<Vec<f64>> = profiles.iter().map(turn_medians).collect();
     let configs: Vec<ConfigReport> = configs
         .iter()
@@ -675,16 +691,7 @@ fn measure_in_turns(
     configs: &[(u32, Skinning, Animation, bool)],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
-    let labels: Vec<String> = configs
-        .iter()
-        .map(|&(instances, skinning, animation, cull)| {
-            let culled = if cull { ", culled" } else { "" };
-            match animation {
-                Animation::Exact => format!("{} ×{instances}{culled}", skinning.name()),
-                _ => format!("{} {animation} ×{instances}{culled}", skinning.name()),
-            }
-        })
-        .collect();
+    let labels: Vec<String> = configs.iter().map(label).collect();
     let mut profilers = Vec::with_capacity(configs.len());
     for (i, &(instances, skinning, animation, cull)) in configs.iter().enumerate() {
         let job = ProfileJob {
@@ -726,6 +733,15 @@ fn measure_in_turns(
         profiles.push(profiler.finish()?);
     }
     Ok(profiles)
+}
+
+/// A configuration's name in the progress bar and the trace: path, animation, crowd, culling.
+fn label(&(instances, skinning, animation, cull): &(u32, Skinning, Animation, bool)) -> String {
+    let culled = if cull { ", culled" } else { "" };
+    match animation {
+        Animation::Exact => format!("{} ×{instances}{culled}", skinning.name()),
+        _ => format!("{} {animation} ×{instances}{culled}", skinning.name()),
+    }
 }
 
 /// How many frames each turn draws: `batch` at a time until `frames` are drawn.

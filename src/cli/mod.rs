@@ -8,6 +8,7 @@ mod diff;
 mod inspect;
 mod plot;
 mod pose;
+mod trace;
 mod view;
 
 use crate::anim::SkinningMethod;
