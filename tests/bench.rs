@@ -130,7 +130,7 @@ fn a_short_sweep_reports_every_figure() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 7, "{csv}");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 6 + 4 * STATS.len());
+    assert_eq!(columns, 7 + 4 * STATS.len());
     assert!(lines.iter().all(|l| l.split(',').count() == columns));
 
     let svg = std::fs::read_to_string(&svg).unwrap();
@@ -415,4 +415,116 @@ fn a_trace_holds_every_measured_frame_of_every_configuration() {
         "100000",
     ]);
     assert_one_line_error(&o, 1, "/nonexistent-folder/t.json", "does not exist");
+}
+
+/// `--skinning-method linear,dual-quaternion` measures both methods side by side on every path
+/// and animation that plays them (a bake blends linearly, so dual quaternions are measured
+/// exact only), each against linear blending.
+#[test]
+fn methods_are_an_axis_beside_paths_and_animations() {
+    let dir = scratch("bench_methods");
+    let (json, csv, svg) = (dir.join("b.json"), dir.join("b.csv"), dir.join("b.svg"));
+    let o = bench(&[
+        "--instances",
+        "2",
+        "--frames",
+        "4",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--skinning-method",
+        "linear,dual-quaternion",
+        "--animation",
+        "exact,baked",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(
+        table.contains("linear and dual-quaternion skinning"),
+        "{table}"
+    );
+    for path in ["vertex", "compute"] {
+        assert!(
+            table.contains(&format!("{path} exact ×2: dual-quaternion / linear")),
+            "{table}"
+        );
+    }
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(r["skinning_method"], "linear");
+    let configs = r["configs"].as_array().unwrap();
+    let measured: Vec<(&str, &str, &str)> = configs
+        .iter()
+        .map(|c| {
+            (
+                c["skinning"].as_str().unwrap(),
+                c["skinning_method"].as_str().unwrap(),
+                c["animation"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        measured,
+        [
+            ("vertex", "linear", "exact"),
+            ("vertex", "linear", "baked=60"),
+            ("vertex", "dual-quaternion", "exact"),
+            ("compute", "linear", "exact"),
+            ("compute", "linear", "baked=60"),
+            ("compute", "dual-quaternion", "exact"),
+            ("none", "linear", "exact"),
+        ]
+    );
+    let method_ratios = r["method_ratios"].as_array().unwrap();
+    assert_eq!(method_ratios.len(), 2, "{method_ratios:?}");
+    for m in method_ratios {
+        assert_eq!(
+            (&m["skinning_method"], &m["over"], &m["animation"]),
+            (
+                &serde_json::json!("dual-quaternion"),
+                &serde_json::json!("linear"),
+                &serde_json::json!("exact")
+            )
+        );
+        let (low, high) = (
+            m["spread"]["low"].as_f64().unwrap(),
+            m["spread"]["high"].as_f64().unwrap(),
+        );
+        let ratio = m["ratio"].as_f64().unwrap();
+        assert!(0.0 < low && low <= high && ratio > 0.0, "{m}");
+    }
+    // Baked palettes are compared with exact playback of the same method alone.
+    let animation_ratios = r["animation_ratios"].as_array().unwrap();
+    assert_eq!(animation_ratios.len(), 2, "{animation_ratios:?}");
+    assert!(animation_ratios.iter().all(|a| a["over"] == "exact"));
+
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 8, "{csv}");
+    assert_eq!(lines[0].split(',').nth(2), Some("skinning_method"));
+    assert_eq!(lines[3].split(',').nth(2), Some("dual-quaternion"), "{csv}");
+
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(svg.matches("<polyline").count(), 7);
+    assert_eq!(svg.matches(r#"stroke-dasharray="2 3""#).count(), 2);
+    assert!(svg.contains("vertex dual-quaternion</text>"), "{svg}");
+
+    // A bake of dual quaternions alone leaves nothing skinned to measure: said in one line.
+    let o = bench(&[
+        "--skinning",
+        "vertex",
+        "--skinning-method",
+        "dual-quaternion",
+        "--animation",
+        "baked",
+    ]);
+    assert_one_line_error(&o, 1, "--animation baked=60", "bakes linear blending");
 }

@@ -3,7 +3,8 @@
 //! CSV, an SVG plot and a Chrome trace of every measured frame.
 
 use super::capture::parse_size;
-use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodFlag};
+use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodArg};
+use crate::anim::SkinningMethod;
 use crate::gpu::{Context, ContextOptions};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
@@ -63,8 +64,18 @@ pub struct BenchArgs {
     #[arg(long, value_name = "MODE,...", value_delimiter = ',', default_value = "exact",
           value_parser = super::parse_animation)]
     animation: Vec<Animation>,
-    #[command(flatten)]
-    method: SkinningMethodFlag,
+    /// How skinned vertices blend their joints, each method measured on every path and
+    /// animation that can play it: linear (glTF's definition), dual-quaternion (keeps the
+    /// volume where joints twist; played exactly, a bake blends linearly); ratios are against
+    /// the first
+    #[arg(
+        long,
+        value_enum,
+        value_name = "METHOD,...",
+        value_delimiter = ',',
+        default_value = "linear"
+    )]
+    skinning_method: Vec<SkinningMethodArg>,
     /// Clip name or index (default: the first)
     #[arg(long, value_name = "NAME|INDEX")]
     clip: Option<String>,
@@ -118,6 +129,17 @@ impl CullChoice {
 }
 
 impl BenchArgs {
+    /// The methods asked for, each once, in the order given.
+    fn methods(&self) -> Vec<SkinningMethod> {
+        let mut methods: Vec<SkinningMethod> = Vec::new();
+        for &m in &self.skinning_method {
+            if !methods.contains(&m.into()) {
+                methods.push(m.into());
+            }
+        }
+        methods
+    }
+
     fn gpu_frames(&self) -> u32 {
         self.frames.unwrap_or(60)
     }
@@ -144,6 +166,15 @@ impl PathChoice {
             PathChoice::All => vec![Skinning::Vertex, Skinning::Compute, Skinning::None],
         }
     }
+}
+
+/// One configuration measured: a crowd size, how it is skinned and animated, and whether it is
+/// culled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Config {
+    instances: u32,
+    setup: SkinSetup,
+    cull: bool,
 }
 
 /// Median, 95th percentile, minimum and maximum of one measure, in milliseconds.
@@ -173,12 +204,14 @@ impl Stats {
     }
 }
 
-/// Every measure of one configuration (crowd size, path and animation), in milliseconds per
-/// frame.
+/// Every measure of one configuration (crowd size, path, method and animation), in
+/// milliseconds per frame.
 #[derive(Debug, Serialize)]
 pub struct ConfigReport {
     pub instances: u32,
     pub skinning: &'static str,
+    /// `linear` or `dual-quaternion` (the unskinned draw blends nothing: the run's first).
+    pub skinning_method: &'static str,
     /// `exact`, `baked=FPS` or `vertex-baked=FPS`.
     pub animation: String,
     /// Bytes of the bake on the device (0 for exact animation).
@@ -224,6 +257,20 @@ pub struct CullingRatio {
     /// Median frame time culled over unculled.
     pub culled_over_unculled: f64,
     /// That ratio turn by turn.
+    pub spread: Spread,
+}
+
+/// A configuration's median frame time over that of the same crowd, path and animation skinned
+/// by the run's first `--skinning-method`.
+#[derive(Debug, Serialize)]
+pub struct MethodRatio {
+    pub instances: u32,
+    pub skinning: &'static str,
+    pub animation: String,
+    pub skinning_method: &'static str,
+    /// The method it is compared with.
+    pub over: &'static str,
+    pub ratio: f64,
     pub spread: Spread,
 }
 
@@ -308,7 +355,7 @@ pub struct BenchReport {
     pub joints_per_instance: usize,
     pub clip: Option<String>,
     pub mixed_clips: bool,
-    /// How every configuration's vertices blend their joints (`--skinning-method`).
+    /// The first `--skinning-method`: paths and animations are compared under it.
     pub skinning_method: &'static str,
     /// Textures off (`--plain`).
     pub plain: bool,
@@ -321,6 +368,8 @@ pub struct BenchReport {
     pub ratios: Vec<Ratios>,
     /// Each configuration of a later `--animation` against the first's.
     pub animation_ratios: Vec<AnimationRatio>,
+    /// Each configuration of a later `--skinning-method` against the first's.
+    pub method_ratios: Vec<MethodRatio>,
     /// With `--cull both`: each culled configuration's frame time against the same one drawing
     /// every instance.
     pub culling: Vec<CullingRatio>,
@@ -356,34 +405,56 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         output::check_writable(path)?;
     }
     let paths = args.skinning.paths();
-    let first = args.animation[0];
-    // The unskinned draw animates nothing, so it is measured once, exact.
+    let methods = args.methods();
+    let (first, first_method) = (args.animation[0], methods[0]);
     let culls = args.cull.settings();
-    let configs: Vec<(u32, Skinning, Animation, bool)> = sizes
-        .iter()
-        .flat_map(|&n| {
-            paths.iter().flat_map(move |&path| {
-                args.animation
-                    .iter()
-                    .map(move |&a| match path {
-                        Skinning::None => Animation::Exact,
-                        _ => a,
-                    })
-                    .enumerate()
-                    .filter(move |&(k, a)| {
-                        (path != Skinning::None || k == 0)
-                            && !(path == Skinning::Compute
-                                && matches!(a, Animation::VertexBaked { .. }))
-                    })
-                    .map(move |(_, a)| (n, path, a))
-            })
-        })
-        .flat_map(|(n, path, a)| culls.iter().map(move |&cull| (n, path, a, cull)))
-        .collect();
-    if configs.is_empty() {
+    let mut configs: Vec<Config> = Vec::new();
+    for &instances in &sizes {
+        for &skinning in &paths {
+            for &method in &methods {
+                for (k, &animation) in args.animation.iter().enumerate() {
+                    // The unskinned draw animates and blends nothing, so it is measured once.
+                    let setup = match skinning {
+                        Skinning::None if k > 0 || method != first_method => continue,
+                        Skinning::None => SkinSetup {
+                            skinning,
+                            method,
+                            animation: Animation::Exact,
+                        },
+                        _ => SkinSetup {
+                            skinning,
+                            method,
+                            animation,
+                        },
+                    };
+                    // What the renderer refuses: baked vertices on the compute path, and a
+                    // bake (which blends linearly) of another method.
+                    let refused = (skinning == Skinning::Compute
+                        && matches!(animation, Animation::VertexBaked { .. }))
+                        || (animation != Animation::Exact
+                            && method != SkinningMethod::Linear
+                            && skinning != Skinning::None);
+                    if !refused {
+                        configs.extend(culls.iter().map(|&cull| Config {
+                            instances,
+                            setup,
+                            cull,
+                        }));
+                    }
+                }
+            }
+        }
+    }
+    let skinned = |c: &Config| c.setup.skinning != Skinning::None;
+    if !configs.iter().any(skinned) && paths.iter().any(|&p| p != Skinning::None) {
+        if methods.contains(&SkinningMethod::Linear) {
+            anyhow::bail!(
+                "--animation {first} plays baked vertices on the vertex path alone; add --skinning vertex"
+            );
+        }
         anyhow::bail!(
-            "--animation {} plays baked vertices on the vertex path alone; add --skinning vertex",
-            args.animation[0]
+            "--animation {first} bakes linear blending; add linear to --skinning-method or \
+             exact to --animation"
         );
     }
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
@@ -404,24 +475,28 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let configs: Vec<ConfigReport> = configs
         .iter()
         .zip(profiles)
-        .map(|(&(n, path, animation, cull), profile)| {
-            report(&model, n, path, animation, cull, profile)
-        })
+        .map(|(&config, profile)| report(&model, config, profile))
         .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
     let first_name = first.to_string();
+    let first_method = first_method.name();
     // Paths and animations are compared under the first culling setting measured.
     let cull = culls[0];
-    // The configuration of crowd `n` and `path` animated as `animation` says, culled or not.
-    let find_as = |n: u32, path: Skinning, animation: &str, culled: bool| {
+    // The configuration of crowd `n` and `path` skinned by `method`, animated as `animation`
+    // says, culled or not.
+    let find_by = |n: u32, path: Skinning, method: &str, animation: &str, culled: bool| {
         configs.iter().position(|c| {
             c.instances == n
                 && c.skinning == path.name()
-                && (path == Skinning::None || c.animation == animation)
+                && (path == Skinning::None
+                    || (c.animation == animation && c.skinning_method == method))
                 && c.cull == culled
         })
     };
-    // The same animated as the first `--animation` says.
+    let find_as = |n: u32, path: Skinning, animation: &str, culled: bool| {
+        find_by(n, path, first_method, animation, culled)
+    };
+    // The same skinned and animated as the first `--skinning-method` and `--animation` say.
     let find = |n: u32, path: Skinning| find_as(n, path, &first_name, cull);
     let culling: Vec<CullingRatio> = configs
         .iter()
@@ -429,7 +504,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .filter(|(_, c)| c.cull)
         .filter_map(|(a, c)| {
             let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
-            let b = find_as(c.instances, path, &c.animation, false)?;
+            let b = find_by(c.instances, path, c.skinning_method, &c.animation, false)?;
             Some(CullingRatio {
                 instances: c.instances,
                 skinning: c.skinning,
@@ -442,6 +517,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .filter(|&i| {
             configs[i].animation != first_name
                 && configs[i].skinning != "none"
+                && configs[i].skinning_method == first_method
                 && configs[i].cull == cull
         })
         .filter_map(|i| {
@@ -453,6 +529,27 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 skinning: c.skinning,
                 animation: c.animation.clone(),
                 over: first_name.clone(),
+                ratio: c.frame_ms.median / configs[base].frame_ms.median,
+                spread: Spread::of_ratios(&turns[i], &turns[base])?,
+            })
+        })
+        .collect();
+    let method_ratios: Vec<MethodRatio> = (0..configs.len())
+        .filter(|&i| {
+            configs[i].skinning_method != first_method
+                && configs[i].skinning != "none"
+                && configs[i].cull == cull
+        })
+        .filter_map(|i| {
+            let c = &configs[i];
+            let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
+            let base = find_as(c.instances, path, &c.animation, cull)?;
+            Some(MethodRatio {
+                instances: c.instances,
+                skinning: c.skinning,
+                animation: c.animation.clone(),
+                skinning_method: c.skinning_method,
+                over: first_method,
                 ratio: c.frame_ms.median / configs[base].frame_ms.median,
                 spread: Spread::of_ratios(&turns[i], &turns[base])?,
             })
@@ -484,6 +581,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             configs[i].instances == largest
                 && configs[i].skinning != Skinning::None.name()
                 && configs[i].animation == first_name
+                && configs[i].skinning_method == first_method
                 && configs[i].cull == cull
         })
         .collect();
@@ -523,7 +621,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .map_or_else(|| c.to_string(), str::to_string)
         }),
         mixed_clips: args.mixed_clips,
-        skinning_method: args.method.method().name(),
+        skinning_method: first_method,
         plain: args.plain,
         width: args.size.0,
         height: args.size.1,
@@ -533,6 +631,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         skinning_overhead_ratio: ratios.iter().rev().find_map(|r| r.vertex_over_none),
         ratios,
         animation_ratios,
+        method_ratios,
         culling,
         configs,
         fastest,
@@ -688,22 +787,26 @@ fn measure_in_turns(
     args: &BenchArgs,
     model: &crate::model::Model,
     clip: Option<usize>,
-    configs: &[(u32, Skinning, Animation, bool)],
+    configs: &[Config],
     progress: &mut Progress,
 ) -> Result<Vec<Profile>> {
     let labels: Vec<String> = configs.iter().map(label).collect();
     let mut profilers = Vec::with_capacity(configs.len());
-    for (i, &(instances, skinning, animation, cull)) in configs.iter().enumerate() {
+    for (
+        i,
+        &Config {
+            instances,
+            setup,
+            cull,
+        },
+    ) in configs.iter().enumerate()
+    {
         let job = ProfileJob {
             model,
             clip,
             instances,
             mixed_clips: args.mixed_clips,
-            setup: SkinSetup {
-                skinning,
-                method: args.method.method(),
-                animation,
-            },
+            setup,
             cull,
             pan: args.pan,
             size: args.size,
@@ -735,13 +838,26 @@ fn measure_in_turns(
     Ok(profiles)
 }
 
-/// A configuration's name in the progress bar and the trace: path, animation, crowd, culling.
-fn label(&(instances, skinning, animation, cull): &(u32, Skinning, Animation, bool)) -> String {
-    let culled = if cull { ", culled" } else { "" };
-    match animation {
-        Animation::Exact => format!("{} ×{instances}{culled}", skinning.name()),
-        _ => format!("{} {animation} ×{instances}{culled}", skinning.name()),
+/// A configuration's name in the progress bar and the trace: path, method (unless linear),
+/// animation (unless exact), crowd, culling.
+fn label(config: &Config) -> String {
+    let SkinSetup {
+        skinning,
+        method,
+        animation,
+    } = config.setup;
+    let mut label = skinning.name().to_string();
+    if method != SkinningMethod::Linear && skinning != Skinning::None {
+        label += &format!(" {}", method.name());
     }
+    if animation != Animation::Exact {
+        label += &format!(" {animation}");
+    }
+    label += &format!(" ×{}", config.instances);
+    if config.cull {
+        label += ", culled";
+    }
+    label
 }
 
 /// How many frames each turn draws: `batch` at a time until `frames` are drawn.
@@ -763,14 +879,17 @@ fn turn_medians(profile: &Profile) -> Vec<f64> {
         .collect()
 }
 
-fn report(
-    model: &crate::model::Model,
-    instances: u32,
-    skinning: Skinning,
-    animation: Animation,
-    cull: bool,
-    profile: Profile,
-) -> ConfigReport {
+fn report(model: &crate::model::Model, config: Config, profile: Profile) -> ConfigReport {
+    let Config {
+        instances,
+        setup,
+        cull,
+    } = config;
+    let SkinSetup {
+        skinning,
+        method,
+        animation,
+    } = setup;
     let Profile {
         texture_upload,
         samples: mut s,
@@ -782,6 +901,7 @@ fn report(
     ConfigReport {
         instances,
         skinning: skinning.name(),
+        skinning_method: method.name(),
         animation: animation.to_string(),
         bake_bytes: crate::render::bake_bytes(model, animation),
         cull,
@@ -811,6 +931,15 @@ fn report(
 }
 
 fn print_table(r: &BenchReport) {
+    let mut methods: Vec<&str> = Vec::new();
+    for c in &r.configs {
+        if c.skinning != "none" && !methods.contains(&c.skinning_method) {
+            methods.push(c.skinning_method);
+        }
+    }
+    if methods.is_empty() {
+        methods.push(r.skinning_method);
+    }
     println!(
         "{} on {} ({}), {}x{}, {} frames after {} warm-up, {} vertices per instance, {} skinning",
         r.model,
@@ -821,12 +950,13 @@ fn print_table(r: &BenchReport) {
         r.frames,
         r.warmup,
         r.vertices_per_instance,
-        r.skinning_method
+        methods.join(" and ")
     );
     println!(
-        "{:>9} {:>8} {:>15} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>15} {:>15} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
+        "method",
         "animation",
         "drawn",
         "frame ms",
@@ -847,7 +977,9 @@ fn print_table(r: &BenchReport) {
             .iter()
             .find(|x| x.instances == c.instances)
             .filter(|_| {
-                (c.skinning == "none" || c.animation == r.configs[0].animation)
+                (c.skinning == "none"
+                    || (c.animation == r.configs[0].animation
+                        && c.skinning_method == r.skinning_method))
                     && c.cull == r.configs[0].cull
             })
             .and_then(|x| match c.skinning {
@@ -860,9 +992,14 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>15} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>15} {:>15} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
+            if c.skinning == "none" {
+                "-"
+            } else {
+                c.skinning_method
+            },
             c.animation,
             if c.cull {
                 format!("{}", c.instances_drawn)
@@ -915,6 +1052,19 @@ fn print_table(r: &BenchReport) {
             bake as f64 / (1 << 20) as f64
         );
     }
+    for m in &r.method_ratios {
+        println!(
+            "{} {} ×{}: {} / {} frame time {:.2} ({:.2}-{:.2} over the turns)",
+            m.skinning,
+            m.animation,
+            m.instances,
+            m.skinning_method,
+            m.over,
+            m.ratio,
+            m.spread.low,
+            m.spread.high
+        );
+    }
     if let Some(ratio) = r.skinning_overhead_ratio {
         println!("skinning overhead (vertex / none, largest crowd): {ratio:.3}");
     }
@@ -949,7 +1099,7 @@ const CSV_COLUMNS: [&str; 10] = [
 
 fn csv(r: &BenchReport) -> String {
     let mut out =
-        String::from("instances,skinning,animation,bake_bytes,skinned_vertices,frames_per_second");
+        String::from("instances,skinning,skinning_method,animation,bake_bytes,skinned_vertices,frames_per_second");
     for name in CSV_COLUMNS {
         for stat in ["median", "p95", "min", "max"] {
             out += &format!(",{name}_{stat}");
@@ -958,9 +1108,10 @@ fn csv(r: &BenchReport) -> String {
     out.push('\n');
     for c in &r.configs {
         out += &format!(
-            "{},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{},{:.3}",
             c.instances,
             c.skinning,
+            c.skinning_method,
             c.animation,
             c.bake_bytes,
             c.skinned_vertices,

@@ -1,5 +1,5 @@
 //! The SVG plot of `marrow bench --plot`: median frame time against crowd size, one line per
-//! skinning path, both axes logarithmic.
+//! skinning path, method and animation, both axes logarithmic.
 
 use super::bench::BenchReport;
 use std::fmt::Write;
@@ -111,18 +111,21 @@ pub fn svg(r: &BenchReport) -> String {
         r#"<text transform="translate(20 {:.1}) rotate(-90)" text-anchor="middle">frame time (ms)</text>"#,
         TOP + plot_h / 2.0
     );
-    // One series per path and animation.
-    let mut series: Vec<(&str, &str)> = Vec::new();
+    // One series per path, method and animation.
+    let mut series: Vec<(&str, &str, &str)> = Vec::new();
     for c in &r.configs {
-        if !series.contains(&(c.skinning, &c.animation)) {
-            series.push((c.skinning, &c.animation));
+        let key = (c.skinning, c.skinning_method, c.animation.as_str());
+        if !series.contains(&key) {
+            series.push(key);
         }
     }
-    for (k, &(path, animation)) in series.iter().enumerate() {
+    for (k, &(path, method, animation)) in series.iter().enumerate() {
         let mut line: Vec<(f64, f64)> = r
             .configs
             .iter()
-            .filter(|c| (c.skinning, c.animation.as_str()) == (path, animation))
+            .filter(|c| {
+                (c.skinning, c.skinning_method, c.animation.as_str()) == (path, method, animation)
+            })
             .map(|c| (x(c.instances as f64), y(c.frame_ms.median.max(1e-4))))
             .collect();
         line.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -132,11 +135,14 @@ pub fn svg(r: &BenchReport) -> String {
             s,
             r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"{}/>"#,
             joined.join(" "),
-            // A baked animation's series is dashed beside its path's exact one.
-            if animation == "exact" {
-                ""
-            } else {
+            // A baked animation's series is dashed beside its path's exact one, another method's
+            // dotted beside linear blending's (a bake blends linearly, so the two never meet).
+            if animation != "exact" {
                 r#" stroke-dasharray="6 3""#
+            } else if method != "linear" && path != "none" {
+                r#" stroke-dasharray="2 3""#
+            } else {
+                ""
             }
         );
         for (a, b) in &line {
@@ -149,10 +155,15 @@ pub fn svg(r: &BenchReport) -> String {
         let lx = LEFT + plot_w + 16.0;
         let _ = writeln!(
             s,
-            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/><text x="{}" y="{}">{path}{}</text>"#,
+            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/><text x="{}" y="{}">{path}{}{}</text>"#,
             lx + 24.0,
             lx + 30.0,
             ly + 4.0,
+            if method == "linear" || path == "none" {
+                String::new()
+            } else {
+                format!(" {method}")
+            },
             if animation == "exact" {
                 String::new()
             } else {
