@@ -118,6 +118,9 @@ impl FrameSamples {
 pub struct Profile {
     /// Uploading the model's images (decoded at import), once, before the first frame.
     pub texture_upload: Duration,
+    /// The bytes the crowd's animation keeps on the device (palettes per frame in flight, the
+    /// bake, the compute path's skinned vertices).
+    pub animation_bytes: u64,
     pub samples: FrameSamples,
     /// How many of `samples.frame` each measured batch added, in the order they ran.
     pub batches: Vec<usize>,
@@ -213,6 +216,7 @@ impl<'a> Profiler<'a> {
         let ctx = self.ctx.clone();
         let profile = Profile {
             texture_upload: self.texture_upload,
+            animation_bytes: self.stage.actors[0].animation_bytes(),
             samples: self.samples,
             batches: self.batches,
         };

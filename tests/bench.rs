@@ -91,6 +91,21 @@ fn a_short_sweep_reports_every_figure() {
         let compute = c["gpu_compute_ms"]["median"].as_f64().unwrap();
         assert_eq!(c["skinning"] == "compute", compute > 0.0, "{c}");
     }
+    // Resident for animation: 24 joints' palettes of three rows of four floats in each of the
+    // two frames in flight; on the compute path also each frame's skinned copy of every
+    // vertex of every instance.
+    let resident = |n: u64, path: &str| {
+        configs
+            .iter()
+            .find(|c| c["instances"] == n && c["skinning"] == path)
+            .and_then(|c| c["animation_bytes"].as_u64())
+            .unwrap()
+    };
+    for n in [1, 4] {
+        assert_eq!(resident(n, "vertex"), 24 * 48 * 2 * n);
+        let skinned = resident(n, "compute") - resident(n, "vertex");
+        assert!(skinned > 0 && skinned % (1728 * n * 2) == 0, "{skinned}");
+    }
     let ratios = r["ratios"].as_array().unwrap();
     assert_eq!(ratios.len(), 2);
     // Five frames in turns of two: three turns, the last of one frame.
@@ -130,7 +145,7 @@ fn a_short_sweep_reports_every_figure() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 7, "{csv}");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 7 + 4 * STATS.len());
+    assert_eq!(columns, 8 + 4 * STATS.len());
     assert!(lines.iter().all(|l| l.split(',').count() == columns));
 
     let svg = std::fs::read_to_string(&svg).unwrap();
@@ -500,6 +515,13 @@ fn methods_are_an_axis_beside_paths_and_animations() {
         );
         let ratio = m["ratio"].as_f64().unwrap();
         assert!(0.0 < low && low <= high && ratio > 0.0, "{m}");
+    }
+    for c in configs {
+        let (bake, resident) = (
+            c["bake_bytes"].as_u64().unwrap(),
+            c["animation_bytes"].as_u64().unwrap(),
+        );
+        assert!(resident > bake, "{c}");
     }
     // Baked palettes are compared with exact playback of the same method alone.
     let animation_ratios = r["animation_ratios"].as_array().unwrap();

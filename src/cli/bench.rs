@@ -216,6 +216,9 @@ pub struct ConfigReport {
     pub animation: String,
     /// Bytes of the bake on the device (0 for exact animation).
     pub bake_bytes: u64,
+    /// Bytes resident on the device for animation: every frame in flight's palettes, the bake,
+    /// and on the compute path every frame in flight's skinned vertices.
+    pub animation_bytes: u64,
     /// Whether only the instances in view were drawn.
     pub cull: bool,
     /// Instances drawn per frame, the others culled (median).
@@ -892,6 +895,7 @@ fn report(model: &crate::model::Model, config: Config, profile: Profile) -> Conf
     } = setup;
     let Profile {
         texture_upload,
+        animation_bytes,
         samples: mut s,
         ..
     } = profile;
@@ -904,6 +908,7 @@ fn report(model: &crate::model::Model, config: Config, profile: Profile) -> Conf
         skinning_method: method.name(),
         animation: animation.to_string(),
         bake_bytes: crate::render::bake_bytes(model, animation),
+        animation_bytes,
         cull,
         instances_drawn: drawn,
         instances_culled: instances as f64 - drawn,
@@ -953,12 +958,13 @@ fn print_table(r: &BenchReport) {
         methods.join(" and ")
     );
     println!(
-        "{:>9} {:>8} {:>15} {:>15} {:>7} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
         "instances",
         "path",
         "method",
         "animation",
         "drawn",
+        "res. MiB",
         "frame ms",
         "p95 ms",
         "fps",
@@ -992,7 +998,7 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>15} {:>15} {:>7} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8.3} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
             c.instances,
             c.skinning,
             if c.skinning == "none" {
@@ -1006,6 +1012,7 @@ fn print_table(r: &BenchReport) {
             } else {
                 "all".to_string()
             },
+            c.animation_bytes as f64 / (1 << 20) as f64,
             c.frame_ms.median,
             c.frame_ms.p95,
             c.frames_per_second,
@@ -1026,7 +1033,8 @@ fn print_table(r: &BenchReport) {
     );
     println!(
         "(drawn: instances drawn per frame, the rest culled as out of view, or all unculled; \
-         bounds: every instance's bounds from its joints)"
+         res.: resident for animation on the device, palettes per frame in flight, bake and \
+         compute output; bounds: every instance's bounds from its joints)"
     );
     for c in &r.culling {
         println!(
@@ -1099,7 +1107,7 @@ const CSV_COLUMNS: [&str; 10] = [
 
 fn csv(r: &BenchReport) -> String {
     let mut out =
-        String::from("instances,skinning,skinning_method,animation,bake_bytes,skinned_vertices,frames_per_second");
+        String::from("instances,skinning,skinning_method,animation,bake_bytes,animation_bytes,skinned_vertices,frames_per_second");
     for name in CSV_COLUMNS {
         for stat in ["median", "p95", "min", "max"] {
             out += &format!(",{name}_{stat}");
@@ -1108,12 +1116,13 @@ fn csv(r: &BenchReport) -> String {
     out.push('\n');
     for c in &r.configs {
         out += &format!(
-            "{},{},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{},{},{:.3}",
             c.instances,
             c.skinning,
             c.skinning_method,
             c.animation,
             c.bake_bytes,
+            c.animation_bytes,
             c.skinned_vertices,
             c.frames_per_second
         );

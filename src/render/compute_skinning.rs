@@ -238,6 +238,13 @@ impl ComputeSkinning {
         &self.frames[f].output
     }
 
+    /// The bytes every frame's skinned vertices take on the device, together.
+    pub fn output_bytes(&self) -> u64 {
+        (0..self.frames.in_flight())
+            .map(|f| self.frames[f].output.size)
+            .sum()
+    }
+
     /// Frame `f`'s indirect draw commands, where the device takes them.
     pub fn indirect(&self, f: usize) -> Option<&Buffer> {
         self.indirect.as_ref().map(|frames| &frames[f])

@@ -302,6 +302,13 @@ impl PaletteRing {
         self.frames.in_flight()
     }
 
+    /// The bytes every frame's palette buffer takes on the device, together.
+    pub fn bytes(&self) -> u64 {
+        (0..self.in_flight())
+            .map(|f| self.frames[f].buffer.size)
+            .sum()
+    }
+
     /// Where the next frame's palettes are assembled before [`PaletteRing::upload`].
     pub fn staging_mut(&mut self) -> &mut [JointRows] {
         &mut self.staging

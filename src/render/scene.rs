@@ -486,6 +486,14 @@ impl SceneRenderer {
         self.materials.upload
     }
 
+    /// The bytes the animation keeps on the device: every frame in flight's palettes, the
+    /// bake, and the compute path's skinned vertices of every frame in flight.
+    pub fn animation_bytes(&self) -> u64 {
+        self.palettes.bytes()
+            + self.bake.as_ref().map_or(0, |b| b.bytes)
+            + self.compute.as_ref().map_or(0, |c| c.output_bytes())
+    }
+
     /// Records what must run before the pass for frame `f`: the compute path's skinning of every
     /// instance the frame draws (with the weights `heat_map` shows), and the barrier that makes
     /// it visible to the draws. Nothing for other paths.

@@ -123,6 +123,11 @@ impl Actor {
         self.renderer.texture_upload()
     }
 
+    /// The bytes this model's animation keeps on the device ([`SceneRenderer::animation_bytes`]).
+    pub fn animation_bytes(&self) -> u64 {
+        self.renderer.animation_bytes()
+    }
+
     /// Vertices skinned each frame (none when drawn in bind pose) and draw calls recorded for
     /// the meshes of every instance.
     pub fn workload(&self) -> (u64, u32) {
