@@ -164,8 +164,8 @@ pub fn parse_animation(s: &str) -> std::result::Result<Animation, String> {
     }
 }
 
-/// `--skinning-method`, shared by `pose`, `view`, `capture` and `bench`: one method for the
-/// whole run.
+/// `--skinning-method`, shared by `pose`, `view` and `capture`: one method for the whole run
+/// (`bench` takes a list, each method measured beside the others).
 #[derive(Args, Debug, Clone, Copy)]
 pub struct SkinningMethodFlag {
     /// How skinned vertices blend their joints: linear blending (glTF's definition) or dual quaternions, which keep the volume where joints twist
