@@ -91,6 +91,21 @@ fn a_short_sweep_reports_every_figure() {
         let compute = c["gpu_compute_ms"]["median"].as_f64().unwrap();
         assert_eq!(c["skinning"] == "compute", compute > 0.0, "{c}");
     }
+    // Resident for animation: 24 joints' palettes of three rows of four floats in each of the
+    // two frames in flight; on the compute path also each frame's skinned copy of every
+    // vertex of every instance.
+    let resident = |n: u64, path: &str| {
+        configs
+            .iter()
+            .find(|c| c["instances"] == n && c["skinning"] == path)
+            .and_then(|c| c["animation_bytes"].as_u64())
+            .unwrap()
+    };
+    for n in [1, 4] {
+        assert_eq!(resident(n, "vertex"), 24 * 48 * 2 * n);
+        let skinned = resident(n, "compute") - resident(n, "vertex");
+        assert!(skinned > 0 && skinned % (1728 * n * 2) == 0, "{skinned}");
+    }
     let ratios = r["ratios"].as_array().unwrap();
     assert_eq!(ratios.len(), 2);
     // Five frames in turns of two: three turns, the last of one frame.
@@ -130,7 +145,7 @@ fn a_short_sweep_reports_every_figure() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 7, "{csv}");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 6 + 4 * STATS.len());
+    assert_eq!(columns, 8 + 4 * STATS.len());
     assert!(lines.iter().all(|l| l.split(',').count() == columns));
 
     let svg = std::fs::read_to_string(&svg).unwrap();
@@ -311,4 +326,227 @@ fn culled_and_unculled_crowds_side_by_side() {
         ratio["culled_over_unculled"].as_f64().unwrap() > 0.0,
         "{ratio}"
     );
+}
+
+/// `--trace` writes every measured frame as Chrome trace events: per configuration a process
+/// named by its label, its CPU stages on a "CPU" thread and its GPU passes on a "GPU" thread.
+#[test]
+fn a_trace_holds_every_measured_frame_of_every_configuration() {
+    let dir = scratch("bench_trace");
+    let trace = dir.join("t.json");
+    let o = bench(&[
+        "--instances",
+        "3",
+        "--frames",
+        "4",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&trace).unwrap()).unwrap();
+    let events = t["traceEvents"].as_array().unwrap();
+    let named = |what: &str, pid: &serde_json::Value| -> Vec<String> {
+        events
+            .iter()
+            .filter(|e| e["ph"] == "M" && e["name"] == what && &e["pid"] == pid)
+            .map(|e| e["args"]["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let processes: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["ph"] == "M" && e["name"] == "process_name")
+        .collect();
+    let labels: Vec<&str> = processes
+        .iter()
+        .map(|e| e["args"]["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["vertex ×3, culled", "compute ×3, culled", "none ×3, culled"]
+    );
+    for process in processes {
+        let pid = &process["pid"];
+        let mut threads = named("thread_name", pid);
+        threads.sort();
+        assert_eq!(threads, ["CPU", "GPU"]);
+        let tid_of = |name: &str| {
+            events
+                .iter()
+                .find(|e| e["ph"] == "M" && e["args"]["name"] == name && &e["pid"] == pid)
+                .map(|e| e["tid"].clone())
+                .unwrap()
+        };
+        let (cpu, gpu) = (tid_of("CPU"), tid_of("GPU"));
+        let complete: Vec<&serde_json::Value> = events
+            .iter()
+            .filter(|e| e["ph"] == "X" && &e["pid"] == pid)
+            .collect();
+        for e in &complete {
+            assert!(e["ts"].as_f64().unwrap() >= 0.0, "{e}");
+            assert!(e["dur"].as_f64().unwrap() >= 0.0, "{e}");
+            assert!(!e["cat"].as_str().unwrap().is_empty(), "{e}");
+        }
+        let count = |name: &str, tid: &serde_json::Value| {
+            complete
+                .iter()
+                .filter(|e| e["name"] == name && &e["tid"] == tid)
+                .count()
+        };
+        for name in [
+            "frame",
+            "animation",
+            "sample",
+            "hierarchy",
+            "palette",
+            "bounds",
+            "upload",
+            "cull",
+            "record",
+            "wait",
+        ] {
+            assert_eq!(count(name, &cpu), 4, "{name} in {process}");
+        }
+        assert_eq!(count("mesh pass", &gpu), 4, "{process}");
+        let compute = count("compute pass", &gpu);
+        let label = process["args"]["name"].as_str().unwrap();
+        assert_eq!(compute, if label.starts_with("compute") { 4 } else { 0 });
+        let frames: Vec<f64> = complete
+            .iter()
+            .filter(|e| e["name"] == "frame")
+            .map(|e| e["dur"].as_f64().unwrap())
+            .collect();
+        assert!(frames.iter().all(|&d| d > 0.0), "{frames:?}");
+    }
+    let o = bench(&[
+        "--trace",
+        "/nonexistent-folder/t.json",
+        "--frames",
+        "100000",
+    ]);
+    assert_one_line_error(&o, 1, "/nonexistent-folder/t.json", "does not exist");
+}
+
+/// `--skinning-method linear,dual-quaternion` measures both methods side by side on every path
+/// and animation that plays them (a bake blends linearly, so dual quaternions are measured
+/// exact only), each against linear blending.
+#[test]
+fn methods_are_an_axis_beside_paths_and_animations() {
+    let dir = scratch("bench_methods");
+    let (json, csv, svg) = (dir.join("b.json"), dir.join("b.csv"), dir.join("b.svg"));
+    let o = bench(&[
+        "--instances",
+        "2",
+        "--frames",
+        "4",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--skinning-method",
+        "linear,dual-quaternion",
+        "--animation",
+        "exact,baked",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(
+        table.contains("linear and dual-quaternion skinning"),
+        "{table}"
+    );
+    for path in ["vertex", "compute"] {
+        assert!(
+            table.contains(&format!("{path} exact ×2: dual-quaternion / linear")),
+            "{table}"
+        );
+    }
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(r["skinning_method"], "linear");
+    let configs = r["configs"].as_array().unwrap();
+    let measured: Vec<(&str, &str, &str)> = configs
+        .iter()
+        .map(|c| {
+            (
+                c["skinning"].as_str().unwrap(),
+                c["skinning_method"].as_str().unwrap(),
+                c["animation"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        measured,
+        [
+            ("vertex", "linear", "exact"),
+            ("vertex", "linear", "baked=60"),
+            ("vertex", "dual-quaternion", "exact"),
+            ("compute", "linear", "exact"),
+            ("compute", "linear", "baked=60"),
+            ("compute", "dual-quaternion", "exact"),
+            ("none", "linear", "exact"),
+        ]
+    );
+    let method_ratios = r["method_ratios"].as_array().unwrap();
+    assert_eq!(method_ratios.len(), 2, "{method_ratios:?}");
+    for m in method_ratios {
+        assert_eq!(
+            (&m["skinning_method"], &m["over"], &m["animation"]),
+            (
+                &serde_json::json!("dual-quaternion"),
+                &serde_json::json!("linear"),
+                &serde_json::json!("exact")
+            )
+        );
+        let (low, high) = (
+            m["spread"]["low"].as_f64().unwrap(),
+            m["spread"]["high"].as_f64().unwrap(),
+        );
+        let ratio = m["ratio"].as_f64().unwrap();
+        assert!(0.0 < low && low <= high && ratio > 0.0, "{m}");
+    }
+    for c in configs {
+        let (bake, resident) = (
+            c["bake_bytes"].as_u64().unwrap(),
+            c["animation_bytes"].as_u64().unwrap(),
+        );
+        assert!(resident > bake, "{c}");
+    }
+    // Baked palettes are compared with exact playback of the same method alone.
+    let animation_ratios = r["animation_ratios"].as_array().unwrap();
+    assert_eq!(animation_ratios.len(), 2, "{animation_ratios:?}");
+    assert!(animation_ratios.iter().all(|a| a["over"] == "exact"));
+
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 8, "{csv}");
+    assert_eq!(lines[0].split(',').nth(2), Some("skinning_method"));
+    assert_eq!(lines[3].split(',').nth(2), Some("dual-quaternion"), "{csv}");
+
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(svg.matches("<polyline").count(), 7);
+    assert_eq!(svg.matches(r#"stroke-dasharray="2 3""#).count(), 2);
+    assert!(svg.contains("vertex dual-quaternion</text>"), "{svg}");
+
+    // A bake of dual quaternions alone leaves nothing skinned to measure: said in one line.
+    let o = bench(&[
+        "--skinning",
+        "vertex",
+        "--skinning-method",
+        "dual-quaternion",
+        "--animation",
+        "baked",
+    ]);
+    assert_one_line_error(&o, 1, "--animation baked=60", "bakes linear blending");
 }
