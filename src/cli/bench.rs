@@ -485,34 +485,47 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let first_method = first_method.name();
     // Paths and animations are compared under the first culling setting measured.
     let cull = culls[0];
-    // The configuration of crowd `n` and `path` skinned by `method`, animated as `animation`
-    // says, culled or not.
-    let find_by = |n: u32, path: Skinning, method: &str, animation: &str, culled: bool| {
+    // The configuration of crowd `n` on the path named `path` skinned by `method`, animated as
+    // `animation` says, culled or not (the unskinned draw is measured once, whatever those are).
+    let find_by = |n: u32, path: &str, method: &str, animation: &str, culled: bool| {
         configs.iter().position(|c| {
             c.instances == n
-                && c.skinning == path.name()
-                && (path == Skinning::None
+                && c.skinning == path
+                && (path == Skinning::None.name()
                     || (c.animation == animation && c.skinning_method == method))
                 && c.cull == culled
         })
     };
-    let find_as = |n: u32, path: Skinning, animation: &str, culled: bool| {
+    let find_as = |n: u32, path: &str, animation: &str, culled: bool| {
         find_by(n, path, first_method, animation, culled)
     };
     // The same skinned and animated as the first `--skinning-method` and `--animation` say.
-    let find = |n: u32, path: Skinning| find_as(n, path, &first_name, cull);
+    let find = |n: u32, path: &str| find_as(n, path, &first_name, cull);
+    // Configuration `a`'s median frame time over `b`'s, and that ratio's spread over the turns.
+    let over = |a: usize, b: usize| {
+        Some((
+            configs[a].frame_ms.median / configs[b].frame_ms.median,
+            Spread::of_ratios(&turns[a], &turns[b])?,
+        ))
+    };
     let culling: Vec<CullingRatio> = configs
         .iter()
         .enumerate()
         .filter(|(_, c)| c.cull)
         .filter_map(|(a, c)| {
-            let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
-            let b = find_by(c.instances, path, c.skinning_method, &c.animation, false)?;
+            let b = find_by(
+                c.instances,
+                c.skinning,
+                c.skinning_method,
+                &c.animation,
+                false,
+            )?;
+            let (culled_over_unculled, spread) = over(a, b)?;
             Some(CullingRatio {
                 instances: c.instances,
                 skinning: c.skinning,
-                culled_over_unculled: c.frame_ms.median / configs[b].frame_ms.median,
-                spread: Spread::of_ratios(&turns[a], &turns[b])?,
+                culled_over_unculled,
+                spread,
             })
         })
         .collect();
@@ -525,15 +538,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         })
         .filter_map(|i| {
             let c = &configs[i];
-            let path = paths.iter().find(|p| p.name() == c.skinning)?;
-            let base = find(c.instances, *path)?;
+            let (ratio, spread) = over(i, find(c.instances, c.skinning)?)?;
             Some(AnimationRatio {
                 instances: c.instances,
                 skinning: c.skinning,
                 animation: c.animation.clone(),
                 over: first_name.clone(),
-                ratio: c.frame_ms.median / configs[base].frame_ms.median,
-                spread: Spread::of_ratios(&turns[i], &turns[base])?,
+                ratio,
+                spread,
             })
         })
         .collect();
@@ -545,30 +557,24 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         })
         .filter_map(|i| {
             let c = &configs[i];
-            let path = paths.iter().copied().find(|p| p.name() == c.skinning)?;
-            let base = find_as(c.instances, path, &c.animation, cull)?;
+            let (ratio, spread) = over(i, find_as(c.instances, c.skinning, &c.animation, cull)?)?;
             Some(MethodRatio {
                 instances: c.instances,
                 skinning: c.skinning,
                 animation: c.animation.clone(),
                 skinning_method: c.skinning_method,
                 over: first_method,
-                ratio: c.frame_ms.median / configs[base].frame_ms.median,
-                spread: Spread::of_ratios(&turns[i], &turns[base])?,
+                ratio,
+                spread,
             })
         })
         .collect();
     let ratios: Vec<Ratios> = sizes
         .iter()
         .map(|&n| {
-            let over = |path| {
-                let (a, b) = (find(n, path)?, find(n, Skinning::None)?);
-                Some((
-                    configs[a].frame_ms.median / configs[b].frame_ms.median,
-                    Spread::of_ratios(&turns[a], &turns[b])?,
-                ))
-            };
-            let (vertex, compute) = (over(Skinning::Vertex), over(Skinning::Compute));
+            let over_none =
+                |path: Skinning| over(find(n, path.name())?, find(n, Skinning::None.name())?);
+            let (vertex, compute) = (over_none(Skinning::Vertex), over_none(Skinning::Compute));
             Ratios {
                 instances: n,
                 vertex_over_none: vertex.map(|r| r.0),

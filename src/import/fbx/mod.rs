@@ -199,7 +199,7 @@ fn what_failed(check: &str) -> Option<String> {
 /// syntax for its parsers; `None` for the readers of whole sections and helpers.
 fn element_read_by(function: &str) -> Option<String> {
     if let Some(kind) = function.strip_prefix("ufbxi_read_") {
-        let helpers = ["root", "objects", "object", "to", "truncated_array"];
+        let helpers = ["root", "object", "to", "truncated_array"];
         return (section_read_by(function).is_none() && !helpers.contains(&kind)).then(|| {
             let kind = kind.replace('_', " ");
             let article = if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
