@@ -430,14 +430,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                             animation,
                         },
                     };
-                    // What the renderer refuses: baked vertices on the compute path, and a
-                    // bake (which blends linearly) of another method.
-                    let refused = (skinning == Skinning::Compute
-                        && matches!(animation, Animation::VertexBaked { .. }))
-                        || (animation != Animation::Exact
-                            && method != SkinningMethod::Linear
-                            && skinning != Skinning::None);
-                    if !refused {
+                    // Left out: what no renderer draws.
+                    if setup.unsupported().is_none() {
                         configs.extend(culls.iter().map(|&cull| Config {
                             instances,
                             setup,

@@ -112,6 +112,36 @@ impl SkinSetup {
             animation: Animation::Exact,
         }
     }
+
+    /// Why no renderer draws this setup, in one line, or `None`: a bake blends linearly, plays
+    /// on the vertex or compute path, and baked vertices leave the compute path nothing to skin.
+    pub fn unsupported(&self) -> Option<String> {
+        let Self {
+            skinning,
+            method,
+            animation,
+        } = *self;
+        if animation != Animation::Exact && method != SkinningMethod::Linear {
+            return Some(format!(
+                "--animation {animation} bakes linear blending; --skinning-method {} is \
+                 played exactly (--animation exact)",
+                method.name()
+            ));
+        }
+        match (skinning, animation) {
+            (_, Animation::Exact)
+            | (Skinning::Vertex, _)
+            | (Skinning::Compute, Animation::Baked { .. }) => None,
+            (Skinning::None, _) => Some(format!(
+                "--animation {animation} plays a bake on the vertex or compute path; \
+                 --skinning none draws the bind pose"
+            )),
+            (Skinning::Compute, _) => Some(format!(
+                "--animation {animation} draws baked vertices in the vertex shader, with \
+                 nothing left to skin on the compute path; use --skinning vertex"
+            )),
+        }
+    }
 }
 
 /// One primitive of one drawn node, drawn for every instance.
@@ -235,29 +265,8 @@ impl SceneRenderer {
             animation,
         } = setup;
         let form = JointForm::of(method, model);
-        if animation != Animation::Exact && method != SkinningMethod::Linear {
-            return Err(GpuError::Unsupported(format!(
-                "--animation {animation} bakes linear blending; --skinning-method {} is \
-                 played exactly (--animation exact)",
-                method.name()
-            )));
-        }
-        match (skinning, animation) {
-            (_, Animation::Exact)
-            | (Skinning::Vertex, _)
-            | (Skinning::Compute, Animation::Baked { .. }) => {}
-            (Skinning::None, _) => {
-                return Err(GpuError::Unsupported(format!(
-                    "--animation {animation} plays a bake on the vertex or compute path; \
-                     --skinning none draws the bind pose"
-                )))
-            }
-            (Skinning::Compute, _) => {
-                return Err(GpuError::Unsupported(format!(
-                    "--animation {animation} draws baked vertices in the vertex shader, with \
-                     nothing left to skin on the compute path; use --skinning vertex"
-                )))
-            }
+        if let Some(reason) = setup.unsupported() {
+            return Err(GpuError::Unsupported(reason));
         }
         // The palette, then the morph deltas.
         let palette_texels = [vk::DescriptorType::UNIFORM_TEXEL_BUFFER; 2];
