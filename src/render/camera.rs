@@ -382,22 +382,22 @@ impl Framing {
 }
 
 /// The offset `x` across the view at which points at (offset, depth) `points` reach as far to
-/// either side of the middle: `max (a - x) / d = max (x - a) / d`, found by bisection.
-fn centre(points: impl Iterator<Item = (f32, f32)> + Clone) -> f32 {
+/// either side of the middle: `max (a - x) / d = max (x - a) / d`, found by bisection. Seen
+/// from any `x`, the points reaching farthest to either side are corners of the points'
+/// convex hull (every depth is above 0), so the bisection looks at those alone.
+fn centre(points: impl Iterator<Item = (f32, f32)>) -> f32 {
+    let corners = hull_corners(points.map(|(a, d)| Vec2::new(a, d.max(1e-6))).collect());
     let spread = |x: f32| {
         let (mut above, mut below) = (f32::MIN, f32::MIN);
-        for (a, d) in points.clone() {
-            let d = d.max(1e-6);
+        for &Vec2 { x: a, y: d } in &corners {
             above = above.max((a - x) / d);
             below = below.max((x - a) / d);
         }
         above - below
     };
-    let (mut lo, mut hi) = points
-        .clone()
-        .fold((f32::MAX, f32::MIN), |(lo, hi), (a, _)| {
-            (lo.min(a), hi.max(a))
-        });
+    let (mut lo, mut hi) = corners.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+        (lo.min(p.x), hi.max(p.x))
+    });
     for _ in 0..40 {
         let mid = 0.5 * (lo + hi);
         if spread(mid) > 0.0 {
@@ -407,6 +407,61 @@ fn centre(points: impl Iterator<Item = (f32, f32)> + Clone) -> f32 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// A superset of the corners of the convex hull of `points`: Andrew's monotone chain, keeping
+/// points on the hull's edges. The points strictly inside the polygon of the extremes along
+/// the axes and diagonals are left out before the sort, which for a dense cloud is nearly all.
+fn hull_corners(mut points: Vec<Vec2>) -> Vec<Vec2> {
+    if let Some(&first) = points.first() {
+        // The extremes along +x, +x+y, +y, -x+y, -x, -x-y, -y and +x-y, counter-clockwise.
+        let directions = [
+            Vec2::X,
+            Vec2::ONE,
+            Vec2::Y,
+            Vec2::new(-1.0, 1.0),
+            Vec2::NEG_X,
+            Vec2::NEG_ONE,
+            Vec2::NEG_Y,
+            Vec2::new(1.0, -1.0),
+        ];
+        let mut extremes = [first; 8];
+        for &p in &points {
+            for (e, d) in extremes.iter_mut().zip(directions) {
+                if p.dot(d) > e.dot(d) {
+                    *e = p;
+                }
+            }
+        }
+        let inside = |p: Vec2| (0..8).all(|i| turn(extremes[i], extremes[(i + 1) % 8], p) > 0.0);
+        points.retain(|&p| !inside(p));
+    }
+    points.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    points.dedup();
+    let mut corners = half_hull(points.iter().copied());
+    corners.extend(half_hull(points.iter().rev().copied()));
+    corners
+}
+
+/// One half of the monotone chain over `points` in sorted order: every point but those where
+/// the chain would turn clockwise.
+fn half_hull(points: impl Iterator<Item = Vec2>) -> Vec<Vec2> {
+    let mut chain: Vec<Vec2> = Vec::new();
+    for p in points {
+        while let [.., a, b] = chain[..] {
+            if turn(a, b, p) >= 0.0 {
+                break;
+            }
+            chain.pop();
+        }
+        chain.push(p);
+    }
+    chain
+}
+
+/// Above 0 where `o`, `a`, `b` turn counter-clockwise, below where clockwise.
+fn turn(o: Vec2, a: Vec2, b: Vec2) -> f32 {
+    (a - o).perp_dot(b - o)
 }
 
 /// `points`, or the corners of the box from -1 to 1 without any.
@@ -534,6 +589,68 @@ mod tests {
                 (lo + hi).abs().max_element() < 1e-3,
                 "{yaw} {pitch}: {lo} to {hi}"
             );
+        }
+    }
+
+    #[test]
+    fn the_centre_from_the_hull_is_the_centre_from_every_point() {
+        // The bisection over every point, as `centre` ran before it looked at the hull alone.
+        let every_point = |points: &[(f32, f32)]| {
+            let spread = |x: f32| {
+                let (mut above, mut below) = (f32::MIN, f32::MIN);
+                for &(a, d) in points {
+                    let d = d.max(1e-6);
+                    above = above.max((a - x) / d);
+                    below = below.max((x - a) / d);
+                }
+                above - below
+            };
+            let (mut lo, mut hi) = points
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(lo, hi), &(a, _)| {
+                    (lo.min(a), hi.max(a))
+                });
+            for _ in 0..40 {
+                let mid = 0.5 * (lo + hi);
+                if spread(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let cloud = cloud();
+        for (axis, depth) in [(0, 2), (1, 2), (2, 0), (1, 0)] {
+            for back in [-1.0, -4.0, -40.0] {
+                let points: Vec<(f32, f32)> =
+                    cloud.iter().map(|p| (p[axis], p[depth] - back)).collect();
+                let (want, got) = (every_point(&points), centre(points.iter().copied()));
+                assert_eq!(want, got, "axis {axis}, depth {depth}, back {back}");
+            }
+        }
+        // A square's corners only, points on one line, one point.
+        let square = [(0.0, 1.0), (2.0, 1.0), (2.0, 3.0), (0.0, 3.0), (1.0, 2.0)];
+        assert_eq!(centre(square.into_iter()), every_point(&square));
+        let line: Vec<(f32, f32)> = (0..9).map(|i| (i as f32, 1.0 + 0.5 * i as f32)).collect();
+        assert_eq!(centre(line.iter().copied()), every_point(&line));
+        assert_eq!(centre([(3.0, 2.0)].into_iter()), 3.0);
+    }
+
+    #[test]
+    fn hull_corners_hold_the_hull_and_leave_out_the_inside() {
+        let points: Vec<Vec2> = cloud().iter().map(|p| Vec2::new(p.x, p.y)).collect();
+        let corners = hull_corners(points.clone());
+        assert!(
+            corners.len() < points.len() / 4,
+            "{} corners",
+            corners.len()
+        );
+        // Every point is on the inner side of every edge of the chain, or on it.
+        for pair in corners.windows(2) {
+            for &p in &points {
+                assert!(turn(pair[0], pair[1], p) >= -1e-5, "{p} outside {pair:?}");
+            }
         }
     }
 

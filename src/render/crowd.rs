@@ -59,6 +59,23 @@ impl Crowd {
         self.count.div_ceil(self.columns)
     }
 
+    /// The instances at the corners of the grid (its last row may be short). Every instance
+    /// plays over the same points, shifted by its offset, so every point of the crowd lies in
+    /// the convex hull of the points these instances reach: what framing needs to look at.
+    pub fn corners(&self) -> Vec<u32> {
+        let (columns, last_row) = (self.columns.min(self.count), self.rows() - 1);
+        let mut corners = vec![
+            0,
+            columns - 1,
+            last_row * self.columns,
+            self.count - 1,
+            (last_row * self.columns).max(1) - 1,
+        ];
+        corners.sort_unstable();
+        corners.dedup();
+        corners
+    }
+
     /// Instance `i`'s offset from instance 0, in model space (as `mesh.vert` computes it).
     pub fn offset(&self, i: u32) -> Vec3 {
         let (column, row) = (i % self.columns, i / self.columns);
@@ -198,5 +215,39 @@ mod tests {
             );
         }
         assert_eq!(Crowd::new(1, one, false).bounds(one), one);
+    }
+
+    #[test]
+    fn framing_the_corners_frames_the_whole_crowd() {
+        use super::super::camera::Framing;
+        let one = (Vec3::new(-1.0, 0.0, -0.5), Vec3::new(1.0, 3.0, 0.5));
+        let model: Vec<Vec3> = (0..60)
+            .map(|i| {
+                let t = i as f32 * 0.618_034;
+                one.0 + (one.1 - one.0) * Vec3::new(t.fract(), (t * 3.1).fract(), (t * 7.3).fract())
+            })
+            .collect();
+        let placed = |crowd: &Crowd, instances: &[u32]| -> Vec<Vec3> {
+            instances
+                .iter()
+                .flat_map(|&i| model.iter().map(move |&p| p + crowd.offset(i)))
+                .collect()
+        };
+        for count in (1..=30).chain([99, 1000]) {
+            let crowd = Crowd::new(count, one, false);
+            let corners = crowd.corners();
+            assert!(corners.len() <= 5, "{count}: {corners:?}");
+            let every: Vec<u32> = (0..count).collect();
+            for (yaw, pitch) in [(30.0, 15.0), (-120.0, 40.0), (90.0, 89.0)] {
+                let framing = Framing {
+                    yaw,
+                    pitch,
+                    ..Framing::default()
+                };
+                let want = framing.camera(&placed(&crowd, &every), 1.5);
+                let got = framing.camera(&placed(&crowd, &corners), 1.5);
+                assert_eq!(want, got, "{count} instances, yaw {yaw}");
+            }
+        }
     }
 }

@@ -148,10 +148,13 @@ impl Actor {
         (self.points, self.bounds) = measure(&self.model, clip);
     }
 
-    /// [`Actor::points`] of every instance, in world space.
+    /// [`Actor::points`] of the instances at the crowd's corners ([`Crowd::corners`]), in
+    /// world space: points whose convex hull holds every instance's.
     pub fn world_points(&self) -> Vec<Vec3> {
         let to_world = self.model_to_world();
-        (0..self.crowd.count)
+        self.crowd
+            .corners()
+            .into_iter()
             .flat_map(|i| {
                 let offset = self.crowd.offset(i);
                 self.points
