@@ -16,7 +16,7 @@ use crate::capture::{
     OutputOptions, Progress, Viewpoint,
 };
 use crate::encode::{check_references, Format, ReferenceCheck};
-use crate::gpu::{Context, ContextOptions};
+use crate::gpu::{Context, ContextOptions, GpuError};
 use crate::model::Model;
 use crate::output::check_writable;
 use crate::render::{sample_counts, sample_list, Framing};
@@ -28,6 +28,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -387,6 +388,7 @@ fn run_single(args: &CaptureArgs) -> Result<()> {
     if let Some(path) = &args.annotations {
         check_writable(path)?;
     }
+    let device = OpeningDevice::start(args.device);
     let models = load_models(&args.models, None, &args.clips)?;
     let model_camera = match &args.camera {
         Some(wanted) => Some(model_camera(&models[0].0, wanted)?),
@@ -429,7 +431,7 @@ fn run_single(args: &CaptureArgs) -> Result<()> {
                 .collect()
         },
     });
-    let mut runner = Runner::new(args, times.len());
+    let mut runner = Runner::new(args, times.len(), device);
     let done = runner.capture(
         models,
         times,
@@ -524,6 +526,7 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
             bail!("{flag} is for a single capture: leave out --each");
         }
     }
+    let device = OpeningDevice::start(args.device);
     let template = Template::parse(&args.out.to_string_lossy())?;
     let shard = args
         .shard
@@ -559,7 +562,7 @@ fn run_batch(args: &CaptureArgs) -> Result<()> {
         .filter(|(_, (_, outcome))| outcome.is_none())
         .map(|(job, _)| job.spec.frames)
         .sum();
-    let mut runner = Runner::new(args, to_draw);
+    let mut runner = Runner::new(args, to_draw, device);
     let started = Instant::now();
     let mut lines = Vec::with_capacity(jobs.len());
     let mut stopped = false;
@@ -656,9 +659,43 @@ struct Captured {
 }
 
 /// Runs jobs one after another on one device, all under one progress bar, until Ctrl-C.
+/// The device, opened on another thread from the start so that loading and checking the
+/// models overlaps creating the Vulkan instance and device (tens of milliseconds each on
+/// lavapipe); its error, if any, is reported when a job first needs it. Dropped unused, it
+/// waits for that thread, so the process never exits midway through the driver's set-up.
+struct OpeningDevice(Option<JoinHandle<Result<Arc<Context>, GpuError>>>);
+
+impl OpeningDevice {
+    fn start(device: Option<usize>) -> Self {
+        let options = ContextOptions::from_env(device);
+        Self(Some(std::thread::spawn(move || Context::new(&options))))
+    }
+
+    /// The opened device (to be asked for once).
+    fn wait(&mut self) -> Result<Arc<Context>> {
+        let opening = self
+            .0
+            .take()
+            .ok_or_else(|| anyhow!("the device was asked for twice"))?;
+        let opened = opening
+            .join()
+            .map_err(|_| anyhow!("opening the Vulkan device failed unexpectedly"))?;
+        Ok(opened?)
+    }
+}
+
+impl Drop for OpeningDevice {
+    fn drop(&mut self) {
+        if let Some(opening) = self.0.take() {
+            let _ = opening.join();
+        }
+    }
+}
+
 struct Runner<'a> {
     args: &'a CaptureArgs,
-    /// Made before the first job that renders.
+    device: OpeningDevice,
+    /// Taken from `device` at the first job that renders.
     ctx: Option<Arc<Context>>,
     /// Frames of every job to draw; shown only on a terminal.
     bar: ProgressBar,
@@ -669,7 +706,7 @@ struct Runner<'a> {
 
 impl<'a> Runner<'a> {
     /// A runner for jobs that draw `frames` frames in all.
-    fn new(args: &'a CaptureArgs, frames: usize) -> Self {
+    fn new(args: &'a CaptureArgs, frames: usize, device: OpeningDevice) -> Self {
         let bar = if frames > 1 && std::io::stderr().is_terminal() {
             let bar =
                 ProgressBar::with_draw_target(Some(frames as u64), ProgressDrawTarget::stderr());
@@ -690,6 +727,7 @@ impl<'a> Runner<'a> {
         }
         Self {
             args,
+            device,
             ctx: None,
             bar,
             drawn_before: 0,
@@ -734,7 +772,7 @@ impl<'a> Runner<'a> {
         let ctx = match &self.ctx {
             Some(ctx) => ctx.clone(),
             None => {
-                let ctx = Context::new(&ContextOptions::from_env(args.device))?;
+                let ctx = self.device.wait()?;
                 if let Some(n) = args.msaa.filter(|n| !sample_counts(&ctx).contains(n)) {
                     bail!(
                         "--msaa {n}: {} offers {} samples per pixel",

@@ -47,12 +47,18 @@ impl Crowd {
     /// `count` instances of a model whose animated bounds are `bounds`, with room between them.
     pub fn new(count: u32, bounds: (Vec3, Vec3), mixed: bool) -> Self {
         let size = bounds.1 - bounds.0;
+        let count = Self::instance_count(count);
         Self {
-            count: count.max(1),
-            columns: (count.max(1) as f64).sqrt().ceil() as u32,
+            count,
+            columns: (count as f64).sqrt().ceil() as u32,
             spacing: 1.25 * size.x.max(size.z).max(1e-6),
             mixed,
         }
+    }
+
+    /// How many instances a crowd asked for `count` holds: at least one.
+    pub fn instance_count(count: u32) -> u32 {
+        count.max(1)
     }
 
     fn rows(&self) -> u32 {

@@ -258,7 +258,23 @@ impl Stage {
         instances: u32,
         mixed_clips: bool,
     ) -> Result<Vec<String>, GpuError> {
-        let (points, bounds) = measure(&model, clip);
+        // The CPU skinning every vertex at many times of the clip, and the uploads, pipelines
+        // and mip chains of the renderer, need nothing of each other: they run side by side.
+        let ((points, bounds), renderer) = rayon::join(
+            || measure(&model, clip),
+            || {
+                SceneRenderer::new(
+                    &self.ctx,
+                    &model,
+                    self.color_format,
+                    self.samples,
+                    self.setup,
+                    Crowd::instance_count(instances),
+                    self.in_flight,
+                )
+            },
+        );
+        let renderer = renderer?;
         let crowd = Crowd::new(instances, bounds, mixed_clips);
         let placement = placement.unwrap_or_else(|| match self.world_bounds() {
             None => Mat4::IDENTITY,
@@ -276,15 +292,6 @@ impl Stage {
                 Mat4::from_translation(Vec3::new(hi.x + gap - lo.x, 0.0, 0.0))
             }
         });
-        let renderer = SceneRenderer::new(
-            &self.ctx,
-            &model,
-            self.color_format,
-            self.samples,
-            self.setup,
-            crowd.count,
-            self.in_flight,
-        )?;
         let skeleton = SkeletonOverlay::new(
             &self.ctx,
             &model,
