@@ -10,17 +10,19 @@ use common::*;
 use marrow::bake_error::{bake_error, baked_positions};
 use marrow::gpu::{Context, ContextOptions};
 use marrow::model::Model;
-use marrow::render::{Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT};
+use marrow::render::{
+    first_vertices, Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT,
+};
 
 /// Where each mesh entry of a pose report (file node order, then primitives) starts in the
 /// renderer's shared vertex buffer.
 fn report_origins(model: &Model) -> Vec<usize> {
-    let first = primitive_origins(model);
+    let first = first_vertices(model);
     model
         .by_source()
         .iter()
         .filter_map(|&i| model.nodes[i as usize].mesh)
-        .flat_map(|m| first[m as usize].clone())
+        .flat_map(|m| first[m as usize].iter().map(|&v| v as usize))
         .collect()
 }
 
@@ -82,7 +84,7 @@ fn baked_crowds_play_what_the_bake_holds() {
                 actor.animate((clip, t), None);
                 let crowd = actor.crowd;
                 stage.prepare(0, Overlays::default(), None).unwrap();
-                let gpu = stage.actors[0].read_back_positions(0).unwrap();
+                let gpu = stage.actors[0].read_back_positions(0, instances).unwrap();
                 assert_eq!(gpu.len(), instances as usize * total);
                 let mut compared = 0;
                 for i in 0..instances {

@@ -237,10 +237,12 @@ fn a_lost_device_is_one_clear_line_and_a_clean_exit() {
 /// Every vertex of every instance of a crowd, as the vertex path's shader and the compute
 /// path's pass compute it on the GPU (read back) by each method, equals the CPU reference
 /// skinning by that method of that instance's clip time plus its grid offset, within 1e-5 of
-/// the model's size.
+/// the model's size; a readback of the first instances alone holds the same for them.
 #[test]
 fn crowd_skinning_paths_equal_cpu_skinning() {
-    use marrow::render::{Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT};
+    use marrow::render::{
+        reference_distances, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT,
+    };
     let ctx = Context::new(&ContextOptions {
         validation: true,
         ..Default::default()
@@ -260,7 +262,6 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
         if drawn.iter().any(|&d| d > 1) || model.meshes.is_empty() {
             continue;
         }
-        let first = primitive_origins(&model);
         let total: usize = model
             .meshes
             .iter()
@@ -295,15 +296,30 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
             let crowd = actor.crowd;
             stage.prepare(0, Overlays::default(), None).unwrap();
             let positions = stage.actors[0]
-                .read_back_positions(0)
+                .read_back_positions(0, instances)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert_eq!(positions.len(), instances as usize * total);
+            // Reading back the first instances alone gives what the whole readback holds for
+            // them.
+            let first = stage.actors[0].read_back_positions(0, 2).unwrap();
+            let bits = |p: &[glam::Vec3]| {
+                p.iter()
+                    .map(|v| v.to_array().map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                bits(&first),
+                bits(&positions[..2 * total]),
+                "{} {setup:?}",
+                path.display()
+            );
             readbacks.push((setup, positions, crowd));
         }
         for (setup, gpu, crowd) in &readbacks {
-            let mut compared = 0;
-            for i in 0..instances {
-                let (clip, t) = crowd.clip_time(&model, i as usize, (clip, t));
+            let distances = reference_distances(&model, crowd, (clip, t), setup.method, gpu);
+            assert_eq!(distances.len(), instances as usize);
+            for (i, distance) in distances.into_iter().enumerate() {
+                let (clip, t) = crowd.clip_time(&model, i, (clip, t));
                 let cpu = cpu_pose_by(&model, clip, t, setup.method);
                 let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
                 for p in cpu.meshes.iter().flat_map(|m| &m.positions) {
@@ -311,28 +327,15 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
                     hi = hi.max(glam::Vec3::from(*p));
                 }
                 let size = (hi - lo).length().max(1e-6);
-                for m in &cpu.meshes {
-                    // Pose reports name nodes by their index in the file.
-                    let node = model.nodes.iter().find(|n| n.source == m.node).unwrap();
-                    let mesh = node.mesh.unwrap() as usize;
-                    let base = i as usize * total + first[mesh][m.primitive];
-                    for (v, p) in m.positions.iter().enumerate() {
-                        let g = gpu[base + v];
-                        if g.is_nan() {
-                            continue; // a vertex no triangle uses is never shaded
-                        }
-                        let expected = glam::Vec3::from(*p) + crowd.offset(i);
-                        let err = (g - expected).length() / size;
-                        assert!(
-                            err <= 1e-5,
-                            "{} {setup:?} instance {i} vertex {v}: gpu {g} cpu {expected}",
-                            path.display()
-                        );
-                        compared += 1;
-                    }
-                }
+                let distance =
+                    distance.unwrap_or_else(|| panic!("{}: nothing drawn", path.display()));
+                assert!(
+                    distance / size <= 1e-5,
+                    "{} {setup:?} instance {i}: a vertex {distance} from the CPU's, model size \
+                     {size}",
+                    path.display()
+                );
             }
-            assert!(compared > 0, "{}: nothing drawn", path.display());
         }
         checked += 1;
     }

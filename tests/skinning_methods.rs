@@ -59,7 +59,7 @@ fn gpu_middle_ring_radii(
         stage.add(model.clone(), None, Some(0), 1, false).unwrap();
         stage.actors[0].animate((Some(0), time), None);
         stage.prepare(0, Overlays::default(), None).unwrap();
-        let positions = stage.actors[0].read_back_positions(0).unwrap();
+        let positions = stage.actors[0].read_back_positions(0, 1).unwrap();
         out.push((skinning.name(), ring_radii(positions)));
     }
     out

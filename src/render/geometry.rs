@@ -126,7 +126,7 @@ impl Geometry {
 
 /// Where each primitive's first vertex sits in the packed vertex buffer, per mesh and
 /// primitive: every mesh's primitives one after another, in the model's order.
-pub(super) fn first_vertices(model: &Model) -> Vec<Vec<u32>> {
+pub fn first_vertices(model: &Model) -> Vec<Vec<u32>> {
     let mut next = 0u32;
     model
         .meshes

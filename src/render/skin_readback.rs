@@ -1,11 +1,13 @@
-//! Skinned positions computed by the GPU and read back, for the tests and `pose --gpu` to check
-//! against the CPU reference: one primitive at a time by `skin_pose.comp` (built on the same
-//! `skinning.glsl` as the renderer), the whole pose evaluated that way ([`gpu_pose`]), and every
-//! instance as the renderer's own skinning paths compute it
-//! ([`SceneRenderer::read_back_positions`]). Owns only the short-lived objects of each
+//! Skinned positions computed by the GPU and read back, for the tests, `pose --gpu` and `bench`
+//! to check against the CPU reference: one primitive at a time by `skin_pose.comp` (built on the same
+//! `skinning.glsl` as the renderer), the whole pose evaluated that way ([`gpu_pose`]), and a
+//! crowd's instances as the renderer's own skinning paths compute them
+//! ([`SceneRenderer::read_back_positions`]), with how far those are from the CPU reference
+//! ([`reference_distances`], which `bench` reports). Owns only the short-lived objects of each
 //! readback, waited for before it returns.
 
-use super::crowd::Crowd;
+use super::crowd::{ClipTime, Crowd};
+use super::geometry::first_vertices;
 use super::layout::{
     animation_code, morph_entry, skinning_attributes, MeshPush, SkinPosePush, SkinnedVertex,
     Vertex, INSTANCE_LOCATION, SKIN_POSE_WORKGROUP,
@@ -16,7 +18,7 @@ use super::palette::{JointForm, JointRows};
 use super::pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 use super::scene::{DrawInputs, FrameView, SceneRenderer, Skinning};
 use crate::anim::SkinningMethod;
-use crate::evaluate::{report, Placement, PoseReport};
+use crate::evaluate::{cpu_pose_by, report, Placement, PoseReport};
 use crate::gpu::{
     memory_barrier, submit_once, Binding, Buffer, ComputePipeline, Context, DescriptorPool,
     GpuError, GraphicsPipeline, GraphicsPipelineDesc, Image,
@@ -25,6 +27,7 @@ use crate::model::{Model, Primitive};
 use ash::vk;
 use glam::{UVec4, Vec3, Vec4};
 use gpu_allocator::MemoryLocation;
+use rayon::prelude::*;
 use std::sync::Arc;
 
 /// `skin_pose.comp` and what it runs with.
@@ -151,35 +154,97 @@ pub fn gpu_pose(
     Ok(report)
 }
 
+/// Per instance of a readback by [`SceneRenderer::read_back_positions`] (as many as it holds),
+/// the largest distance of its vertices from the CPU reference: exact sampling of the
+/// instance's clip time ([`Crowd::clip_time`] of `at`), morphed and skinned by `method`
+/// ([`cpu_pose_by`]), placed at its grid offset. Vertices the readback leaves NaN (no draw uses
+/// them) are skipped; `None` for an instance with none compared. Runs on all cores.
+pub fn reference_distances(
+    model: &Model,
+    crowd: &Crowd,
+    at: ClipTime,
+    method: SkinningMethod,
+    positions: &[Vec3],
+) -> Vec<Option<f32>> {
+    let origins = first_vertices(model);
+    let total = model
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .map(|p| p.vertex_count())
+        .sum::<usize>()
+        .max(1);
+    let drawn = model.drawn_nodes();
+    let by_source = model.by_source();
+    (0..positions.len() / total)
+        .into_par_iter()
+        .map(|i| {
+            let (clip, time) = crowd.clip_time(model, i, at);
+            let offset = crowd.offset(i as u32);
+            let mut largest: Option<f32> = None;
+            for m in &cpu_pose_by(model, clip, time, method).meshes {
+                let node = by_source[m.node as usize] as usize;
+                let Some(mesh) = model.nodes[node].mesh.filter(|_| drawn[node]) else {
+                    continue;
+                };
+                let first = i * total + origins[mesh as usize][m.primitive] as usize;
+                for (&gpu, &cpu) in positions[first..].iter().zip(&m.positions) {
+                    if !gpu.is_nan() {
+                        let d = gpu.distance(Vec3::from(cpu) + offset);
+                        largest = Some(largest.map_or(d, |l| l.max(d)));
+                    }
+                }
+            }
+            largest
+        })
+        .collect()
+}
+
 impl SceneRenderer {
-    /// Every instance's skinned vertex positions from frame `f`'s palettes (or the bake, at
-    /// the clock last set) as this renderer's path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
-    /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
-    /// vertex path runs a variant of its vertex shader that also stores what it computes; the
-    /// compute path's output is copied back. Each mesh must be drawn by one node at most. Only
-    /// the instances frame `f` draws are computed (all, unless the frame was prepared with
-    /// culling); the others are NaN on the vertex path and stale on the compute path.
+    /// The first `instances` instances' skinned vertex positions (every instance's when the
+    /// crowd has no more) from frame `f`'s palettes (or the bake, at the clock last set) as
+    /// this renderer's path computes them on the GPU, read back: instance i's copy of vertex v
+    /// (of the model's shared vertex buffer) at `i × vertex count + v`, NaN for vertices no
+    /// draw uses. The vertex path runs a variant of its vertex shader that also stores what it
+    /// computes; the compute path's output is copied back. What it holds on the host and the
+    /// device grows with `instances`, not with the crowd. Each mesh must be drawn by one node
+    /// at most. Only the instances frame `f` draws are computed (all, unless the frame was
+    /// prepared with culling); the others are NaN on the vertex path and stale on the compute
+    /// path.
     pub fn read_back_positions(
         &self,
         f: usize,
         crowd: &Crowd,
         view: &FrameView,
+        instances: u32,
     ) -> Result<Vec<Vec3>, GpuError> {
+        let mut primitives: Vec<usize> = self.draws.iter().map(|d| d.primitive).collect();
+        primitives.sort_unstable();
+        if primitives.windows(2).any(|w| w[0] == w[1]) {
+            return Err(GpuError::Unsupported(
+                "a mesh drawn by several nodes has several skinned copies of each vertex, so \
+                 its positions cannot be read back by vertex"
+                    .into(),
+            ));
+        }
+        let instances = instances.min(crowd.count) as usize;
         match self.setup.skinning {
-            Skinning::Compute => self.read_back_compute(f, crowd, view),
-            Skinning::Vertex => self.read_back_vertex(f, crowd, view),
+            Skinning::Compute => self.read_back_compute(f, crowd, view, instances),
+            Skinning::Vertex => self.read_back_vertex(f, crowd, view, instances),
             Skinning::None => Err(GpuError::Unsupported(
                 "the unskinned path computes no skinned positions to read back".into(),
             )),
         }
     }
 
-    /// The compute path's output for frame `f`, copied to the host.
+    /// The first `instances` instances' part of the compute path's output for frame `f`,
+    /// copied to the host.
     fn read_back_compute(
         &self,
         f: usize,
         crowd: &Crowd,
         view: &FrameView,
+        instances: usize,
     ) -> Result<Vec<Vec3>, GpuError> {
         use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         let ctx = &self.ctx;
@@ -188,12 +253,31 @@ impl SceneRenderer {
             .as_ref()
             .expect("the compute path has its outputs");
         let total = self.geometry.vertex_count as usize;
-        let mut out = vec![Vec3::NAN; crowd.count as usize * total];
+        let mut out = vec![Vec3::NAN; instances * total];
         let skinned = compute.output(f);
+        // Per draw, its first instances' skinned copies (they follow each other), packed.
+        let stride = std::mem::size_of::<SkinnedVertex>();
+        let mut regions = Vec::new();
+        let mut packed = 0;
+        for draw in &self.draws {
+            let copied = instances * self.geometry.primitives[draw.primitive].vertex_count as usize;
+            if copied > 0 {
+                regions.push(
+                    vk::BufferCopy::default()
+                        .src_offset((draw.first_out as usize * stride) as u64)
+                        .dst_offset((packed * stride) as u64)
+                        .size((copied * stride) as u64),
+                );
+            }
+            packed += copied;
+        }
+        if regions.is_empty() {
+            return Ok(out);
+        }
         let mut host = Buffer::new(
             ctx,
             "skinned vertices readback",
-            skinned.size,
+            (packed * stride) as u64,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
@@ -205,13 +289,13 @@ impl SceneRenderer {
                 (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
                 (S::COPY, A::TRANSFER_READ),
             );
-            let region = [vk::BufferCopy::default().size(skinned.size)];
-            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`), both buffers
-            // hold `skinned.size` bytes, the source with TRANSFER_SRC usage and the destination
-            // with TRANSFER_DST.
+            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); each region
+            // lies inside the source, which has TRANSFER_SRC usage (a draw's instances' copies
+            // inside the output), and inside the destination, which has TRANSFER_DST usage and
+            // holds them all, packed.
             unsafe {
                 ctx.device
-                    .cmd_copy_buffer(cmd, skinned.raw, host.raw, &region)
+                    .cmd_copy_buffer(cmd, skinned.raw, host.raw, &regions)
             };
             memory_barrier(
                 ctx,
@@ -220,14 +304,16 @@ impl SceneRenderer {
                 (S::HOST, A::HOST_READ),
             );
         })?;
-        let count = skinned.size as usize / std::mem::size_of::<SkinnedVertex>();
-        let values: Vec<SkinnedVertex> = host.read(count)?;
+        let values: Vec<SkinnedVertex> = host.read(packed)?;
+        let mut next = values.iter();
         for draw in &self.draws {
             let range = &self.geometry.primitives[draw.primitive];
             let per = range.vertex_count as usize;
-            for i in 0..crowd.count as usize {
+            for i in 0..instances {
                 for v in 0..per {
-                    let skinned = &values[draw.first_out as usize + i * per + v];
+                    let skinned = next
+                        .next()
+                        .expect("one copied vertex per instance and vertex");
                     // The grid offset is added as the skinned copies are drawn.
                     out[i * total + range.first_vertex as usize + v] =
                         Vec3::from_slice(&skinned.position[..3]) + crowd.offset(i as u32);
@@ -238,12 +324,13 @@ impl SceneRenderer {
     }
 
     /// The vertex path's positions for frame `f`, stored by `mesh_record.vert` as it draws
-    /// every instance into a one-pixel target.
+    /// the first `instances` instances into a one-pixel target.
     fn read_back_vertex(
         &self,
         f: usize,
         crowd: &Crowd,
         view: &FrameView,
+        instances: usize,
     ) -> Result<Vec<Vec3>, GpuError> {
         use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         let ctx = &self.ctx;
@@ -255,7 +342,7 @@ impl SceneRenderer {
             ));
         }
         let vertex_count = self.geometry.vertex_count;
-        let n = crowd.count as usize * vertex_count as usize;
+        let n = instances * vertex_count as usize;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let mut recorded = Buffer::with_data(
             ctx,
@@ -333,11 +420,18 @@ impl SceneRenderer {
             last_use: (S::NONE, A::NONE),
             multisampled: None,
         };
+        // The frame's list names its instances in increasing order, so the entries below
+        // `instances` come first and the shader stores nothing past the recording buffer.
+        let listed = self.drawn.list(f);
+        let first = listed
+            .iter()
+            .take_while(|&&i| (i as usize) < instances)
+            .count();
         let inputs = DrawInputs {
             pipelines: [&pipeline; 8],
             set: Some(set),
             vertices: self.geometry.vertices.raw,
-            drawn: self.drawn.list(f),
+            drawn: &listed[..first],
             instances: self.drawn.buffer(f),
             indirect: None,
         };

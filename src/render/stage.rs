@@ -105,9 +105,10 @@ impl Actor {
         }
     }
 
-    /// Every instance's skinned positions from frame `f`'s palettes as the GPU computes them (see
-    /// [`SceneRenderer::read_back_positions`]), in model space plus each instance's grid offset.
-    pub fn read_back_positions(&self, f: usize) -> Result<Vec<Vec3>, GpuError> {
+    /// The first `instances` instances' skinned positions from frame `f`'s palettes as the GPU
+    /// computes them (see [`SceneRenderer::read_back_positions`]), in model space plus each
+    /// instance's grid offset.
+    pub fn read_back_positions(&self, f: usize, instances: u32) -> Result<Vec<Vec3>, GpuError> {
         let view = FrameView {
             view_proj: Mat4::IDENTITY,
             camera: Vec3::Z,
@@ -115,7 +116,8 @@ impl Actor {
             plain: false,
             heat_map: None,
         };
-        self.renderer.read_back_positions(f, &self.crowd, &view)
+        self.renderer
+            .read_back_positions(f, &self.crowd, &view, instances)
     }
 
     /// How long decoding and uploading this model's images took.

@@ -127,22 +127,3 @@ pub fn edited_glb(
     out.extend(data);
     out
 }
-
-/// Where each primitive of each mesh starts in the renderer's shared vertex buffer (meshes in
-/// file order, their primitives in order, packed one after another).
-pub fn primitive_origins(model: &marrow::model::Model) -> Vec<Vec<usize>> {
-    let mut total = 0;
-    model
-        .meshes
-        .iter()
-        .map(|mesh| {
-            mesh.primitives
-                .iter()
-                .map(|p| {
-                    total += p.vertex_count();
-                    total - p.vertex_count()
-                })
-                .collect()
-        })
-        .collect()
-}
