@@ -4,17 +4,19 @@
 //! (several configurations live side by side so that their batches can take turns); and the
 //! animation step alone ([`animation_step`]), which needs no device.
 //!
-//! Owns the measurement loops and what one frame's samples are. Summarises, reports and prints
-//! nothing: the caller turns the samples into statistics.
+//! Owns the measurement loops and what one frame's samples are, and reads a configuration's
+//! skinned positions back between its batches ([`Profiler::read_back`]). Summarises, reports
+//! and prints nothing: the caller turns the samples into statistics.
 
 use crate::anim::{LoopMode, Playback, Pose};
 use crate::gpu::{Context, GpuError, GpuTimer};
 use crate::model::Model;
 use crate::render::{
-    Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
+    Crowd, Framing, Offscreen, Overlays, Shot, SkinSetup, Skinning, Stage, FRAMES_IN_FLIGHT,
     OFFSCREEN_FORMAT,
 };
 use ash::vk;
+use glam::Vec3;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -209,6 +211,23 @@ impl<'a> Profiler<'a> {
         self.draw(frames, true, step)?;
         self.batches.push(self.samples.frame.len() - before);
         Ok(())
+    }
+
+    /// The first `instances` instances' skinned positions at clip time `time` of the clip
+    /// played, as this configuration's renderer computes them
+    /// ([`crate::render::Actor::read_back_positions`]), with the crowd they belong to. The
+    /// frame is prepared with every instance drawn, culled or not; called between batches, it
+    /// adds no sample and moves no frame's clock.
+    pub fn read_back(&mut self, time: f32, instances: u32) -> Result<(Vec<Vec3>, Crowd), GpuError> {
+        let actor = &mut self.stage.actors[0];
+        actor.animate((self.job.clip, time), None);
+        let crowd = actor.crowd;
+        // Every frame of the last batch has finished, so slot 0 is free.
+        self.stage.prepare(0, self.overlays, None)?;
+        Ok((
+            self.stage.actors[0].read_back_positions(0, instances)?,
+            crowd,
+        ))
     }
 
     /// Every measured frame's samples, with what it created gone and the validation checked.

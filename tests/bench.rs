@@ -145,7 +145,7 @@ fn a_short_sweep_reports_every_figure() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 7, "{csv}");
     let columns = lines[0].split(',').count();
-    assert_eq!(columns, 8 + 4 * STATS.len());
+    assert_eq!(columns, 10 + 4 * STATS.len());
     assert!(lines.iter().all(|l| l.split(',').count() == columns));
 
     let svg = std::fs::read_to_string(&svg).unwrap();
@@ -326,6 +326,9 @@ fn culled_and_unculled_crowds_side_by_side() {
         ratio["culled_over_unculled"].as_f64().unwrap() > 0.0,
         "{ratio}"
     );
+    // The error is read back with every instance drawn, culled or not.
+    assert_eq!(culled["largest_error"], all["largest_error"]);
+    assert_eq!(culled["largest_error"]["instances"], 16);
 }
 
 /// `--trace` writes every measured frame as Chrome trace events: per configuration a process
@@ -549,4 +552,105 @@ fn methods_are_an_axis_beside_paths_and_animations() {
         "baked",
     ]);
     assert_one_line_error(&o, 1, "--animation baked=60", "bakes linear blending");
+}
+
+/// Every configuration carries its largest error against the exact CPU reference in the JSON,
+/// the CSV and the table: float rounding alone for exact animation on both paths by both
+/// methods; the bake's error for palettes baked at 15 samples a second, larger than that and
+/// of the order of what `inspect --bake 15` finds searching every clip (bench looks at fewer
+/// times, so no more than it); nothing for the unskinned draw, which has no reference.
+#[test]
+fn every_configuration_reports_its_largest_error_against_the_cpu() {
+    let dir = scratch("bench_error");
+    let (json, csv) = (dir.join("b.json"), dir.join("b.csv"));
+    let o = bench(&[
+        "--instances",
+        "6",
+        "--mixed-clips",
+        "--skinning-method",
+        "linear,dual-quaternion",
+        "--animation",
+        "exact,baked=15",
+        "--frames",
+        "2",
+        "--batch",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "160x90",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(table.contains("error: the largest distance"), "{table}");
+
+    let o = marrow(&["inspect", FOX, "--bake", "15", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let inspect: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let bake_largest = inspect["bakes"][0]["palettes"]["largest_error"]
+        .as_f64()
+        .unwrap();
+
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let size = r["model_size"].as_f64().unwrap();
+    assert!(size > 100.0, "the Fox is about 200 units across: {size}");
+    let configs = r["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 7);
+    let mut exact_largest = 0.0f64;
+    let mut baked = Vec::new();
+    for c in configs {
+        let e = &c["largest_error"];
+        if c["skinning"] == "none" {
+            assert!(e.is_null(), "{c}");
+            continue;
+        }
+        let (units, of_size) = (
+            e["model_units"].as_f64().unwrap(),
+            e["of_size"].as_f64().unwrap(),
+        );
+        assert!((of_size - units / size).abs() <= 1e-6 * of_size, "{e}");
+        assert_eq!(e["instances"], 6, "{e}");
+        assert_eq!(e["clocks"].as_array().unwrap().len(), 4, "{e}");
+        match c["animation"].as_str().unwrap() {
+            "exact" => {
+                assert!(of_size < 1e-5, "{c}");
+                exact_largest = exact_largest.max(units);
+            }
+            "baked=15" => baked.push(units),
+            other => panic!("{other}"),
+        }
+    }
+    // Both paths play the bake (linear blending alone).
+    assert_eq!(baked.len(), 2);
+    for units in baked {
+        assert!(units > exact_largest && units / size > 1e-5, "{units}");
+        assert!(
+            units <= bake_largest + 1e-5 * size && units >= 0.5 * bake_largest,
+            "bench {units}, inspect --bake {bake_largest}"
+        );
+    }
+
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(header[8..10], ["largest_error", "largest_error_of_size"]);
+    for (line, c) in lines[1..].iter().zip(configs) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let e = &c["largest_error"];
+        if e.is_null() {
+            assert_eq!(fields[8..10], ["", ""], "{line}");
+        } else {
+            let parsed = |k: usize| fields[k].parse::<f32>().unwrap();
+            assert_eq!(
+                parsed(8),
+                e["model_units"].as_f64().unwrap() as f32,
+                "{line}"
+            );
+            assert_eq!(parsed(9), e["of_size"].as_f64().unwrap() as f32, "{line}");
+        }
+    }
 }

@@ -1,14 +1,15 @@
 //! `marrow bench`: the GPU-skinning profiler. Measures crowds of a model by each skinning path
-//! with [`crate::profile`] and reports the statistics of every frame's samples as a table, JSON,
-//! CSV, an SVG plot and a Chrome trace of every measured frame.
+//! with [`crate::profile`] and reports the statistics of every frame's samples, with each
+//! configuration's largest error against the exact CPU reference (read back after its timed
+//! frames), as a table, JSON, CSV, an SVG plot and a Chrome trace of every measured frame.
 
 use super::capture::parse_size;
 use super::{choose_clip, ClipsArg, ModelArg, SkinningMethodArg};
 use crate::anim::SkinningMethod;
-use crate::gpu::{Context, ContextOptions};
+use crate::gpu::{Context, ContextOptions, GpuError};
 use crate::output;
 use crate::profile::{self, Profile, ProfileJob, Profiler};
-use crate::render::{Animation, SkinSetup, Skinning};
+use crate::render::{reference_distances, Animation, SkinSetup, Skinning};
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
@@ -177,6 +178,28 @@ struct Config {
     cull: bool,
 }
 
+/// The instances of each crowd, its first, whose skinned positions are compared with the CPU
+/// reference: many clip phases, and a readback whose cost stays that of 100 instances however
+/// large the crowd.
+const ERROR_INSTANCES: u32 = 100;
+/// The clip times each configuration is read back at, spread evenly over the clip (every
+/// instance plays them at its own phase).
+const ERROR_CLOCKS: u32 = 4;
+
+/// How far a configuration's skinned vertices are from the exact CPU reference: each instance's
+/// clip time sampled exactly and skinned on the CPU by the configuration's method.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LargestError {
+    /// The largest distance of a vertex from where the reference puts it, in model units.
+    pub model_units: f32,
+    /// That distance over the model's size ([`BenchReport::model_size`]).
+    pub of_size: f32,
+    /// How many instances were compared: the crowd's first, at most [`ERROR_INSTANCES`].
+    pub instances: u32,
+    /// The clip times they were compared at.
+    pub clocks: Vec<f32>,
+}
+
 /// Median, 95th percentile, minimum and maximum of one measure, in milliseconds.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Stats {
@@ -250,6 +273,9 @@ pub struct ConfigReport {
     pub gpu_compute_ms: Stats,
     pub gpu_pass_ms: Stats,
     pub gpu_total_ms: Stats,
+    /// Against the exact CPU reference; `None` for the unskinned draw, which has none, and
+    /// where the device cannot read the path back.
+    pub largest_error: Option<LargestError>,
 }
 
 /// A culled configuration against the same configuration drawing every instance.
@@ -356,6 +382,9 @@ pub struct BenchReport {
     pub model: String,
     pub vertices_per_instance: u64,
     pub joints_per_instance: usize,
+    /// The diagonal of the model's animated bounds (rest pose and every clip), in model units:
+    /// what [`LargestError::of_size`] divides by.
+    pub model_size: f32,
     pub clip: Option<String>,
     pub mixed_clips: bool,
     /// The first `--skinning-method`: paths and animations are compared under it.
@@ -456,7 +485,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
     let mut progress = Progress::new(total_frames);
-    let profiles = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
+    let (profiles, errors) = measure_in_turns(&ctx, args, &model, clip, &configs, &mut progress)?;
     progress.finish();
     ctx.check_teardown()?;
     if let Some(path) = &args.trace {
@@ -472,7 +501,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let configs: Vec<ConfigReport> = configs
         .iter()
         .zip(profiles)
-        .map(|(&config, profile)| report(&model, config, profile))
+        .zip(errors)
+        .map(|((&config, profile), error)| report(&model, config, profile, error))
         .collect();
     let vertices_per_instance = crate::render::drawn_vertices(&model);
     let first_name = first.to_string();
@@ -618,6 +648,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         model: model.name.clone(),
         vertices_per_instance,
         joints_per_instance: model.skins.iter().map(|s| s.joints.len()).sum(),
+        model_size: model_size(&model),
         clip: clip.map(|c| {
             model.clips[c]
                 .name()
@@ -784,7 +815,9 @@ fn run_animation_only(args: &BenchArgs) -> Result<()> {
 }
 
 /// Sets every configuration up (its warm-up drawn), then lets them take turns, a batch of
-/// frames each, in an order that reverses every turn, until each has drawn its frames.
+/// frames each, in an order that reverses every turn, until each has drawn its frames; then,
+/// every timed frame done, reads each configuration's skinned positions back for its largest
+/// error.
 fn measure_in_turns(
     ctx: &std::sync::Arc<Context>,
     args: &BenchArgs,
@@ -792,7 +825,7 @@ fn measure_in_turns(
     clip: Option<usize>,
     configs: &[Config],
     progress: &mut Progress,
-) -> Result<Vec<Profile>> {
+) -> Result<(Vec<Profile>, Vec<Option<LargestError>>)> {
     let labels: Vec<String> = configs.iter().map(label).collect();
     let mut profilers = Vec::with_capacity(configs.len());
     for (
@@ -834,11 +867,70 @@ fn measure_in_turns(
             profilers[i].measure(frames, || progress.step(&labels[i]))?;
         }
     }
+    let mut errors = Vec::with_capacity(profilers.len());
+    for ((profiler, config), label) in profilers.iter_mut().zip(configs).zip(&labels) {
+        errors.push(match largest_error(profiler, model, clip, config) {
+            Err(GpuError::Unsupported(why)) => {
+                super::warn(&[format!("{label}: largest error not measured: {why}")]);
+                None
+            }
+            measured => measured?,
+        });
+    }
     let mut profiles = Vec::with_capacity(profilers.len());
     for profiler in profilers {
         profiles.push(profiler.finish()?);
     }
-    Ok(profiles)
+    Ok((profiles, errors))
+}
+
+/// The diagonal of `model`'s animated bounds ([`crate::model::ModelBounds::animated`]); 0 for
+/// a model without vertices.
+fn model_size(model: &crate::model::Model) -> f32 {
+    let bounds = model.bounds.animated();
+    if bounds.is_empty() {
+        0.0
+    } else {
+        bounds.size().length()
+    }
+}
+
+/// `config`'s largest error against the exact CPU reference, from its first
+/// [`ERROR_INSTANCES`] instances read back at [`ERROR_CLOCKS`] clip times; `None` unskinned.
+fn largest_error(
+    profiler: &mut Profiler,
+    model: &crate::model::Model,
+    clip: Option<usize>,
+    config: &Config,
+) -> Result<Option<LargestError>, GpuError> {
+    if config.setup.skinning == Skinning::None {
+        return Ok(None);
+    }
+    let duration = clip.map_or(0.0, |c| model.clips[c].duration());
+    let clocks: Vec<f32> = if duration > 0.0 {
+        (0..ERROR_CLOCKS)
+            .map(|k| duration * (k as f32 + 0.5) / ERROR_CLOCKS as f32)
+            .collect()
+    } else {
+        vec![0.0]
+    };
+    let instances = config.instances.min(ERROR_INSTANCES);
+    let mut largest: Option<f32> = None;
+    for &time in &clocks {
+        let (positions, crowd) = profiler.read_back(time, instances)?;
+        let distances =
+            reference_distances(model, &crowd, (clip, time), config.setup.method, &positions);
+        for d in distances.into_iter().flatten() {
+            largest = Some(largest.map_or(d, |l| l.max(d)));
+        }
+    }
+    let size = model_size(model);
+    Ok(largest.map(|model_units| LargestError {
+        model_units,
+        of_size: model_units / size.max(f32::MIN_POSITIVE),
+        instances,
+        clocks,
+    }))
 }
 
 /// A configuration's name in the progress bar and the trace: path, method (unless linear),
@@ -882,7 +974,12 @@ fn turn_medians(profile: &Profile) -> Vec<f64> {
         .collect()
 }
 
-fn report(model: &crate::model::Model, config: Config, profile: Profile) -> ConfigReport {
+fn report(
+    model: &crate::model::Model,
+    config: Config,
+    profile: Profile,
+    largest_error: Option<LargestError>,
+) -> ConfigReport {
     let Config {
         instances,
         setup,
@@ -932,6 +1029,7 @@ fn report(model: &crate::model::Model, config: Config, profile: Profile) -> Conf
         gpu_compute_ms: Stats::of(&mut s.gpu_compute),
         gpu_pass_ms: Stats::of(&mut s.gpu_pass),
         gpu_total_ms: Stats::of(&mut s.gpu_total),
+        largest_error,
     }
 }
 
@@ -958,7 +1056,7 @@ fn print_table(r: &BenchReport) {
         methods.join(" and ")
     );
     println!(
-        "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>17}",
+        "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8} {:>10} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>17}",
         "instances",
         "path",
         "method",
@@ -975,6 +1073,7 @@ fn print_table(r: &BenchReport) {
         "anim",
         "upload",
         "gpu",
+        "error",
         "ratio"
     );
     for c in &r.configs {
@@ -998,7 +1097,7 @@ fn print_table(r: &BenchReport) {
                 |(v, s)| format!("{v:.2} ({:.2}-{:.2})", s.low, s.high),
             );
         println!(
-            "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8.3} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>17}",
+            "{:>9} {:>8} {:>15} {:>15} {:>7} {:>8.3} {:>10.3} {:>9.3} {:>8.1} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>9} {:>17}",
             c.instances,
             c.skinning,
             if c.skinning == "none" {
@@ -1023,6 +1122,9 @@ fn print_table(r: &BenchReport) {
             c.animate_wall_ms.median,
             c.upload_ms.median,
             c.gpu_total_ms.median,
+            c.largest_error
+                .as_ref()
+                .map_or_else(|| "-".to_string(), |e| format!("{:.1e}", e.of_size)),
             ratio
         );
     }
@@ -1036,6 +1138,16 @@ fn print_table(r: &BenchReport) {
          res.: resident for animation on the device, palettes per frame in flight, bake and \
          compute output; bounds: every instance's bounds from its joints)"
     );
+    if let Some(e) = r.configs.iter().find_map(|c| c.largest_error.as_ref()) {
+        println!(
+            "(error: the largest distance of a skinned vertex from the exact CPU reference \
+             skinned by the same method, over the model's size {:.4}, read back after the timed \
+             frames from each crowd's first instances, at most {ERROR_INSTANCES}, at {} clip \
+             times; -: no reference, for the unskinned draw)",
+            r.model_size,
+            e.clocks.len()
+        );
+    }
     for c in &r.culling {
         println!(
             "culled / unculled, {} ×{}: {:.3} ({:.2}-{:.2} over the turns)",
@@ -1107,7 +1219,7 @@ const CSV_COLUMNS: [&str; 10] = [
 
 fn csv(r: &BenchReport) -> String {
     let mut out =
-        String::from("instances,skinning,skinning_method,animation,bake_bytes,animation_bytes,skinned_vertices,frames_per_second");
+        String::from("instances,skinning,skinning_method,animation,bake_bytes,animation_bytes,skinned_vertices,frames_per_second,largest_error,largest_error_of_size");
     for name in CSV_COLUMNS {
         for stat in ["median", "p95", "min", "max"] {
             out += &format!(",{name}_{stat}");
@@ -1126,6 +1238,11 @@ fn csv(r: &BenchReport) -> String {
             c.skinned_vertices,
             c.frames_per_second
         );
+        // Empty where there is no reference.
+        match &c.largest_error {
+            Some(e) => out += &format!(",{:e},{:e}", e.model_units, e.of_size),
+            None => out += ",,",
+        }
         for s in [
             c.frame_ms,
             c.sample_ms,

@@ -44,6 +44,14 @@ impl ModelBounds {
         clip.map_or(self.rest, |c| self.clips[c])
     }
 
+    /// The box over the rest pose and every time of every clip: where the model's vertices can
+    /// be whatever it plays.
+    pub fn animated(&self) -> Aabb {
+        self.clips
+            .iter()
+            .fold(self.rest, |all, clip| all.union(*clip))
+    }
+
     /// The node box with the longest diagonal, if any.
     pub fn largest_node(&self) -> Option<&NodeBox> {
         self.nodes
