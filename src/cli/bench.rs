@@ -1124,7 +1124,10 @@ fn print_table(r: &BenchReport) {
             c.gpu_total_ms.median,
             c.largest_error
                 .as_ref()
-                .map_or_else(|| "-".to_string(), |e| format!("{:.1e}", e.of_size)),
+                .map_or_else(|| "-".to_string(), |e| match e.of_size {
+                    0.0 => "0".to_string(),
+                    of_size => format!("{of_size:.1e}"),
+                }),
             ratio
         );
     }
