@@ -3,7 +3,8 @@
 //! compute), baked animation, the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
 //! drawn by egui-ash-renderer), offscreen and window targets (and turning transparent
 //! readbacks into straight alpha), and
-//! the GPU skinning readbacks that tests check against the CPU reference.
+//! the GPU skinning readbacks and their distance from the CPU reference (which the tests check
+//! and `bench` reports).
 //!
 //! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
 //! lifetime rule written in [`crate::gpu`]. Parses no files, opens no windows (it draws into
