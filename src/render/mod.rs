@@ -3,7 +3,8 @@
 //! compute), baked animation, the layouts the shaders read, crowds, overlays, the viewer's panel (egui's output,
 //! drawn by egui-ash-renderer), offscreen and window targets (and turning transparent
 //! readbacks into straight alpha), and
-//! the GPU skinning readbacks that tests check against the CPU reference.
+//! the GPU skinning readbacks and their distance from the CPU reference (which the tests check
+//! and `bench` reports).
 //!
 //! Owns the mapping from model data to GPU buffers and shaders; its GPU objects follow the
 //! lifetime rule written in [`crate::gpu`]. Parses no files, opens no windows (it draws into
@@ -37,13 +38,14 @@ pub use baked::{bake_bytes, Bake};
 pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot};
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use cull::outside_view;
+pub use geometry::first_vertices;
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
 pub use palette::{rows_per_joint, JointForm, PaletteLayout, PaletteRing};
 pub use panel::{DrawnImage, PanelDraw, PanelRenderer};
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 pub use scene::{Animation, FrameView, HeatMap, SceneRenderer, SkinSetup, Skinning};
 pub use skeleton::SkeletonOverlay;
-pub use skin_readback::{gpu_pose, SkinReadback};
+pub use skin_readback::{gpu_pose, reference_distances, SkinReadback};
 pub use stage::{Actor, Overlays, Stage};
 pub use straight_alpha::premultiplied_to_straight;
 pub use text::TextOverlay;
