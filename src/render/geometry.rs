@@ -1,7 +1,8 @@
 //! A model's geometry on the GPU: every primitive's vertices packed into one vertex buffer of
 //! [`Vertex`], its triangles into one u32 index buffer and its morph-target deltas into one
 //! texel buffer (laid out by `super::morph`), with where each primitive sits in them. Owns those
-//! three buffers; knows nothing of nodes, instances or skinning paths.
+//! three buffers, and which vertices the triangles name in place of identical ones; knows
+//! nothing of nodes, instances or skinning paths.
 
 use super::layout::Vertex;
 use super::morph::MorphLayout;
@@ -22,6 +23,10 @@ pub struct PrimitiveRange {
     /// deltas start at `morph_origin + v × texels per vertex` (see `morphing.glsl`); 0 without
     /// morph targets.
     pub morph_origin: i32,
+    /// (vertex, the earlier vertex its triangles name instead), both counted from
+    /// `first_vertex`, for every vertex drawn exactly as an earlier one ([`shared_vertices`]):
+    /// the draw never shades these.
+    pub drawn_as: Vec<(u32, u32)>,
 }
 
 /// One vertex and one index buffer holding every primitive of a model.
@@ -66,10 +71,15 @@ impl Geometry {
                     None => 0,
                 };
                 let first_index = indices.len() as u32;
+                let packed = vertices_of(prim);
+                let drawn_as = shared_vertices(prim, &packed);
+                let named = |v: u32| drawn_as.as_ref().map_or(v, |d| d[v as usize]);
                 match (&prim.indices, prim.topology) {
                     (_, Topology::Points | Topology::Lines) => {}
-                    (Some(i), Topology::Triangles) => indices.extend_from_slice(i),
-                    (None, Topology::Triangles) => indices.extend(0..prim.vertex_count() as u32),
+                    (Some(i), Topology::Triangles) => indices.extend(i.iter().map(|&v| named(v))),
+                    (None, Topology::Triangles) => {
+                        indices.extend((0..prim.vertex_count() as u32).map(named))
+                    }
                 }
                 primitives.push(PrimitiveRange {
                     first_vertex: first_vertex as u32,
@@ -77,8 +87,11 @@ impl Geometry {
                     first_index,
                     index_count: indices.len() as u32 - first_index,
                     morph_origin,
+                    drawn_as: drawn_as.map_or_else(Vec::new, |d| {
+                        (0..).zip(d).filter(|&(v, r)| v != r).collect()
+                    }),
                 });
-                vertices.extend(vertices_of(prim));
+                vertices.extend(packed);
             }
         }
         let vertex_count = vertices.len() as u32;
@@ -151,6 +164,35 @@ fn too_many_deltas(model: &Model, texels: usize) -> GpuError {
     ))
 }
 
+/// For each vertex of `prim` (packed as `vertices`), the first vertex that the mesh pass draws
+/// exactly as it: the same [`Vertex`], its normal left out where the normals were generated
+/// (the pass then shades each face flat from its own plane and reads none). Triangles name
+/// those first vertices, so that a vertex shared by several triangles is shaded once (lavapipe
+/// shades each distinct index of a run of triangles once, as a GPU's post-transform cache
+/// does): a glTF primitive without indices, as Fox's, lists each triangle's three corners, a
+/// quarter of them distinct. `None` where no vertex is drawn as another, or where morph targets
+/// (read per vertex) could tell them apart.
+fn shared_vertices(prim: &Primitive, vertices: &[Vertex]) -> Option<Vec<u32>> {
+    const WORDS: usize = std::mem::size_of::<Vertex>() / 4;
+    if !prim.morph_targets.is_empty() || prim.topology != Topology::Triangles {
+        return None;
+    }
+    let mut first = std::collections::HashMap::with_capacity(vertices.len());
+    let drawn_as: Vec<u32> = (0..)
+        .zip(vertices)
+        .map(|(v, vertex)| {
+            let mut drawn = *vertex;
+            if prim.normals_generated {
+                drawn.normal = [0.0; 3];
+            }
+            *first
+                .entry(bytemuck::cast::<Vertex, [u32; WORDS]>(drawn))
+                .or_insert(v)
+        })
+        .collect();
+    (first.len() < vertices.len()).then_some(drawn_as)
+}
+
 /// A primitive's vertices as the mesh pass reads them.
 fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
     let set = |s: usize| prim.influences.get(s);
@@ -177,4 +219,70 @@ fn vertices_of(prim: &Primitive) -> Vec<Vertex> {
             weights1: set(1).map_or([0.0; 4], |s| s.weights[v]),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::MorphTarget;
+    use glam::Vec3;
+
+    /// Two triangles of a unit square without indices, corners listed as a file without
+    /// indices lists them: (0, 1, 2) and (2, 1, 3), so corners 3 and 4 repeat 2 and 1. Each
+    /// corner has its face's normal, as generated ones are.
+    fn square() -> Primitive {
+        let corners =
+            [0.0, 1.0, 2.0, 2.0, 1.0, 3.0].map(|c: f32| Vec3::new(c % 2.0, (c / 2.0).floor(), 0.0));
+        Primitive {
+            topology: Topology::Triangles,
+            positions: corners.to_vec(),
+            normals: vec![Vec3::Z, Vec3::Z, Vec3::Z, Vec3::X, Vec3::X, Vec3::X],
+            normals_generated: true,
+            uvs: None,
+            uvs1: None,
+            tangents: None,
+            tangents_generated: false,
+            influences: Vec::new(),
+            indices: None,
+            material: None,
+            morph_targets: Vec::new(),
+            min: Vec3::ZERO,
+            max: Vec3::new(1.0, 1.0, 0.0),
+        }
+    }
+
+    fn shared(prim: &Primitive) -> Option<Vec<u32>> {
+        shared_vertices(prim, &vertices_of(prim))
+    }
+
+    #[test]
+    fn repeated_corners_are_drawn_as_their_first() {
+        assert_eq!(shared(&square()), Some(vec![0, 1, 2, 2, 1, 5]));
+    }
+
+    #[test]
+    fn corners_apart_in_anything_drawn_stay_apart() {
+        // Normals from the file are drawn: the two faces' corners differ.
+        let stored = Primitive {
+            normals_generated: false,
+            ..square()
+        };
+        assert_eq!(shared(&stored), None);
+        // So are texture coordinates.
+        let uvs = Primitive {
+            uvs: Some((0..6).map(|i| Vec2::splat(i as f32)).collect()),
+            ..square()
+        };
+        assert_eq!(shared(&uvs), None);
+        // Morph targets are read per vertex.
+        let morphed = Primitive {
+            morph_targets: vec![MorphTarget {
+                positions: Some(vec![Vec3::ZERO; 6]),
+                normals: None,
+                tangents: None,
+            }],
+            ..square()
+        };
+        assert_eq!(shared(&morphed), None);
+    }
 }

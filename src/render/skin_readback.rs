@@ -447,6 +447,17 @@ impl SceneRenderer {
             );
         })?;
         let values: Vec<f32> = recorded.read(3 * n)?;
-        Ok(values.chunks_exact(3).map(Vec3::from_slice).collect())
+        let mut positions: Vec<Vec3> = values.chunks_exact(3).map(Vec3::from_slice).collect();
+        // A vertex the draw never shades (its triangles name an identical earlier one) is
+        // where that one is.
+        for copy in positions.chunks_exact_mut(vertex_count as usize) {
+            for range in &self.geometry.primitives {
+                for &(v, earlier) in &range.drawn_as {
+                    copy[(range.first_vertex + v) as usize] =
+                        copy[(range.first_vertex + earlier) as usize];
+                }
+            }
+        }
+        Ok(positions)
     }
 }
