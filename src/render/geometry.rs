@@ -7,7 +7,7 @@
 use super::layout::Vertex;
 use super::morph::MorphLayout;
 use crate::gpu::{Buffer, Context, GpuError, TexelView};
-use crate::model::{Model, Primitive, Topology};
+use crate::model::{AlphaMode, Model, Primitive, Topology};
 use ash::vk;
 use glam::Vec2;
 use std::sync::Arc;
@@ -76,10 +76,14 @@ impl Geometry {
                 let named = |v: u32| drawn_as.as_ref().map_or(v, |d| d[v as usize]);
                 match (&prim.indices, prim.topology) {
                     (_, Topology::Points | Topology::Lines) => {}
-                    (Some(i), Topology::Triangles) => indices.extend(i.iter().map(|&v| named(v))),
-                    (None, Topology::Triangles) => {
-                        indices.extend((0..prim.vertex_count() as u32).map(named))
+                    (Some(i), Topology::Triangles) => {
+                        indices.extend(in_cache_order(model, prim, i.iter().map(|&v| named(v))))
                     }
+                    (None, Topology::Triangles) => indices.extend(in_cache_order(
+                        model,
+                        prim,
+                        (0..prim.vertex_count() as u32).map(named),
+                    )),
                 }
                 primitives.push(PrimitiveRange {
                     first_vertex: first_vertex as u32,
@@ -162,6 +166,25 @@ fn too_many_deltas(model: &Model, texels: usize) -> GpuError {
          texel buffers hold",
         model.name
     ))
+}
+
+/// The triangles `indices` of `prim` in the order meshoptimizer gives for a post-transform
+/// vertex cache, so that fewer vertices are shaded again (lavapipe shades the distinct indices
+/// of each run of triangles once; CesiumMan's own order had it shade most vertices several
+/// times). Left in the file's order where the material blends, which depends on it. The
+/// picture is the same in any order: the depth test keeps the nearest surface, and only
+/// coplanar triangles of one primitive could swap which one shows.
+fn in_cache_order(model: &Model, prim: &Primitive, indices: impl Iterator<Item = u32>) -> Vec<u32> {
+    let indices: Vec<u32> = indices.collect();
+    let blends = prim
+        .material
+        .and_then(|m| model.materials.get(m as usize))
+        .is_some_and(|m| m.alpha_mode == AlphaMode::Blend);
+    if blends {
+        indices
+    } else {
+        meshopt::optimize_vertex_cache(&indices, prim.vertex_count())
+    }
 }
 
 /// For each vertex of `prim` (packed as `vertices`), the first vertex that the mesh pass draws
