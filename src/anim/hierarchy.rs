@@ -87,7 +87,9 @@ fn local_to_world_fma(
                     _mm256_set_m128(t.into(), z.into()),
                 ];
                 let world = simd::mul_affine_pairs(&worlds[p as usize], local);
-                simd::store_pairs(world, &mut worlds[i]);
+                // Column by column, as a child reads them back (a 16-byte load from half of a
+                // 32-byte store forwards less well).
+                simd::store_columns(world, &mut worlds[i]);
             }
         }
     }

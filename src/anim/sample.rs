@@ -146,16 +146,33 @@ fn sample_track<T: Keyed>(track: &Track<T>, span: Span) -> T {
     }
 }
 
+/// Key block `span.k0` of `lanes` and, where `span.u` is not 0, the block after it, without
+/// the bounds checks (kept in debug builds).
+///
+/// # Safety
+/// `span` must come from [`locate`] on the group's own timeline, which has one key per block:
+/// then `k0` is a key, and `k0 + 1` one too wherever `u` is not 0.
+#[inline(always)]
+unsafe fn blocks<const N: usize>(lanes: &Lanes<N>, span: Span) -> (&[Vec4; N], &[Vec4; N]) {
+    let k = span.k0 as usize;
+    let next = if span.u == 0.0 { k } else { k + 1 };
+    debug_assert!(next < lanes.keys.len());
+    // SAFETY: the caller's.
+    unsafe { (lanes.keys.get_unchecked(k), lanes.keys.get_unchecked(next)) }
+}
+
 /// Key block `k` of `lanes` at fraction `u` towards block `k + 1`, row by row: componentwise
 /// `a + (b - a) u`, as [`Keyed::linear`] for vectors.
+///
+/// # Safety
+/// As for [`blocks`].
 #[inline(always)]
-fn lerp_rows<const N: usize>(lanes: &Lanes<N>, span: Span) -> [Vec4; N] {
-    let k = span.k0 as usize;
-    let a = &lanes.keys[k];
+unsafe fn lerp_rows<const N: usize>(lanes: &Lanes<N>, span: Span) -> [Vec4; N] {
+    // SAFETY: the caller's.
+    let (a, b) = unsafe { blocks(lanes, span) };
     if span.u == 0.0 {
         return *a;
     }
-    let b = &lanes.keys[k + 1];
     let u = Vec4::splat(span.u);
     std::array::from_fn(|r| a[r] + (b[r] - a[r]) * u)
 }
@@ -176,14 +193,16 @@ fn columns4(rows: &[Vec4; 4]) -> [Quat; 4] {
 
 /// Four LINEAR rotation tracks at `span`: the stored keys at an exact key, else [`slerp4`](super::slerp4)'s
 /// lanes, or [`slerp`] lane by lane where a key pair is too wide for it.
+///
+/// # Safety
+/// As for [`blocks`].
 #[inline(always)]
-fn slerp_lanes(lanes: &Lanes<4>, span: Span) -> [Quat; 4] {
-    let k = span.k0 as usize;
-    let a = &lanes.keys[k];
+unsafe fn slerp_lanes(lanes: &Lanes<4>, span: Span) -> [Quat; 4] {
+    // SAFETY: the caller's.
+    let (a, b) = unsafe { blocks(lanes, span) };
     if span.u == 0.0 {
         return columns4(a);
     }
-    let b = &lanes.keys[k + 1];
     match slerp4_rows(a, b, Vec4::splat(span.u)) {
         Some(r) => columns4(&r),
         None => {
@@ -214,14 +233,22 @@ unsafe fn at(locals: &mut [Transform], node: u32) -> &mut Transform {
 /// time the stored value is returned as is; interpolated rotations are normalised.
 ///
 /// `locals` must cover every node the clip drives (`clip.max_node()`), or this panics; `cursor`
-/// must come from [`ClipCursor::new`] for this clip (checked in debug builds only). Allocates
-/// nothing.
+/// must come from [`ClipCursor::new`] for this clip (one with another number of timelines
+/// panics). Allocates nothing.
 pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Transform]) {
-    debug_assert_eq!(cursor.spans.len(), clip.timelines().len());
+    assert_eq!(
+        cursor.spans.len(),
+        clip.timelines().len(),
+        "a cursor of another clip"
+    );
     for (span, timeline) in cursor.spans.iter_mut().zip(clip.timelines()) {
         *span = locate(Timeline::times(timeline), time, span.k0);
     }
     let spans = &cursor.spans;
+    // SAFETY (for `span_of` and the key reads through it): every span was just located on its
+    // own timeline (one per timeline, checked above), and a group's timeline is one of the
+    // clip's, with one key block per key time (`Clip::new` builds them so).
+    let span_of = |timeline: u32| unsafe { *spans.get_unchecked(timeline as usize) };
     let lanes = clip.lanes();
     assert!(
         lanes.nodes <= locals.len(),
@@ -234,19 +261,19 @@ pub fn sample(clip: &Clip, time: f32, cursor: &mut ClipCursor, locals: &mut [Tra
     // SAFETY (each `at` below): a group's nodes are nodes its tracks drive, below
     // `lanes.nodes`, so within `locals` (checked above).
     for group in &lanes.translations {
-        let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
+        let values = columns3(&unsafe { lerp_rows(group, span_of(group.timeline)) });
         for (&node, value) in group.nodes.iter().zip(values) {
             unsafe { at(locals, node) }.translation = value;
         }
     }
     for group in &lanes.rotations {
-        let values = slerp_lanes(group, spans[group.timeline as usize]);
+        let values = unsafe { slerp_lanes(group, span_of(group.timeline)) };
         for (&node, value) in group.nodes.iter().zip(values) {
             unsafe { at(locals, node) }.rotation = value;
         }
     }
     for group in &lanes.scales {
-        let values = columns3(&lerp_rows(group, spans[group.timeline as usize]));
+        let values = columns3(&unsafe { lerp_rows(group, span_of(group.timeline)) });
         for (&node, value) in group.nodes.iter().zip(values) {
             unsafe { at(locals, node) }.scale = value;
         }

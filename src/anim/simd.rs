@@ -63,6 +63,21 @@ pub(super) fn store_pairs<T>(pairs: [__m256; 2], out: &mut T) {
     }
 }
 
+/// Column pairs as [`column_pairs`] returns them, stored as `out`'s four columns one by one.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(super) fn store_columns(pairs: [__m256; 2], out: &mut Affine3A) {
+    let p = (out as *mut Affine3A).cast::<f32>();
+    // SAFETY: an Affine3A is four 16-byte columns, aligned to 16.
+    unsafe {
+        _mm_store_ps(p, _mm256_castps256_ps128(pairs[0]));
+        _mm_store_ps(p.add(4), _mm256_extractf128_ps::<1>(pairs[0]));
+        _mm_store_ps(p.add(8), _mm256_castps256_ps128(pairs[1]));
+        _mm_store_ps(p.add(12), _mm256_extractf128_ps::<1>(pairs[1]));
+    }
+}
+
 /// The columns of `a × b`, both affine, in pairs as [`column_pairs`] gives `b`'s: two columns
 /// per 256-bit multiply-add, `a`'s columns broadcast to both halves. Each column is summed in
 /// the order x, y, z (then translation) by fused multiply-adds. Callers must have checked
