@@ -73,6 +73,11 @@ impl Playback {
         self.position = match self.mode {
             _ if self.duration == 0.0 => 0.0,
             LoopMode::Once => seconds.clamp(0.0, self.duration),
+            // Within the period already (every frame but the one that wraps), the remainder
+            // is the time itself: no division.
+            LoopMode::Loop | LoopMode::PingPong if (0.0..self.period()).contains(&seconds) => {
+                seconds
+            }
             LoopMode::Loop | LoopMode::PingPong => seconds.rem_euclid(self.period()),
         };
     }

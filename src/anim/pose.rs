@@ -232,7 +232,9 @@ impl Pose {
         }
         if let Some(c) = clip {
             sample(&clips[c], time, &mut self.cursors[c], &mut self.locals);
-            sample_weights(&clips[c], time, &mut self.cursors[c], &mut self.weights);
+            if !clips[c].weights().is_empty() {
+                sample_weights(&clips[c], time, &mut self.cursors[c], &mut self.weights);
+            }
         }
         self.locals_hold = wanted;
     }
