@@ -386,6 +386,18 @@ mod tests {
     }
 
     #[test]
+    #[should_panic(expected = "a cursor of another clip")]
+    fn a_cursor_of_another_clip_is_refused() {
+        let one = translation_clip(Interpolation::Linear, &[0.0, 1.0], vec![Vec3::ZERO; 2]);
+        let (short, long) = (timeline(&[0.0, 1.0]), timeline(&[0.0, 1.0, 2.0]));
+        let track = Track::new(0, 1, &long, Interpolation::Linear, 1, vec![Vec3::X; 3]).unwrap();
+        let two = Clip::new(None, vec![short, long], vec![track], vec![], vec![], vec![]).unwrap();
+        // The second clip's cursor spans two timelines, the first clip has one.
+        let mut cursor = ClipCursor::new(&two);
+        sample(&one, 0.5, &mut cursor, &mut [Transform::IDENTITY]);
+    }
+
+    #[test]
     fn step_holds_the_earlier_key() {
         let clip = translation_clip(
             Interpolation::Step,
