@@ -1,9 +1,9 @@
 // Baked animation: a crowd played from clips sampled once at load (src/render/baked.rs lays
 // the bake out, src/anim/bake.rs says when the samples are taken), each instance's clip and
-// time worked out here from its number and the frame's clock, and every row read as the mix of
-// the two samples around that time. Defines `palette_row` for skinning.glsl and
-// morphing.glsl. The includer declares `uniform samplerBuffer palette` (the frame's palettes,
-// or in the baked modes the bake) and `ANIMATION` (one of the three below) first.
+// time worked out here from its number and the frame's clock, and a row of the pose at that
+// time read as the mix of the two samples around it. mix_palettes.comp mixes every instance's
+// palette so once a frame; mesh_skinned.glsl mixes a vertex bake's stored vertices. The
+// includer defines `vec4 bake_texel(uint i)` (texel i of the bake) first.
 //
 // The bake: texel 0 holds (clips, texels per sample, texels per vertex, 0); texel 1 + c holds
 // clip c's (first texel, samples, duration, samples per second), the rest pose being clip
@@ -11,10 +11,6 @@
 // src/render/palette.rs lays out a frame's, or every vertex's skinned position, normal and
 // tangent). Every number is stored as a float, exact up to 2^24, which the bake's size cap
 // keeps texel indices under.
-
-const uint EXACT = 0u;
-const uint BAKED_PALETTES = 1u;
-const uint BAKED_VERTICES = 2u;
 
 // The first texels of the two samples around this invocation's instance's time, and how far
 // it is from the first towards the second (bake_locate).
@@ -34,7 +30,7 @@ float rem_euclid(float x, float d) {
 // places on), then the samples around that time as src/anim/bake.rs `BakeTimes::locate` finds
 // them.
 void bake_locate(uint instance, uint chosen, bool mixed, float clock) {
-    vec4 head = texelFetch(palette, 0);
+    vec4 head = bake_texel(0u);
     uint clips = uint(head.x);
     uint clip = chosen;
     float time = clock;
@@ -42,13 +38,13 @@ void bake_locate(uint instance, uint chosen, bool mixed, float clock) {
         if (mixed) {
             clip = (chosen + instance) % clips;
         }
-        float duration = texelFetch(palette, int(1u + clip)).z;
+        float duration = bake_texel(1u + clip).z;
         if (duration > 0.0) {
             float phase = fract(float(instance) * 0.618034) * duration;
             time = rem_euclid(time + phase, duration);
         }
     }
-    vec4 entry = texelFetch(palette, int(1u + clip));
+    vec4 entry = bake_texel(1u + clip);
     uint samples = uint(entry.y);
     float fps = entry.w;
     uint a = 0u;
@@ -65,17 +61,14 @@ void bake_locate(uint instance, uint chosen, bool mixed, float clock) {
     baked_fraction = fraction;
 }
 
-// Row `i` of the palette; in the baked modes, of the pose at the located time, mixed as
-// src/anim/bake.rs `lerp_rows` mixes them.
-vec4 palette_row(uint i) {
-    if (ANIMATION == EXACT) {
-        return texelFetch(palette, int(i));
-    }
-    vec4 a = texelFetch(palette, int(baked_a + i));
-    return a + baked_fraction * (texelFetch(palette, int(baked_b + i)) - a);
+// Texel `i` of a sample: of the pose at the time bake_locate found, mixed as src/anim/bake.rs
+// `lerp_rows` mixes two samples.
+vec4 baked_row(uint i) {
+    vec4 a = bake_texel(baked_a + i);
+    return a + baked_fraction * (bake_texel(baked_b + i) - a);
 }
 
 // Texels per vertex of a vertex bake: position, normal, and tangent where there is one.
 uint baked_texels_per_vertex() {
-    return uint(texelFetch(palette, 0).z);
+    return uint(bake_texel(0u).z);
 }

@@ -2,12 +2,13 @@
 layout(push_constant) uniform Push {
     mat4 view_proj;
     vec4 camera;           // xyz: the eye, in the space positions are drawn in; w: the clock
-                           // of a baked crowd (baked.glsl), seconds into the chosen clip
+                           // of a vertex-baked crowd (baked.glsl), seconds into the chosen clip
     vec4 light_direction;  // xyz: direction the light travels, world space; w: ambient share
     uint palette_base;     // first palette entry of this draw, in instance 0's palette
     int weight_joint;      // joint (index in the draw's skin) whose weights are shown, or below
     uint flags;            // FLAT_NORMALS | PLAIN | NO_TEXCOORD_1 | MIXED_CLIPS; from bit
-                           // BAKED_CLIP_SHIFT up, the clip a baked crowd plays (baked.glsl)
+                           // BAKED_CLIP_SHIFT up, the clip a vertex-baked crowd plays
+                           // (baked.glsl)
     uint instance_joints;  // palette entries per instance
     uint grid_columns;     // instances per row of the crowd's grid
     float grid_spacing;    // distance between neighbours in the grid
@@ -26,7 +27,7 @@ const uint FLAT_NORMALS = 1u;
 const uint PLAIN = 2u;
 // The primitive has no texture coordinate set 1: textures that read it are left out.
 const uint NO_TEXCOORD_1 = 4u;
-// A baked crowd's instance i plays the clip i places after the chosen one.
+// A vertex-baked crowd's instance i plays the clip i places after the chosen one.
 const uint MIXED_CLIPS = 8u;
 const uint BAKED_CLIP_SHIFT = 16u;
 

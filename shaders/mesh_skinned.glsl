@@ -2,10 +2,10 @@
 // stores what it computes): every vertex is morphed by its instance's active targets
 // (morphing.glsl), placed by its instance's palette slice through skinning.glsl, then moved to
 // its instance's place in the grid. Rigid meshes use a one-joint slice (their node's world
-// matrix) and weight (1, 0, 0, 0). Baked, every instance reads the one palette of its own clip
-// time from the bake instead (baked.glsl); with baked vertices it skins nothing and reads its
-// morphed, skinned vertex from the bake. Specialization constant 0 is mesh_record.vert's
-// RECORD_STRIDE; 1 and 2 are skinning.glsl's; 3 is ANIMATION.
+// matrix) and weight (1, 0, 0, 0). A crowd played from a palette bake reads palettes as exact
+// animation does (mix_palettes.comp wrote them this frame); with baked vertices it skins
+// nothing and reads its morphed, skinned vertex from the bake (baked.glsl). Specialization
+// constant 0 is mesh_record.vert's RECORD_STRIDE; 1 and 2 are skinning.glsl's; 3 is ANIMATION.
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
@@ -16,12 +16,23 @@ layout(location = 5) in vec4 in_weights1;
 layout(location = 6) in vec4 in_uv;  // xy: texture coordinate set 0, zw: set 1
 layout(location = 7) in vec4 in_tangent;
 
-// One texel per palette row (see src/render/palette.rs for why not a storage buffer), or the
-// bake.
+// One texel per palette row (see src/render/palette.rs for why not a storage buffer), or with
+// baked vertices the bake.
 layout(set = 0, binding = 0) uniform samplerBuffer palette;
 
-// How the crowd is animated: EXACT, BAKED_PALETTES or BAKED_VERTICES (baked.glsl).
+// Where the vertices come from: EXACT, skinned from the frame's palettes (however they were
+// filled), or BAKED_VERTICES, read from a vertex bake.
 layout(constant_id = 3) const uint ANIMATION = 0u;
+const uint EXACT = 0u;
+const uint BAKED_VERTICES = 1u;
+
+vec4 palette_row(uint i) {
+    return texelFetch(palette, int(i));
+}
+
+vec4 bake_texel(uint i) {
+    return texelFetch(palette, int(i));
+}
 
 #include "baked.glsl"
 
@@ -58,21 +69,18 @@ void main() {
     vec3 position = in_position;
     vec3 normal = in_normal;
     vec3 tangent = in_tangent.xyz;
-    if (ANIMATION != EXACT) {
+    if (ANIMATION == BAKED_VERTICES) {
         bake_locate(instance, push.flags >> BAKED_CLIP_SHIFT, (push.flags & MIXED_CLIPS) != 0u,
                     push.camera.w);
-    }
-    if (ANIMATION == BAKED_VERTICES) {
         uint per_vertex = baked_texels_per_vertex();
         uint at = uint(gl_VertexIndex) * per_vertex;
-        position = palette_row(at).xyz;
-        normal = palette_row(at + 1u).xyz;
+        position = baked_row(at).xyz;
+        normal = baked_row(at + 1u).xyz;
         if (per_vertex > 2u) {
-            tangent = palette_row(at + 2u).xyz;
+            tangent = baked_row(at + 2u).xyz;
         }
     } else {
-        // Baked palettes hold one palette per sample, not one per instance.
-        uint instance_base = ANIMATION == EXACT ? instance * push.instance_joints : 0u;
+        uint instance_base = instance * push.instance_joints;
         uint base = push.palette_base + instance_base;
         if (push.morph_entry >= 0) {
             add_morphs(position, normal, tangent, instance_base + uint(push.morph_entry),

@@ -6,8 +6,8 @@
 // weight of the joint the heat map shows), normal, texture coordinates (both sets), tangent;
 // instance after instance. Invocation (x, y): vertex x of the y-th instance drawn. Every buffer is a texel
 // buffer: on CPU devices texel fetches gather per lane where storage buffer loads loop over
-// lanes. With baked palettes, `palette` is the bake and each instance reads the palette of its
-// own clip time from it (baked.glsl).
+// lanes. A crowd played from a palette bake is skinned as exact animation is, from the
+// palettes mix_palettes.comp wrote this frame.
 
 layout(local_size_x = 64) in;
 
@@ -31,14 +31,11 @@ layout(push_constant) uniform Push {
     int morph_entry;       // first palette entry of the morph-target list in instance 0's
                            // palette (morphing.glsl), or -1: no morph targets
     int morph_origin;      // where the draw's deltas sit in morph_deltas (morphing.glsl)
-    uint animation;        // EXACT or BAKED_PALETTES (baked.glsl)
-    float clock;           // baked: seconds into the chosen clip
-    uint clip;             // baked: the chosen clip
-    uint mixed_clips;      // baked: 1 when instance i plays the clip i places after it
 } push;
 
-#define ANIMATION push.animation
-#include "baked.glsl"
+vec4 palette_row(uint i) {
+    return texelFetch(palette, int(i));
+}
 
 vec4 morph_delta(int i) {
     return texelFetch(morph_deltas, i);
@@ -66,11 +63,7 @@ void main() {
     uvec4 a = texelFetch(vertices, t);      // position.xyz, normal.x
     uvec4 b = texelFetch(vertices, t + 1);  // normal.yz, joints0
     vec4 weights0 = uintBitsToFloat(texelFetch(vertices, t + 2));
-    if (ANIMATION != EXACT) {
-        bake_locate(instance, push.clip, push.mixed_clips != 0u, push.clock);
-    }
-    // Baked palettes hold one palette per sample, not one per instance.
-    uint instance_base = ANIMATION == EXACT ? instance * push.instance_joints : 0u;
+    uint instance_base = instance * push.instance_joints;
     uint base = push.palette_base + instance_base;
     Skin m = no_skin();
     uvec4 joints0 = unpack_joints(b.zw);

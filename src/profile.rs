@@ -18,8 +18,8 @@ use ash::vk;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// GPU timestamps per frame: start, after the work before the pass (compute skinning), after
-/// the pass.
+/// GPU timestamps per frame: start, after the work before the pass (a palette bake's mix,
+/// compute skinning), after the pass.
 const MARKS: u32 = 3;
 const BACKGROUND: [f32; 4] = [0.03, 0.03, 0.04, 1.0];
 /// Clip time advances as if frames came at this rate, whatever the real frame rate.
@@ -82,7 +82,8 @@ pub struct FrameSamples {
     /// Waiting, at the frame's end, for the GPU to finish the frame that last used the next
     /// frame's slot.
     pub wait: Vec<f64>,
-    /// GPU time of the compute skinning pass; 0 on the other paths.
+    /// GPU time of the work before the pass (a palette bake's mix, compute skinning); 0 where
+    /// there is none.
     pub gpu_compute: Vec<f64>,
     /// GPU time of the render pass.
     pub gpu_pass: Vec<f64>,

@@ -11,6 +11,8 @@ macro_rules! spirv {
 pub const SKIN_POSE_COMP: &[u8] = spirv!("skin_pose.comp");
 /// The compute skinning path (`skin_vertices.comp`).
 pub const SKIN_VERTICES_COMP: &[u8] = spirv!("skin_vertices.comp");
+/// The palette bake's per-frame mix of every drawn instance's palette (`mix_palettes.comp`).
+pub const MIX_PALETTES_COMP: &[u8] = spirv!("mix_palettes.comp");
 /// The skinned mesh pass (`mesh.vert`, `mesh.frag`), and its vertex shader for vertices skinned
 /// already or not at all (`mesh_unskinned.vert`).
 pub const MESH_VERT: &[u8] = spirv!("mesh.vert");
@@ -42,6 +44,7 @@ mod tests {
         for spirv in [
             super::SKIN_POSE_COMP,
             super::SKIN_VERTICES_COMP,
+            super::MIX_PALETTES_COMP,
             super::MESH_VERT,
             super::MESH_UNSKINNED_VERT,
             super::MESH_RECORD_VERT,

@@ -120,6 +120,128 @@ fn baked_crowds_play_what_the_bake_holds() {
     assert_eq!(ctx.validation_errors(), 0);
 }
 
+/// A palette bake's pass gives every instance the frame draws the palette of its own clip time
+/// (the bake's two samples around it mixed as `lerp_rows` mixes them), where exact animation's
+/// upload puts that instance's palette, and mixes only those: on a frame that culls part of a
+/// mixed-clip crowd, drawn instances hold the new clock's palettes and the others the last
+/// frame's, on the vertex and compute paths.
+#[test]
+fn the_mix_pass_writes_each_drawn_instance_its_own_palette() {
+    use glam::Vec4;
+    use marrow::anim::{lerp_rows, BakeTimes, Pose};
+    use marrow::render::{outside_view, Camera, Framing, JointForm};
+    let ctx = Context::new(&ContextOptions {
+        validation: true,
+        ..Default::default()
+    })
+    .expect("a Vulkan device (lavapipe)");
+    let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
+    let fps = 30;
+    let clip = Some(0);
+    let instances = 25;
+    // Fox: one skin and nothing else in its palette, one entry of three rows per joint.
+    let joints = model.skins[0].joints.len();
+    // The palette of every instance at `t` as the CPU mixes the bake's samples.
+    let expected = |crowd: &marrow::render::Crowd, t: f32| -> Vec<Vec<Vec4>> {
+        let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+        let mut sample = |c: Option<usize>, time: f32| -> Vec<Vec4> {
+            pose.evaluate(&model.skeleton, &model.skins, &model.clips, c, time);
+            let mut entries = vec![[Vec4::ZERO; 3]; joints];
+            for (m, entry) in pose.palette(0).iter().zip(&mut entries) {
+                JointForm::Matrix.write(m, std::slice::from_mut(entry));
+            }
+            entries.into_iter().flatten().collect()
+        };
+        (0..instances as usize)
+            .map(|i| {
+                let (c, time) = crowd.clip_time(&model, i, (clip, t));
+                let times = BakeTimes::new(model.clips[c.unwrap()].duration(), fps as f32);
+                let at = times.locate(time);
+                let (a, b) = (sample(c, times.time(at.a)), sample(c, times.time(at.b)));
+                let mut mixed = vec![Vec4::ZERO; a.len()];
+                lerp_rows(&a, &b, at.fraction, &mut mixed);
+                mixed
+            })
+            .collect()
+    };
+    let close = |gpu: &[Vec4], cpu: &[Vec4]| {
+        gpu.iter()
+            .zip(cpu)
+            .all(|(g, c)| g.abs_diff_eq(*c, 1e-5 * (1.0 + c.abs().max_element())))
+    };
+    for skinning in [Skinning::Vertex, Skinning::Compute] {
+        let mut stage = Stage::new(
+            &ctx,
+            OFFSCREEN_FORMAT,
+            ash::vk::SampleCountFlags::TYPE_1,
+            1,
+            SkinSetup {
+                animation: Animation::Baked { fps },
+                ..SkinSetup::new(skinning)
+            },
+        );
+        stage
+            .add(model.clone(), None, clip, instances, true)
+            .unwrap();
+        assert_eq!(stage.actors[0].palette_entries(), joints);
+        let crowd = stage.actors[0].crowd;
+        let duration = model.clips[0].duration();
+        // Every instance drawn, then a later time with the crowd's edges out of view.
+        let (t1, t2) = (0.37 * duration, 0.81 * duration);
+        stage.actors[0].animate((clip, t1), None);
+        stage.prepare(0, Overlays::default(), None).unwrap();
+        let first = stage.actors[0].read_back_palettes(0).unwrap();
+        let first: Vec<Vec4> = first.into_iter().flatten().collect();
+        let at_t1 = expected(&crowd, t1);
+        let rows = 3 * joints;
+        for (i, cpu) in at_t1.iter().enumerate() {
+            let gpu = &first[i * rows..(i + 1) * rows];
+            assert!(close(gpu, cpu), "{skinning:?} instance {i} at {t1}");
+        }
+        let whole: Camera = Framing::default().camera(&stage.world_points(), 4.0 / 3.0);
+        let camera = Camera {
+            distance: whole.distance * 0.45,
+            ..whole
+        }
+        .shot();
+        let view_proj = camera.view_projection(4.0 / 3.0);
+        stage.actors[0].animate((clip, t2), None);
+        stage
+            .prepare(0, Overlays::default(), Some(view_proj))
+            .unwrap();
+        let actor = &stage.actors[0];
+        let clip_from_model = view_proj * actor.model_to_world();
+        let drawn: Vec<usize> = (0..instances)
+            .filter(|&i| {
+                let placed = actor.instance_bounds[i as usize].offset(crowd.offset(i));
+                !outside_view(&clip_from_model, &placed)
+            })
+            .map(|i| i as usize)
+            .collect();
+        assert_eq!(drawn.len() as u32, actor.drawn);
+        assert!(
+            !drawn.is_empty() && drawn != (0..drawn.len()).collect::<Vec<_>>(),
+            "{skinning:?}: the drawn instances are not the first ones: {drawn:?}"
+        );
+        let second = actor.read_back_palettes(0).unwrap();
+        let second: Vec<Vec4> = second.into_iter().flatten().collect();
+        let at_t2 = expected(&crowd, t2);
+        for i in 0..instances as usize {
+            let gpu = &second[i * rows..(i + 1) * rows];
+            let (cpu, when) = match drawn.contains(&i) {
+                true => (&at_t2[i], t2),
+                false => (&at_t1[i], t1),
+            };
+            assert!(
+                close(gpu, cpu),
+                "{skinning:?} instance {i}: not its palette at {when}"
+            );
+            assert!(!close(&at_t1[i], &at_t2[i]), "instance {i} moves");
+        }
+    }
+    assert_eq!(ctx.validation_errors(), 0);
+}
+
 /// The CPU's animation step is skipped: a baked crowd's poses are not touched by animating it.
 #[test]
 fn baked_crowds_pose_nothing_on_the_cpu() {

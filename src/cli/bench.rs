@@ -246,7 +246,8 @@ pub struct ConfigReport {
     pub upload_ms: Stats,
     /// Recording and submitting the frame's commands.
     pub record_ms: Stats,
-    /// GPU time of the compute skinning pass (0 on other paths) and of the render pass.
+    /// GPU time of the work before the pass (a palette bake's mix, compute skinning; else 0)
+    /// and of the render pass.
     pub gpu_compute_ms: Stats,
     pub gpu_pass_ms: Stats,
     pub gpu_total_ms: Stats,

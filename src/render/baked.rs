@@ -1,7 +1,8 @@
 //! Baked animation on the GPU: every clip of a model (and its rest pose) sampled once at load,
-//! at the times [`BakeTimes`] gives, into one texel buffer that the shaders read in place of
-//! the per-frame palettes (`shaders/baked.glsl`), so that a crowd is animated with no CPU work
-//! per instance or per frame. A bake holds either each sample's palette, laid out as
+//! at the times [`BakeTimes`] gives, into one texel buffer that the shaders play from
+//! (`shaders/baked.glsl`: mixed into each frame's palettes by `super::palette_mix`, or, baked
+//! vertices, read by the vertex shader in their place), so that a crowd is animated with no
+//! CPU work per instance or per frame. A bake holds either each sample's palette, laid out as
 //! [`PaletteLayout`] lays out a frame's ([`palette_bake`]), or each sample's morphed and
 //! skinned vertices ([`vertex_bake`]: the explicit system).
 //!
@@ -274,8 +275,8 @@ fn skin_primitive(
     }
 }
 
-/// A model's bake on the GPU, and the descriptor set that binds it in place of a frame's
-/// palettes.
+/// A model's bake on the GPU, and (for a vertex bake) the descriptor set that binds it in
+/// place of a frame's palettes.
 pub struct Bake {
     _pool: DescriptorPool,
     view: TexelView,

@@ -1,17 +1,16 @@
 //! The compute skinning path: before the pass, `skin_vertices.comp` morphs and skins every
 //! draw's vertices for every instance the frame draws into this frame's vertex buffer of
-//! [`SkinnedVertex`] (from each frame's palettes, or a palette bake at the clock), and the
-//! draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
+//! [`SkinnedVertex`] from each frame's palettes (however they were filled: on the CPU, or by
+//! a palette bake's mix pass), and the draws only place them (`mesh_unskinned.vert`). Owns the pipeline, each frame's output buffer
 //! and the set that binds it, and each frame's indirect draw commands (for the instances it
 //! draws, the only ones it skins); records the dispatches and the
 //! barrier that makes their output visible to the draws.
 
-use super::crowd::Crowd;
 use super::cull::InstanceList;
 use super::geometry::Geometry;
 use super::layout::{
-    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, BAKED_PALETTES, EXACT, SKINNED_TEXELS,
-    SKIN_WORKGROUP, VERTEX_TEXELS,
+    weight_joint, IndirectDraw, SkinPush, SkinnedVertex, SKINNED_TEXELS, SKIN_WORKGROUP,
+    VERTEX_TEXELS,
 };
 use super::palette::PaletteLayout;
 use super::scene::Draw;
@@ -57,7 +56,7 @@ pub struct ComputeSkinning {
 impl ComputeSkinning {
     /// Outputs for a copy of every draw of `draws` (in the order they are drawn) for each
     /// instance `drawn` chooses from, one per frame in flight, frame f's reading its instance's
-    /// palette, laid out as `palette`, from `palettes[f]` (or the bake).
+    /// palette, laid out as `palette`, from `palettes[f]`.
     pub fn new(
         ctx: &Arc<Context>,
         name: &str,
@@ -177,10 +176,6 @@ impl ComputeSkinning {
                         first_instance: 0,
                         morph_entry: draw.morph_entry,
                         morph_origin: draw.morph_origin,
-                        animation: EXACT,
-                        clock: 0.0,
-                        clip: 0,
-                        mixed_clips: 0,
                     },
                     skin: draw.skin,
                 }
@@ -251,18 +246,9 @@ impl ComputeSkinning {
     }
 
     /// Records the skinning of the `drawn` instances frame `f`'s list names (`drawn` is its
-    /// length) of `crowd` into frame `f`'s output (with the weights `heat_map` shows; with
-    /// `baked`, the (clip, time) a bake plays), and the barrier that makes it visible to vertex
-    /// input.
-    pub fn record(
-        &self,
-        cmd: vk::CommandBuffer,
-        f: usize,
-        drawn: u32,
-        crowd: &Crowd,
-        heat_map: Option<HeatMap>,
-        baked: Option<(u32, f32)>,
-    ) {
+    /// length) into frame `f`'s output (with the weights `heat_map` shows), and the barrier
+    /// that makes it visible to vertex input.
+    pub fn record(&self, cmd: vk::CommandBuffer, f: usize, drawn: u32, heat_map: Option<HeatMap>) {
         // Instances go in the second dimension, in slices the device can dispatch.
         let per_dispatch = self.ctx.limits.max_compute_work_group_count[1].max(1);
         for dispatch in &self.dispatches {
@@ -271,14 +257,6 @@ impl ComputeSkinning {
                 let push = SkinPush {
                     weight_joint: weight_joint(dispatch.skin, heat_map),
                     first_instance,
-                    animation: if baked.is_some() {
-                        BAKED_PALETTES
-                    } else {
-                        EXACT
-                    },
-                    clock: baked.map_or(0.0, |b| b.1),
-                    clip: baked.map_or(0, |b| b.0),
-                    mixed_clips: crowd.mixed as u32,
                     ..dispatch.push
                 };
                 self.pipeline.record(

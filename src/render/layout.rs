@@ -49,6 +49,9 @@ pub const SKINNED_TEXELS: u64 = (size_of::<SkinnedVertex>() / 16) as u64;
 /// `local_size_x` of `skin_vertices.comp`.
 pub const SKIN_WORKGROUP: u32 = 64;
 
+/// `local_size_x` of `mix_palettes.comp`.
+pub const MIX_WORKGROUP: u32 = 64;
+
 /// `local_size_x` of `skin_pose.comp`.
 pub const SKIN_POSE_WORKGROUP: u32 = 64;
 
@@ -142,17 +145,16 @@ pub fn baked_flags(clip: u32, mixed: bool) -> u32 {
     clip << BAKED_CLIP_SHIFT | if mixed { MIXED_CLIPS } else { 0 }
 }
 
-/// `baked.glsl`'s names for the animations: the vertex shaders' specialization constant 1 and
-/// [`SkinPush::animation`].
+/// `mesh_skinned.glsl`'s `ANIMATION` (its specialization constant 3): vertices skinned from the
+/// frame's palettes, or read from a vertex bake.
 pub const EXACT: u32 = 0;
-pub const BAKED_PALETTES: u32 = 1;
-pub const BAKED_VERTICES: u32 = 2;
+pub const BAKED_VERTICES: u32 = 1;
 
-/// What `baked.glsl` calls `animation`.
+/// The `ANIMATION` the vertex shaders draw `animation` with: a palette bake's crowd is drawn as
+/// an exact one, from the palettes `mix_palettes.comp` wrote for the frame.
 pub fn animation_code(animation: Animation) -> u32 {
     match animation {
-        Animation::Exact => EXACT,
-        Animation::Baked { .. } => BAKED_PALETTES,
+        Animation::Exact | Animation::Baked { .. } => EXACT,
         Animation::VertexBaked { .. } => BAKED_VERTICES,
     }
 }
@@ -179,13 +181,21 @@ pub struct SkinPush {
     /// See [`morph_entry`].
     pub morph_entry: i32,
     pub morph_origin: i32,
-    /// [`EXACT`] or [`BAKED_PALETTES`].
-    pub animation: u32,
-    /// Baked: seconds into the chosen clip.
+}
+
+/// The push constants of `mix_palettes.comp`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct MixPush {
+    /// Palette rows per instance.
+    pub rows: u32,
+    /// The entry of the frame's list of drawn instances that invocation y = 0 mixes.
+    pub first_instance: u32,
+    /// Seconds into the chosen clip.
     pub clock: f32,
-    /// Baked: the chosen clip's number in the bake.
+    /// The chosen clip's number in the bake (`super::baked::clip_code`).
     pub clip: u32,
-    /// Baked: 1 when instance i plays the clip i places after the chosen one.
+    /// 1 when instance i plays the clip i places after the chosen one.
     pub mixed_clips: u32,
 }
 
@@ -309,6 +319,7 @@ mod tests {
     const MESH_FRAG: &str = include_str!("../../shaders/mesh.frag");
     const SKIN_VERTICES: &str = include_str!("../../shaders/skin_vertices.comp");
     const SKIN_POSE: &str = include_str!("../../shaders/skin_pose.comp");
+    const MIX_PALETTES: &str = include_str!("../../shaders/mix_palettes.comp");
     const OVERLAY_VERT: &str = include_str!("../../shaders/overlay.vert");
 
     /// `source` without its `//` comments.
@@ -577,27 +588,24 @@ mod tests {
         assert_eq!(baked_flags(3, true), 3 << 16 | 8);
     }
 
-    /// `baked.glsl` names the animations as written here, and the vertex shader takes its
-    /// animation as specialization constant 1 (constant 0 being the scene's other one).
+    /// `mesh_skinned.glsl` names the animations as written here, and takes its animation as
+    /// specialization constant 3; a palette bake is drawn as exact animation is.
     #[test]
-    fn animation_codes_match_baked_glsl() {
-        let baked = code(include_str!("../../shaders/baked.glsl"));
-        for (name, value) in [
-            ("EXACT", EXACT),
-            ("BAKED_PALETTES", BAKED_PALETTES),
-            ("BAKED_VERTICES", BAKED_VERTICES),
-        ] {
+    fn animation_codes_match_mesh_skinned_glsl() {
+        let skinned = code(MESH_SKINNED);
+        for (name, value) in [("EXACT", EXACT), ("BAKED_VERTICES", BAKED_VERTICES)] {
             assert!(
-                baked.contains(&format!("const uint {name} = {value}u;")),
+                skinned.contains(&format!("const uint {name} = {value}u;")),
                 "{name}"
             );
         }
         // The fourth specialization constant the mesh pipelines set (`SceneRenderer::new`).
-        assert!(code(MESH_SKINNED).contains("layout(constant_id = 3) const uint ANIMATION"));
+        assert!(skinned.contains("layout(constant_id = 3) const uint ANIMATION"));
         assert_eq!(
             animation_code(Animation::VertexBaked { fps: 3 }),
             BAKED_VERTICES
         );
+        assert_eq!(animation_code(Animation::Baked { fps: 3 }), EXACT);
     }
 
     #[test]
@@ -612,13 +620,22 @@ mod tests {
             first_instance,
             morph_entry,
             morph_origin,
-            animation,
+        });
+        assert_block(SKIN_VERTICES, "Push", &fields, size_of::<SkinPush>());
+        assert!(code(SKIN_VERTICES).contains(&format!("local_size_x = {SKIN_WORKGROUP})")));
+    }
+
+    #[test]
+    fn mix_push_matches_mix_palettes_comp() {
+        let fields = fields!(MixPush {
+            rows,
+            first_instance,
             clock,
             clip,
             mixed_clips,
         });
-        assert_block(SKIN_VERTICES, "Push", &fields, size_of::<SkinPush>());
-        assert!(code(SKIN_VERTICES).contains(&format!("local_size_x = {SKIN_WORKGROUP})")));
+        assert_block(MIX_PALETTES, "Push", &fields, size_of::<MixPush>());
+        assert!(code(MIX_PALETTES).contains(&format!("local_size_x = {MIX_WORKGROUP})")));
     }
 
     #[test]

@@ -23,6 +23,7 @@ mod morph;
 mod offscreen;
 mod overlay;
 mod palette;
+mod palette_mix;
 mod panel;
 mod pass;
 mod scene;
@@ -38,7 +39,7 @@ pub use camera::{animated_points, bounds, posed_vertices, Camera, Framing, Shot}
 pub use crowd::{ClipTime, Crowd, StageTimes};
 pub use cull::outside_view;
 pub use offscreen::{default_samples, sample_counts, sample_list, Offscreen, OFFSCREEN_FORMAT};
-pub use palette::{rows_per_joint, JointForm, PaletteLayout, PaletteRing};
+pub use palette::{rows_per_joint, JointForm, PaletteLayout, PaletteRing, PaletteWriter};
 pub use panel::{DrawnImage, PanelDraw, PanelRenderer};
 pub use pass::{begin_pass, end_pass, ColorTarget, DEPTH_FORMAT};
 pub use scene::{Animation, FrameView, HeatMap, SceneRenderer, SkinSetup, Skinning};

@@ -1,7 +1,8 @@
 //! Joint palettes on the GPU: what a joint's rows hold for each skinning method ([`JointForm`],
 //! mirrored by `skinning.glsl`), where each skin's and rigid node's joints and each morphing
-//! node's list of active targets sit, and one palette buffer per frame in flight, because the
-//! CPU writes frame N+1's palettes while the GPU may still read frame N's.
+//! node's list of active targets sit, and one palette buffer per frame in flight, because frame
+//! N+1's palettes are written (by the CPU, or by a palette bake's pass on the GPU) while the
+//! GPU may still read frame N's.
 
 use super::morph::MorphLayout;
 use crate::anim::{palettes_may_scale, JointDualQuat, Pose, SkinningMethod};
@@ -194,7 +195,8 @@ impl PaletteLayout {
     }
 
     /// [`PaletteLayout::fill`] for a bake's sample: every morph list names every target, so
-    /// that two samples' rows can be mixed row by row (`shaders/baked.glsl`).
+    /// that two samples' rows can be mixed row by row (`shaders/baked.glsl`), and the mix is
+    /// a palette as [`PaletteLayout::fill`] lays one out.
     pub fn fill_baked(&self, pose: &Pose, out: &mut [JointRows]) {
         self.fill(pose, out);
         for &(node, entry, layout) in &self.morphs {
@@ -224,6 +226,17 @@ impl PaletteLayout {
     }
 }
 
+/// Who fills a [`PaletteRing`]'s buffers each frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PaletteWriter {
+    /// The CPU, from the staging copy ([`PaletteRing::upload`]): exact animation.
+    Cpu,
+    /// A pass on the GPU (`super::palette_mix`, a palette bake's): the buffers sit in device
+    /// memory, writable as storage texels, and the staging copy holds one instance's palette,
+    /// which is never uploaded.
+    Gpu,
+}
+
 /// The palettes of every instance of a model (instance i's at entries `i × layout.len`), one
 /// buffer per frame in flight, each seen as a uniform texel buffer (one RGBA32F texel per row)
 /// and, with a set layout, bound to its own descriptor set beside the model's morph deltas. The shaders read rows through the
@@ -243,14 +256,16 @@ struct PaletteFrame {
 }
 
 impl PaletteRing {
-    /// Buffers for `instances` palettes of `entries` each; with `set`, each frame's descriptor
-    /// set of that layout binds the palette (binding 0) and the morph deltas' view (binding 1).
+    /// Buffers for `instances` palettes of `entries` each, filled by `writer`; with `set`, each
+    /// frame's descriptor set of that layout binds the palette (binding 0) and the morph
+    /// deltas' view (binding 1).
     pub fn new(
         ctx: &Arc<Context>,
         entries: usize,
         instances: u32,
         in_flight: usize,
         set: Option<(vk::DescriptorSetLayout, vk::BufferView)>,
+        writer: PaletteWriter,
     ) -> Result<Self, GpuError> {
         let len = entries.max(1) * instances.max(1) as usize;
         let texels = 3 * len as u64;
@@ -262,13 +277,29 @@ impl PaletteRing {
             )));
         }
         let pool = DescriptorPool::new(ctx, in_flight as u32, 2)?;
+        let (usage, location, staged) = match writer {
+            PaletteWriter::Cpu => (
+                // Copied from only by `read_back_palettes`.
+                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::CpuToGpu,
+                len,
+            ),
+            PaletteWriter::Gpu => (
+                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
+                    | vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER
+                    // Copied from only by `read_back_palettes`.
+                    | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::GpuOnly,
+                entries.max(1),
+            ),
+        };
         let frames = PerFrame::new(in_flight, |f| {
             let buffer = Buffer::new(
                 ctx,
                 &format!("joint palette, frame {f}"),
                 (len * std::mem::size_of::<JointRows>()) as u64,
-                vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER,
-                MemoryLocation::CpuToGpu,
+                usage,
+                location,
             )?;
             let view = TexelView::new(ctx, &buffer, vk::Format::R32G32B32A32_SFLOAT)?;
             let set = match set {
@@ -283,7 +314,7 @@ impl PaletteRing {
         Ok(Self {
             _pool: pool,
             frames,
-            staging: vec![rows(&Mat4::IDENTITY); len],
+            staging: vec![rows(&Mat4::IDENTITY); staged],
         })
     }
 
@@ -292,9 +323,15 @@ impl PaletteRing {
         self.frames[f].set
     }
 
-    /// The texel view of frame `f`'s buffer.
+    /// The texel view of frame `f`'s buffer (a storage texel view too, when the GPU writes
+    /// it).
     pub fn view(&self, f: usize) -> vk::BufferView {
         self.frames[f].view.raw
+    }
+
+    /// Frame `f`'s buffer.
+    pub fn buffer(&self, f: usize) -> &Buffer {
+        &self.frames[f].buffer
     }
 
     /// How many frames have their own palettes.
@@ -309,7 +346,8 @@ impl PaletteRing {
             .sum()
     }
 
-    /// Where the next frame's palettes are assembled before [`PaletteRing::upload`].
+    /// Where the next frame's palettes are assembled before [`PaletteRing::upload`] (where the
+    /// GPU writes them, one instance's palette, which the CPU never poses).
     pub fn staging_mut(&mut self) -> &mut [JointRows] {
         &mut self.staging
     }
@@ -319,7 +357,8 @@ impl PaletteRing {
         &self.staging
     }
 
-    /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with.
+    /// Copies the assembled palettes into frame `f`'s buffer, which the GPU must be done with
+    /// (a ring the CPU writes: [`PaletteWriter::Cpu`]).
     pub fn upload(&mut self, f: usize) -> Result<(), GpuError> {
         self.frames[f].buffer.write(&self.staging)
     }

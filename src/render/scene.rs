@@ -1,9 +1,10 @@
 //! The mesh pass: a model's instances drawn into a colour and depth target by one of three
 //! [`Skinning`] paths and one skinning method ([`SkinSetup`]), with their materials, from the
-//! model's packed geometry and its instances' palettes (one per frame in flight) or, by
-//! [`Animation`], its bake and the clock it plays. Owns the pass's pipelines and the list of
-//! draws, and records them for the instances each frame draws (`cull`'s list, which the shaders
-//! read through `instance_index()`): opaque first, blended ones sorted back to front.
+//! model's packed geometry and its instances' palettes (one per frame in flight: posed on the
+//! CPU, or by [`Animation`] mixed from its palette bake on the GPU at the clock it plays) or
+//! its vertex bake. Owns the pass's pipelines and the list of draws, and records them for the
+//! instances each frame draws (`cull`'s list, which the shaders read through
+//! `instance_index()`): opaque first, blended ones sorted back to front.
 
 use super::baked::{clip_code, Bake};
 use super::compute_skinning::ComputeSkinning;
@@ -16,7 +17,8 @@ use super::layout::{
     INSTANCE_LOCATION, NO_TEXCOORD_1, PLAIN,
 };
 use super::material::{Materials, MATERIAL_BINDINGS};
-use super::palette::{JointForm, PaletteLayout, PaletteRing};
+use super::palette::{JointForm, PaletteLayout, PaletteRing, PaletteWriter};
+use super::palette_mix::PaletteMix;
 use super::pass::DEPTH_FORMAT;
 use crate::anim::SkinningMethod;
 use crate::gpu::{Context, GpuError, GraphicsPipeline, GraphicsPipelineDesc};
@@ -58,7 +60,8 @@ pub enum Animation {
     /// default.
     Exact,
     /// Each clip's palettes sampled `fps` times a second at load; each instance's time comes
-    /// from its number and the frame's clock, and the shaders mix the two samples around it.
+    /// from its number and the frame's clock, and a pass on the GPU mixes the two samples
+    /// around it into the frame's palettes, which the draws read as exact ones.
     Baked { fps: u32 },
     /// Each clip's morphed and skinned vertices (positions, normals, tangents) sampled `fps`
     /// times a second at load, mixed by the vertex shader: the explicit system.
@@ -228,13 +231,17 @@ pub struct SceneRenderer {
     /// Opaque before blended, single-sided before double-sided within each.
     pub(super) draws: Vec<Draw>,
     pub palette: PaletteLayout,
-    /// Every instance's palettes; with a bake, instance 0's alone, which the CPU never poses
-    /// (blended draws are sorted by the bind pose then).
+    /// Every instance's palettes (with a palette bake, written by `mix`); with a vertex bake,
+    /// instance 0's alone. Baked, the CPU never poses them, so blended draws are sorted by the
+    /// bind pose.
     pub palettes: PaletteRing,
+    /// A palette bake's pass that fills each frame's palettes.
+    mix: Option<PaletteMix>,
     pub(super) compute: Option<ComputeSkinning>,
     /// The instances each frame draws ([`SceneRenderer::set_drawn`]); all until told otherwise.
     pub(super) drawn: InstanceList,
-    /// The baked modes' clips and poses, which the shaders read in place of `palettes`.
+    /// The baked modes' clips and poses: mixed into `palettes` each frame, or (a vertex bake)
+    /// read by the vertex shader in their place.
     pub bake: Option<Bake>,
     /// The clock the baked modes play: the clip chosen and the time in it (see
     /// [`SceneRenderer::set_clock`]).
@@ -394,20 +401,40 @@ impl SceneRenderer {
         }
         let vertex_set =
             (skinning == Skinning::Vertex).then_some((set_layout, geometry.morph_deltas.raw));
-        let bake = Bake::new(ctx, model, &palette, animation, vertex_set)?;
+        let vertex_baked = matches!(animation, Animation::VertexBaked { .. });
+        let bake = Bake::new(
+            ctx,
+            model,
+            &palette,
+            animation,
+            vertex_set.filter(|_| vertex_baked),
+        )?;
         let palettes = PaletteRing::new(
             ctx,
             palette.len,
-            if bake.is_some() { 1 } else { instances },
+            if vertex_baked { 1 } else { instances },
             in_flight,
-            vertex_set.filter(|_| bake.is_none()),
+            vertex_set.filter(|_| !vertex_baked),
+            match animation {
+                Animation::Baked { .. } => PaletteWriter::Gpu,
+                _ => PaletteWriter::Cpu,
+            },
         )?;
         let drawn = InstanceList::new(ctx, &model.name, instances, in_flight)?;
+        let mix = match (&bake, animation) {
+            (Some(bake), Animation::Baked { .. }) => Some(PaletteMix::new(
+                ctx,
+                &model.name,
+                bake,
+                &palettes,
+                palette.len,
+                &drawn,
+            )?),
+            _ => None,
+        };
         let mut compute = match skinning {
             Skinning::Compute => {
-                let views: Vec<vk::BufferView> = (0..in_flight)
-                    .map(|f| bake.as_ref().map_or(palettes.view(f), Bake::view))
-                    .collect();
+                let views: Vec<vk::BufferView> = (0..in_flight).map(|f| palettes.view(f)).collect();
                 Some(ComputeSkinning::new(
                     ctx,
                     &model.name,
@@ -429,6 +456,7 @@ impl SceneRenderer {
             ctx: ctx.clone(),
             setup,
             bake,
+            mix,
             clock: (None, 0.0),
             clips: model.clips.len(),
             pipelines,
@@ -464,10 +492,16 @@ impl SceneRenderer {
         (clip_code(self.clock.0, self.clips), self.clock.1)
     }
 
-    /// The palettes the shaders read for frame `f`: the bake, or that frame's palettes.
-    pub(super) fn palette_view(&self, f: usize) -> vk::BufferView {
+    /// The vertex bake, which the vertex shader reads in place of the palettes.
+    fn vertex_bake(&self) -> Option<&Bake> {
         self.bake
             .as_ref()
+            .filter(|_| matches!(self.setup.animation, Animation::VertexBaked { .. }))
+    }
+
+    /// What the vertex shader reads for frame `f`: the vertex bake, or that frame's palettes.
+    pub(super) fn palette_view(&self, f: usize) -> vk::BufferView {
+        self.vertex_bake()
             .map_or_else(|| self.palettes.view(f), Bake::view)
     }
 
@@ -495,17 +529,19 @@ impl SceneRenderer {
         self.materials.upload
     }
 
-    /// The bytes the animation keeps on the device: every frame in flight's palettes, the
-    /// bake, and the compute path's skinned vertices of every frame in flight.
+    /// The bytes the animation keeps on the device: every frame in flight's palettes (a
+    /// palette bake's mixed ones too), the bake, and the compute path's skinned vertices of
+    /// every frame in flight.
     pub fn animation_bytes(&self) -> u64 {
         self.palettes.bytes()
             + self.bake.as_ref().map_or(0, |b| b.bytes)
             + self.compute.as_ref().map_or(0, |c| c.output_bytes())
     }
 
-    /// Records what must run before the pass for frame `f`: the compute path's skinning of every
-    /// instance the frame draws (with the weights `heat_map` shows), and the barrier that makes
-    /// it visible to the draws. Nothing for other paths.
+    /// Records what must run before the pass for frame `f`, each with the barrier that makes
+    /// its output visible to what reads it: a palette bake's mixing of every instance the frame
+    /// draws into its palettes, then the compute path's skinning of them (with the weights
+    /// `heat_map` shows). Nothing for exact animation on the other paths.
     pub fn record_before_pass(
         &self,
         cmd: vk::CommandBuffer,
@@ -513,16 +549,12 @@ impl SceneRenderer {
         crowd: &Crowd,
         heat_map: Option<HeatMap>,
     ) {
+        let drawn = self.drawn.list(f).len() as u32;
+        if let Some(mix) = &self.mix {
+            mix.record(cmd, f, drawn, self.baked_clock(), crowd.mixed);
+        }
         if let Some(compute) = &self.compute {
-            let baked = self.bake.is_some().then(|| self.baked_clock());
-            compute.record(
-                cmd,
-                f,
-                self.drawn.list(f).len() as u32,
-                crowd,
-                heat_map,
-                baked,
-            );
+            compute.record(cmd, f, drawn, heat_map);
         }
     }
 
@@ -547,8 +579,7 @@ impl SceneRenderer {
         let inputs = DrawInputs {
             pipelines: std::array::from_fn(pipeline),
             set: self
-                .bake
-                .as_ref()
+                .vertex_bake()
                 .map_or_else(|| self.palettes.set(f), Bake::set),
             vertices,
             drawn: self.drawn.list(f),
@@ -632,7 +663,7 @@ impl SceneRenderer {
             return;
         }
         let (clip, clock) = self.baked_clock();
-        let baked = match self.bake {
+        let baked = match self.vertex_bake() {
             Some(_) => baked_flags(clip, crowd.mixed),
             None => 0,
         };

@@ -2,8 +2,9 @@
 //! against the CPU reference: one primitive at a time by `skin_pose.comp` (built on the same
 //! `skinning.glsl` as the renderer), the whole pose evaluated that way ([`gpu_pose`]), and every
 //! instance as the renderer's own skinning paths compute it
-//! ([`SceneRenderer::read_back_positions`]). Owns only the short-lived objects of each
-//! readback, waited for before it returns.
+//! ([`SceneRenderer::read_back_positions`]), and the palettes a frame's draws read, as the GPU
+//! holds them once the work before the pass has run ([`SceneRenderer::read_back_palettes`]).
+//! Owns only the short-lived objects of each readback, waited for before it returns.
 
 use super::crowd::Crowd;
 use super::layout::{
@@ -152,6 +153,48 @@ pub fn gpu_pose(
 }
 
 impl SceneRenderer {
+    /// Frame `f`'s palettes as its draws read them, after what runs before the pass (a palette
+    /// bake's mixing of the instances the frame draws, at the clock last set), copied to the
+    /// host: instance i's palette from entry `i × palette.len`. Instances the frame does not
+    /// draw are stale where the GPU mixes the palettes.
+    pub fn read_back_palettes(&self, f: usize, crowd: &Crowd) -> Result<Vec<JointRows>, GpuError> {
+        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+        let ctx = &self.ctx;
+        let palettes = self.palettes.buffer(f);
+        let mut host = Buffer::new(
+            ctx,
+            "palette readback",
+            palettes.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        submit_once(ctx, |cmd| {
+            self.record_before_pass(cmd, f, crowd, None);
+            memory_barrier(
+                ctx,
+                cmd,
+                (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
+                (S::COPY, A::TRANSFER_READ),
+            );
+            let region = [vk::BufferCopy::default().size(palettes.size)];
+            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`), both buffers
+            // hold `palettes.size` bytes, the source with TRANSFER_SRC usage (every palette
+            // ring's) and the destination with TRANSFER_DST.
+            unsafe {
+                ctx.device
+                    .cmd_copy_buffer(cmd, palettes.raw, host.raw, &region)
+            };
+            memory_barrier(
+                ctx,
+                cmd,
+                (S::COPY, A::TRANSFER_WRITE),
+                (S::HOST, A::HOST_READ),
+            );
+        })?;
+        let count = palettes.size as usize / std::mem::size_of::<JointRows>();
+        host.read(count)
+    }
+
     /// Every instance's skinned vertex positions from frame `f`'s palettes (or the bake, at
     /// the clock last set) as this renderer's path computes them on the GPU, read back: instance i's copy of vertex v (of the model's
     /// shared vertex buffer) at `i × vertex count + v`, NaN for vertices no draw uses. The
@@ -342,6 +385,7 @@ impl SceneRenderer {
             indirect: None,
         };
         submit_once(ctx, |cmd| {
+            self.record_before_pass(cmd, f, crowd, view.heat_map);
             begin_pass(ctx, cmd, &target, &depth, extent, [0.0; 4]);
             self.record_draws(cmd, extent, &inputs, crowd, view);
             end_pass(ctx, cmd);

@@ -7,6 +7,7 @@
 use super::camera::{animated_points, bounds};
 use super::crowd::{animate, ClipTime, Crowd, StageTimes};
 use super::cull::outside_view;
+use super::palette::JointRows;
 use super::{
     Animation, FrameView, HeatMap, SceneRenderer, Shot, SkeletonOverlay, SkinSetup, Skinning,
 };
@@ -116,6 +117,17 @@ impl Actor {
             heat_map: None,
         };
         self.renderer.read_back_positions(f, &self.crowd, &view)
+    }
+
+    /// Frame `f`'s palettes as its draws read them (see [`SceneRenderer::read_back_palettes`]):
+    /// instance i's from entry `i × palette entries`.
+    pub fn read_back_palettes(&self, f: usize) -> Result<Vec<JointRows>, GpuError> {
+        self.renderer.read_back_palettes(f, &self.crowd)
+    }
+
+    /// Palette entries per instance.
+    pub fn palette_entries(&self) -> usize {
+        self.renderer.palette.len
     }
 
     /// How long decoding and uploading this model's images took.
