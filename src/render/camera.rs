@@ -382,20 +382,26 @@ impl Framing {
 }
 
 /// The offset `x` across the view at which points at (offset, depth) `points` reach as far to
-/// either side of the middle: `max (a - x) / d = max (x - a) / d`, found by bisection. Seen
-/// from any `x`, the points reaching farthest to either side are corners of the points'
-/// convex hull (every depth is above 0), so the bisection looks at those alone.
+/// either side of the middle: `max (a - x) / d = max (x - a) / d`. Seen from any `x`, the
+/// points reaching farthest to either side are corners of the points' convex hull (every depth
+/// is above 0), so the bisection ([`bisect_centre`]) looks at those alone.
 fn centre(points: impl Iterator<Item = (f32, f32)>) -> f32 {
-    let corners = hull_corners(points.map(|(a, d)| Vec2::new(a, d.max(1e-6))).collect());
+    bisect_centre(&hull_corners(
+        points.map(|(a, d)| Vec2::new(a, d.max(1e-6))).collect(),
+    ))
+}
+
+/// [`centre`] of `points` (offset, depth above 0) found by bisection over every one of them.
+fn bisect_centre(points: &[Vec2]) -> f32 {
     let spread = |x: f32| {
         let (mut above, mut below) = (f32::MIN, f32::MIN);
-        for &Vec2 { x: a, y: d } in &corners {
+        for &Vec2 { x: a, y: d } in points {
             above = above.max((a - x) / d);
             below = below.max((x - a) / d);
         }
         above - below
     };
-    let (mut lo, mut hi) = corners.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+    let (mut lo, mut hi) = points.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
         (lo.min(p.x), hi.max(p.x))
     });
     for _ in 0..40 {
@@ -596,29 +602,11 @@ mod tests {
     fn the_centre_from_the_hull_is_the_centre_from_every_point() {
         // The bisection over every point, as `centre` ran before it looked at the hull alone.
         let every_point = |points: &[(f32, f32)]| {
-            let spread = |x: f32| {
-                let (mut above, mut below) = (f32::MIN, f32::MIN);
-                for &(a, d) in points {
-                    let d = d.max(1e-6);
-                    above = above.max((a - x) / d);
-                    below = below.max((x - a) / d);
-                }
-                above - below
-            };
-            let (mut lo, mut hi) = points
+            let points: Vec<Vec2> = points
                 .iter()
-                .fold((f32::MAX, f32::MIN), |(lo, hi), &(a, _)| {
-                    (lo.min(a), hi.max(a))
-                });
-            for _ in 0..40 {
-                let mid = 0.5 * (lo + hi);
-                if spread(mid) > 0.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            0.5 * (lo + hi)
+                .map(|&(a, d)| Vec2::new(a, d.max(1e-6)))
+                .collect();
+            bisect_centre(&points)
         };
         let cloud = cloud();
         for (axis, depth) in [(0, 2), (1, 2), (2, 0), (1, 0)] {
