@@ -122,6 +122,68 @@ fn baked_crowds_play_what_the_bake_holds() {
     assert_eq!(ctx.validation_errors(), 0);
 }
 
+/// A palette bake of dual quaternions plays, on the vertex and compute paths, the exact
+/// dual-quaternion pose at each sample time, whatever sign each joint was stored with.
+#[test]
+fn dual_quaternion_bakes_play_exact_poses_at_their_samples() {
+    use marrow::anim::SkinningMethod;
+    let ctx = Context::new(&ContextOptions {
+        validation: true,
+        ..Default::default()
+    })
+    .expect("a Vulkan device (lavapipe)");
+    let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
+    let origins = report_origins(&model);
+    let total: usize = model
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .map(|p| p.vertex_count())
+        .sum();
+    let size = bake_error(&model, Animation::Baked { fps: 15 }).size;
+    let clip = Some(0);
+    let samples = marrow::anim::BakeTimes::new(model.clips[0].duration(), 15.0);
+    for skinning in [Skinning::Vertex, Skinning::Compute] {
+        let mut stage = Stage::new(
+            &ctx,
+            OFFSCREEN_FORMAT,
+            ash::vk::SampleCountFlags::TYPE_1,
+            1,
+            SkinSetup {
+                skinning,
+                method: SkinningMethod::DualQuaternion,
+                animation: Animation::Baked { fps: 15 },
+            },
+        );
+        stage.add(model.clone(), None, clip, 1, false).unwrap();
+        for k in 0..samples.samples {
+            let t = samples.time(k);
+            stage.actors[0].animate((clip, t), None);
+            stage.prepare(0, Overlays::default(), None).unwrap();
+            let gpu = stage.actors[0].read_back_positions(0, 1).unwrap();
+            let exact =
+                marrow::evaluate::cpu_pose_by(&model, clip, t, SkinningMethod::DualQuaternion);
+            let mut compared = 0;
+            for (m, mesh) in exact.meshes.iter().enumerate() {
+                for (v, e) in mesh.positions.iter().enumerate() {
+                    let g = gpu[origins[m] + v];
+                    if g.is_nan() {
+                        continue; // a vertex no triangle uses is never shaded
+                    }
+                    let e = glam::Vec3::from(*e);
+                    assert!(
+                        g.distance(e) <= 1e-5 * size,
+                        "{skinning:?} sample {k} vertex {v}: gpu {g} exact {e}"
+                    );
+                    compared += 1;
+                }
+            }
+            assert_eq!(compared, total, "{skinning:?} sample {k}");
+        }
+    }
+    assert_eq!(ctx.validation_errors(), 0);
+}
+
 /// A palette bake's pass gives every instance the frame draws the palette of its own clip time
 /// (the bake's two samples around it mixed as `lerp_rows` mixes them), where exact animation's
 /// upload puts that instance's palette, and mixes only those: on a frame that culls part of a
@@ -365,7 +427,10 @@ fn inspect_reports_the_bakes_cost() {
         assert_eq!(b["fps"], fps);
         let palette = Animation::Baked { fps };
         let bytes = b["palettes"]["bytes"].as_u64().unwrap();
-        assert_eq!(bytes, marrow::render::bake_bytes(&model, palette));
+        assert_eq!(
+            bytes,
+            marrow::render::bake_bytes(&model, palette, marrow::render::JointForm::Matrix)
+        );
         let vertex_bytes = b["vertices"]["bytes"].as_u64().unwrap();
         assert!(vertex_bytes > 10 * bytes, "{vertex_bytes} {bytes}");
         let error = b["palettes"]["largest_error"].as_f64().unwrap() as f32;

@@ -495,22 +495,28 @@ fn methods_are_an_axis_beside_paths_and_animations() {
             ("vertex", "linear", "exact"),
             ("vertex", "linear", "baked=60"),
             ("vertex", "dual-quaternion", "exact"),
+            ("vertex", "dual-quaternion", "baked=60"),
             ("compute", "linear", "exact"),
             ("compute", "linear", "baked=60"),
             ("compute", "dual-quaternion", "exact"),
+            ("compute", "dual-quaternion", "baked=60"),
             ("none", "linear", "exact"),
         ]
     );
+    // Dual quaternions over linear blending, per path, exact and baked alike.
     let method_ratios = r["method_ratios"].as_array().unwrap();
-    assert_eq!(method_ratios.len(), 2, "{method_ratios:?}");
+    assert_eq!(method_ratios.len(), 4, "{method_ratios:?}");
     for m in method_ratios {
         assert_eq!(
-            (&m["skinning_method"], &m["over"], &m["animation"]),
+            (&m["skinning_method"], &m["over"]),
             (
                 &serde_json::json!("dual-quaternion"),
                 &serde_json::json!("linear"),
-                &serde_json::json!("exact")
             )
+        );
+        assert!(
+            m["animation"] == "exact" || m["animation"] == "baked=60",
+            "{m}"
         );
         let (low, high) = (
             m["spread"]["low"].as_f64().unwrap(),
@@ -533,25 +539,31 @@ fn methods_are_an_axis_beside_paths_and_animations() {
 
     let csv = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 8, "{csv}");
+    assert_eq!(lines.len(), 10, "{csv}");
     assert_eq!(lines[0].split(',').nth(2), Some("skinning_method"));
     assert_eq!(lines[3].split(',').nth(2), Some("dual-quaternion"), "{csv}");
 
     let svg = std::fs::read_to_string(&svg).unwrap();
-    assert_eq!(svg.matches("<polyline").count(), 7);
+    assert_eq!(svg.matches("<polyline").count(), 9);
     assert_eq!(svg.matches(r#"stroke-dasharray="2 3""#).count(), 2);
     assert!(svg.contains("vertex dual-quaternion</text>"), "{svg}");
 
-    // A bake of dual quaternions alone leaves nothing skinned to measure: said in one line.
+    // Baked vertices are skinned by linear blending: with dual quaternions alone nothing is
+    // left to measure, said in one line.
     let o = bench(&[
         "--skinning",
         "vertex",
         "--skinning-method",
         "dual-quaternion",
         "--animation",
-        "baked",
+        "vertex-baked",
     ]);
-    assert_one_line_error(&o, 1, "--animation baked=60", "bakes linear blending");
+    assert_one_line_error(
+        &o,
+        1,
+        "--animation vertex-baked=60",
+        "bakes vertices skinned by linear blending",
+    );
 }
 
 /// Every configuration carries its largest error against the exact CPU reference in the JSON,
@@ -599,7 +611,7 @@ fn every_configuration_reports_its_largest_error_against_the_cpu() {
     let size = r["model_size"].as_f64().unwrap();
     assert!(size > 100.0, "the Fox is about 200 units across: {size}");
     let configs = r["configs"].as_array().unwrap();
-    assert_eq!(configs.len(), 7);
+    assert_eq!(configs.len(), 9);
     let mut exact_largest = 0.0f64;
     let mut baked = Vec::new();
     for c in configs {
@@ -620,17 +632,30 @@ fn every_configuration_reports_its_largest_error_against_the_cpu() {
                 assert!(of_size < 1e-5, "{c}");
                 exact_largest = exact_largest.max(units);
             }
-            "baked=15" => baked.push(units),
+            "baked=15" => baked.push((c["skinning_method"].as_str().unwrap(), units)),
             other => panic!("{other}"),
         }
     }
-    // Both paths play the bake (linear blending alone).
-    assert_eq!(baked.len(), 2);
-    for units in baked {
-        assert!(units > exact_largest && units / size > 1e-5, "{units}");
+    // Both paths play the bake by both methods. `inspect --bake` bounds linear blending's; a
+    // bake of dual quaternions errs by as much (its signs kept to one side), not by the
+    // opposite rotations of a sign flipped between two samples.
+    assert_eq!(baked.len(), 4);
+    for (method, units) in baked {
         assert!(
-            units <= bake_largest + 1e-5 * size && units >= 0.5 * bake_largest,
-            "bench {units}, inspect --bake {bake_largest}"
+            units > exact_largest && units / size > 1e-5,
+            "{method} {units}"
+        );
+        assert!(
+            units >= 0.5 * bake_largest,
+            "{method}: bench {units}, inspect --bake {bake_largest}"
+        );
+        let bound = match method {
+            "linear" => bake_largest + 1e-5 * size,
+            _ => 1.5 * bake_largest,
+        };
+        assert!(
+            units <= bound,
+            "{method}: bench {units}, inspect --bake {bake_largest}"
         );
     }
 

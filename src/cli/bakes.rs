@@ -5,7 +5,7 @@
 use super::print_out;
 use crate::bake_error::{bake_error, BakeError};
 use crate::model::Model;
-use crate::render::{bake_bytes, Animation};
+use crate::render::{bake_bytes, Animation, JointForm};
 use anyhow::Result;
 use serde_json::json;
 
@@ -25,7 +25,7 @@ fn costs(model: &Model, fps: u32) -> [Cost; 2] {
     ]
     .map(|(kind, animation)| Cost {
         kind,
-        bytes: bake_bytes(model, animation),
+        bytes: bake_bytes(model, animation, JointForm::Matrix),
         error: bake_error(model, animation),
     })
 }

@@ -67,7 +67,7 @@ pub struct BenchArgs {
     animation: Vec<Animation>,
     /// How skinned vertices blend their joints, each method measured on every path and
     /// animation that can play it: linear (glTF's definition), dual-quaternion (keeps the
-    /// volume where joints twist; played exactly, a bake blends linearly); ratios are against
+    /// volume where joints twist; played exactly or from baked palettes); ratios are against
     /// the first
     #[arg(
         long,
@@ -480,8 +480,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             );
         }
         anyhow::bail!(
-            "--animation {first} bakes linear blending; add linear to --skinning-method or \
-             exact to --animation"
+            "--animation {first} bakes vertices skinned by linear blending; add linear to \
+             --skinning-method, or exact or baked to --animation"
         );
     }
     let total_frames = configs.len() as u64 * (warmup + frames) as u64;
@@ -1005,7 +1005,11 @@ fn report(
         skinning: skinning.name(),
         skinning_method: method.name(),
         animation: animation.to_string(),
-        bake_bytes: crate::render::bake_bytes(model, animation),
+        bake_bytes: crate::render::bake_bytes(
+            model,
+            animation,
+            crate::render::JointForm::of(method, model),
+        ),
         animation_bytes,
         cull,
         instances_drawn: drawn,

@@ -136,7 +136,8 @@ pub fn svg(r: &BenchReport) -> String {
             r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"{}/>"#,
             joined.join(" "),
             // A baked animation's series is dashed beside its path's exact one, another method's
-            // dotted beside linear blending's (a bake blends linearly, so the two never meet).
+            // dotted beside linear blending's (a baked series of either method is dashed; its
+            // label names the method).
             if animation != "exact" {
                 r#" stroke-dasharray="6 3""#
             } else if method != "linear" && path != "none" {

@@ -58,12 +58,13 @@ pub fn texels_per_vertex(model: &Model) -> u32 {
     2 + tangents as u32
 }
 
-/// Texels of one sample of `model` baked by `animation` (0 for [`Animation::Exact`]).
-fn texels_per_sample(model: &Model, animation: Animation) -> u64 {
+/// Texels of one sample of `model` baked by `animation` with joints in `form` (0 for
+/// [`Animation::Exact`]).
+fn texels_per_sample(model: &Model, animation: Animation, form: JointForm) -> u64 {
     match animation {
         Animation::Exact => 0,
         Animation::Baked { .. } => {
-            let layout = PaletteLayout::new(model, &model.drawn_nodes(), JointForm::Matrix);
+            let layout = PaletteLayout::new(model, &model.drawn_nodes(), form);
             ROWS_PER_ENTRY as u64 * layout.len.max(1) as u64
         }
         Animation::VertexBaked { .. } => {
@@ -78,15 +79,15 @@ fn texels_per_sample(model: &Model, animation: Animation) -> u64 {
     }
 }
 
-/// The bytes a bake of `model` by `animation` takes (0 for [`Animation::Exact`]), header
-/// included: what [`Bake::new`] would allocate.
-pub fn bake_bytes(model: &Model, animation: Animation) -> u64 {
+/// The bytes a bake of `model` by `animation` takes with joints in `form` (0 for
+/// [`Animation::Exact`]), header included: what [`Bake::new`] would allocate.
+pub fn bake_bytes(model: &Model, animation: Animation, form: JointForm) -> u64 {
     let Some(fps) = animation.fps() else {
         return 0;
     };
     let times = bake_times(model, fps);
     let samples: u64 = times.iter().map(|t| t.samples as u64).sum();
-    TEXEL_BYTES * (1 + times.len() as u64 + samples * texels_per_sample(model, animation))
+    TEXEL_BYTES * (1 + times.len() as u64 + samples * texels_per_sample(model, animation, form))
 }
 
 /// The header of a bake whose samples take `per_sample` texels each (and `per_vertex` per
@@ -158,7 +159,41 @@ pub fn palette_bake(model: &Model, layout: &PaletteLayout, fps: u32) -> Vec<Vec4
             layout.fill_baked(pose, &mut entries[..layout.len]);
         },
     );
+    keep_quaternion_signs(&mut texels, &times, &firsts, per_sample, layout);
     texels
+}
+
+/// Turns each dual-quaternion joint of every sample to the sign nearer its value in the sample
+/// before, clip by clip: a quaternion and its negation are one rotation, but two samples mixed
+/// row by row (`mix_palettes.comp`) pass through the nearer pair only. Nothing to do for
+/// matrices.
+fn keep_quaternion_signs(
+    texels: &mut [Vec4],
+    times: &[BakeTimes],
+    firsts: &[u64],
+    per_sample: u64,
+    layout: &PaletteLayout,
+) {
+    if layout.form == JointForm::Matrix {
+        return;
+    }
+    // Each joint's real part, then its dual part, lead its first entry.
+    let joints: Vec<usize> = layout
+        .joint_entries()
+        .map(|e| e * ROWS_PER_ENTRY as usize)
+        .collect();
+    for (t, &first) in times.iter().zip(firsts) {
+        for k in 1..t.samples as u64 {
+            let before = (first + (k - 1) * per_sample) as usize;
+            let at = (first + k * per_sample) as usize;
+            for &j in &joints {
+                if texels[before + j].dot(texels[at + j]) < 0.0 {
+                    texels[at + j] = -texels[at + j];
+                    texels[at + j + 1] = -texels[at + j + 1];
+                }
+            }
+        }
+    }
 }
 
 /// A vertex bake of `model` at `fps` samples per second: each sample every vertex of the
@@ -188,7 +223,7 @@ pub fn vertex_bake(model: &Model, fps: u32) -> Result<Vec<Vec4>, String> {
     let times = bake_times(model, fps);
     let per_vertex = texels_per_vertex(model);
     let origins = first_vertices(model);
-    let per_sample = texels_per_sample(model, Animation::VertexBaked { fps });
+    let per_sample = texels_per_sample(model, Animation::VertexBaked { fps }, JointForm::Matrix);
     let (mut texels, firsts) = header(&times, per_sample, per_vertex);
     for_each_sample(
         model,
@@ -302,7 +337,7 @@ impl Bake {
         let Some(fps) = animation.fps() else {
             return Ok(None);
         };
-        let bytes = bake_bytes(model, animation);
+        let bytes = bake_bytes(model, animation, layout.form);
         let device = ctx.limits.max_texel_buffer_elements as u64 * TEXEL_BYTES;
         let cap = BAKE_CAP_BYTES.min(device);
         if bytes > cap {
@@ -379,7 +414,7 @@ mod tests {
         let texels = palette_bake(&model, &layout, 30);
         assert_eq!(
             texels.len() as u64 * TEXEL_BYTES,
-            bake_bytes(&model, Animation::Baked { fps: 30 })
+            bake_bytes(&model, Animation::Baked { fps: 30 }, JointForm::Matrix)
         );
         let clips = model.clips.len();
         let per_sample = 3 * layout.len;
@@ -428,6 +463,63 @@ mod tests {
             }
             assert_eq!(t.time(t.samples - 1), model.clips[c].duration());
         }
+    }
+
+    /// A dual-quaternion bake holds each sample's exact joints, each with the sign nearer the
+    /// sample before in its clip, so that the mix of two neighbours is the shorter one.
+    #[test]
+    fn dual_quaternion_samples_keep_to_one_side() {
+        let model = fox();
+        let layout = PaletteLayout::new(&model, &model.drawn_nodes(), JointForm::DualQuat);
+        let texels = palette_bake(&model, &layout, 15);
+        assert_eq!(
+            texels.len() as u64 * TEXEL_BYTES,
+            bake_bytes(&model, Animation::Baked { fps: 15 }, JointForm::DualQuat)
+        );
+        let times = bake_times(&model, 15);
+        let per_sample = 3 * layout.len;
+        let joints: Vec<usize> = layout.joint_entries().map(|e| 3 * e).collect();
+        assert_eq!(joints.len(), model.skins[0].joints.len());
+        let mut pose = Pose::new(&model.skeleton, &model.skins, &model.clips);
+        let mut exact = vec![[Vec4::ZERO; 3]; layout.len];
+        let mut flipped = 0;
+        for (c, t) in times.iter().enumerate().take(model.clips.len()) {
+            let first = texels[1 + c].x as usize;
+            for k in 0..t.samples as usize {
+                let at = first + k * per_sample;
+                pose.evaluate(
+                    &model.skeleton,
+                    &model.skins,
+                    &model.clips,
+                    Some(c),
+                    t.time(k as u32),
+                );
+                layout.fill_baked(&pose, &mut exact);
+                let exact: &[Vec4] = bytemuck::cast_slice(&exact);
+                for &j in &joints {
+                    let sign = if texels[at + j] == exact[j] {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    flipped += (sign < 0.0) as usize;
+                    assert_eq!(texels[at + j], sign * exact[j], "clip {c} sample {k}");
+                    assert_eq!(
+                        texels[at + j + 1],
+                        sign * exact[j + 1],
+                        "clip {c} sample {k}"
+                    );
+                    if k > 0 {
+                        let before = texels[at - per_sample + j];
+                        assert!(before.dot(texels[at + j]) >= 0.0, "clip {c} sample {k}");
+                    }
+                }
+            }
+        }
+        assert!(
+            flipped > 0,
+            "Fox's clips turn some joint's quaternion through w = 0"
+        );
     }
 
     /// A vertex bake's sample holds what the CPU reference evaluation gives at its time.

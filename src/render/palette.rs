@@ -186,6 +186,19 @@ impl PaletteLayout {
         }
     }
 
+    /// The first entry of every joint: each skin's joints, then each rigid node's.
+    pub(super) fn joint_entries(&self) -> impl Iterator<Item = usize> + '_ {
+        let skins_end = self
+            .rigid
+            .first()
+            .map(|r| r.1)
+            .or(self.morphs.first().map(|m| m.1))
+            .unwrap_or(self.len as u32) as usize;
+        (0..skins_end)
+            .step_by(self.form.entries())
+            .chain(self.rigid.iter().map(|r| r.1 as usize))
+    }
+
     /// The first entry of node `node`'s list of active morph targets, if it has one.
     pub(super) fn morph_entry(&self, node: usize) -> Option<u32> {
         self.morphs

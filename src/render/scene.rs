@@ -116,18 +116,20 @@ impl SkinSetup {
         }
     }
 
-    /// Why no renderer draws this setup, in one line, or `None`: a bake blends linearly, plays
-    /// on the vertex or compute path, and baked vertices leave the compute path nothing to skin.
+    /// Why no renderer draws this setup, in one line, or `None`: a bake plays on the vertex or
+    /// compute path, baked vertices are skinned by linear blending, and they leave the compute
+    /// path nothing to skin.
     pub fn unsupported(&self) -> Option<String> {
         let Self {
             skinning,
             method,
             animation,
         } = *self;
-        if animation != Animation::Exact && method != SkinningMethod::Linear {
+        if matches!(animation, Animation::VertexBaked { .. }) && method != SkinningMethod::Linear {
             return Some(format!(
-                "--animation {animation} bakes linear blending; --skinning-method {} is \
-                 played exactly (--animation exact)",
+                "--animation {animation} bakes vertices skinned by linear blending; \
+                 --skinning-method {} is played exactly or from baked palettes (--animation \
+                 exact or baked)",
                 method.name()
             ));
         }
