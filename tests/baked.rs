@@ -14,6 +14,16 @@ use marrow::render::{
     first_vertices, Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT,
 };
 
+/// Vertices in the renderer's shared vertex buffer: every primitive's.
+fn vertex_total(model: &Model) -> usize {
+    model
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .map(|p| p.vertex_count())
+        .sum()
+}
+
 /// Where each mesh entry of a pose report (file node order, then primitives) starts in the
 /// renderer's shared vertex buffer.
 fn report_origins(model: &Model) -> Vec<usize> {
@@ -48,12 +58,7 @@ fn baked_crowds_play_what_the_bake_holds() {
     ] {
         let model = marrow::import::load(std::path::Path::new(path)).unwrap();
         let origins = report_origins(&model);
-        let total: usize = model
-            .meshes
-            .iter()
-            .flat_map(|m| &m.primitives)
-            .map(|p| p.vertex_count())
-            .sum();
+        let total = vertex_total(&model);
         let clip = Some(0);
         let duration = model.clips[0].duration();
         let instances = 5;
@@ -134,12 +139,7 @@ fn dual_quaternion_bakes_play_exact_poses_at_their_samples() {
     .expect("a Vulkan device (lavapipe)");
     let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
     let origins = report_origins(&model);
-    let total: usize = model
-        .meshes
-        .iter()
-        .flat_map(|m| &m.primitives)
-        .map(|p| p.vertex_count())
-        .sum();
+    let total = vertex_total(&model);
     let size = bake_error(&model, Animation::Baked { fps: 15 }).size;
     let clip = Some(0);
     let samples = marrow::anim::BakeTimes::new(model.clips[0].duration(), 15.0);
