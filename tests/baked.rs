@@ -8,7 +8,6 @@
 mod common;
 use common::*;
 use marrow::bake_error::{bake_error, baked_positions};
-use marrow::gpu::{Context, ContextOptions};
 use marrow::model::Model;
 use marrow::render::{
     first_vertices, Animation, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT,
@@ -38,11 +37,7 @@ fn report_origins(model: &Model) -> Vec<usize> {
 
 #[test]
 fn baked_crowds_play_what_the_bake_holds() {
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     let setups = [
         (Skinning::Vertex, Animation::Baked { fps: 30 }),
         (Skinning::Compute, Animation::Baked { fps: 30 }),
@@ -132,11 +127,7 @@ fn baked_crowds_play_what_the_bake_holds() {
 #[test]
 fn dual_quaternion_bakes_play_exact_poses_at_their_samples() {
     use marrow::anim::SkinningMethod;
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
     let origins = report_origins(&model);
     let total = vertex_total(&model);
@@ -194,11 +185,7 @@ fn the_mix_pass_writes_each_drawn_instance_its_own_palette() {
     use glam::Vec4;
     use marrow::anim::{lerp_rows, BakeTimes, Pose};
     use marrow::render::{outside_view, Camera, Framing, JointForm};
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
     let fps = 30;
     let clip = Some(0);
@@ -309,11 +296,7 @@ fn the_mix_pass_writes_each_drawn_instance_its_own_palette() {
 /// The CPU's animation step is skipped: a baked crowd's poses are not touched by animating it.
 #[test]
 fn baked_crowds_pose_nothing_on_the_cpu() {
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     let model = marrow::import::load(std::path::Path::new(FOX)).unwrap();
     let mut stage = Stage::new(
         &ctx,

@@ -5,11 +5,9 @@
 mod common;
 use common::*;
 use marrow::capture::{Capture, CaptureJob, CaptureModel, FrameSink, Progress, Viewpoint};
-use marrow::gpu::{Context, ContextOptions};
 use marrow::output::OutputError;
 use marrow::render::{SkinSetup, Skinning};
 use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 /// The frames taken, and the calls that ended the capture (finish or abandon).
 #[derive(Default)]
@@ -58,17 +56,9 @@ fn fox_job(times: Vec<f32>) -> CaptureJob {
     }
 }
 
-fn context() -> Arc<Context> {
-    Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)")
-}
-
 #[test]
 fn a_stopped_capture_delivers_nothing_and_tears_down_cleanly() {
-    let ctx = context();
+    let ctx = validated_context();
     let capture = Capture::new(
         &ctx,
         fox_job(vec![0.0, 0.1, 0.2]),
@@ -87,7 +77,7 @@ fn a_stopped_capture_delivers_nothing_and_tears_down_cleanly() {
 
 #[test]
 fn every_frame_reaches_the_sink_once_in_order() {
-    let ctx = context();
+    let ctx = validated_context();
     let times: Vec<f32> = (0..5).map(|i| i as f32 * 0.2).collect();
     let capture = Capture::new(&ctx, fox_job(times), |w| assert!(w.is_empty())).unwrap();
     assert_eq!(capture.frames(), 5);

@@ -460,8 +460,9 @@ fn morph_targets_are_listed_and_posed() {
 #[test]
 fn pose_takes_a_skinning_method() {
     let file = "tests/assets/CandyWrapper.gltf";
-    let at = |method: &str| -> Value {
-        pose(&[
+    // `pose` by a method, on the CPU or with `--gpu` by the renderer's shader.
+    let posed = |method: &str, gpu: bool| -> Value {
+        let mut args = vec![
             "pose",
             file,
             "--clip",
@@ -471,8 +472,13 @@ fn pose_takes_a_skinning_method() {
             "--skinning-method",
             method,
             "--json",
-        ])
+        ];
+        if gpu {
+            args.push("--gpu");
+        }
+        pose(&args)
     };
+    let at = |method: &str| posed(method, false);
     // Vertex 96 is on the middle ring, both joints weighing half: linear blending pulls it
     // to the axis, dual quaternions keep it at the radius.
     let radius = |v: &Value| {
@@ -482,20 +488,7 @@ fn pose_takes_a_skinning_method() {
     assert!(radius(&at("linear")) < 0.01);
     assert!((radius(&at("dual-quaternion")) - 0.1).abs() < 1e-6);
     // `pose --gpu` skins by either method with the renderer's shader.
-    let gpu = |method: &str| -> Value {
-        pose(&[
-            "pose",
-            file,
-            "--clip",
-            "Twist",
-            "--time",
-            "1",
-            "--skinning-method",
-            method,
-            "--json",
-            "--gpu",
-        ])
-    };
+    let gpu = |method: &str| posed(method, true);
     assert!(radius(&gpu("linear")) < 0.01);
     assert!((radius(&gpu("dual-quaternion")) - 0.1).abs() < 1e-5);
     let bad = marrow(&["pose", "--skinning-method", "quadratic", "--time", "0"]);

@@ -7,7 +7,6 @@ mod common;
 use common::*;
 use marrow::anim::SkinningMethod;
 use marrow::evaluate::cpu_pose_by;
-use marrow::gpu::{Context, ContextOptions};
 use marrow::render::gpu_pose;
 use std::path::PathBuf;
 
@@ -29,11 +28,7 @@ const METHODS: [SkinningMethod; 2] = [SkinningMethod::Linear, SkinningMethod::Du
 
 #[test]
 fn gpu_skinning_equals_cpu_skinning() {
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     for path in models() {
         let model = marrow::import::load(&path).unwrap();
         let clips: Vec<Option<usize>> = if model.clips.is_empty() {
@@ -118,11 +113,7 @@ fn devices_are_listed_and_bad_choices_refused() {
 #[test]
 fn validation_errors_are_counted() {
     // Proves the layer and the messenger are live: a zero-sized buffer breaks a valid-usage rule.
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .unwrap();
+    let ctx = validated_context();
     assert_eq!(ctx.validation_errors(), 0);
     let info = ash::vk::BufferCreateInfo::default()
         .size(0)
@@ -243,11 +234,7 @@ fn crowd_skinning_paths_equal_cpu_skinning() {
     use marrow::render::{
         reference_distances, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT,
     };
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     let mut checked = 0;
     for path in models() {
         let model = marrow::import::load(&path).unwrap();

@@ -4,9 +4,11 @@
 //! radius, on the CPU and on every GPU path (`tests/gpu.rs` checks every method on every path
 //! against the CPU on every test model).
 
+mod common;
+use common::validated_context;
 use marrow::anim::SkinningMethod;
 use marrow::evaluate::cpu_pose_by;
-use marrow::gpu::{Context, ContextOptions};
+use marrow::gpu::Context;
 use marrow::render::{gpu_pose, Overlays, SkinSetup, Skinning, Stage, OFFSCREEN_FORMAT};
 use serde_json::Value;
 
@@ -88,11 +90,7 @@ fn a_twist_collapses_linear_blending_and_not_dual_quaternions() {
 
 #[test]
 fn on_every_gpu_path_a_twist_collapses_linear_blending_and_not_dual_quaternions() {
-    let ctx = Context::new(&ContextOptions {
-        validation: true,
-        ..Default::default()
-    })
-    .expect("a Vulkan device (lavapipe)");
+    let ctx = validated_context();
     for (path, radii) in gpu_middle_ring_radii(&ctx, SkinningMethod::Linear, 1.0) {
         assert_eq!(radii.len(), 12, "{path}");
         for r in radii {

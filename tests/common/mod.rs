@@ -1,8 +1,20 @@
-//! Helpers shared by the integration tests: running the `marrow` binary and finding models.
+//! Helpers shared by the integration tests: running the `marrow` binary, finding models and
+//! opening the device with the validation layer on.
 #![allow(dead_code)]
 
+use marrow::gpu::{Context, ContextOptions};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// The preferred Vulkan device (lavapipe without a GPU) with the Khronos validation layer on,
+/// counting its errors.
+pub fn validated_context() -> std::sync::Arc<Context> {
+    Context::new(&ContextOptions {
+        validation: true,
+        ..Default::default()
+    })
+    .expect("a Vulkan device (lavapipe)")
+}
 
 pub fn marrow(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_marrow"))
