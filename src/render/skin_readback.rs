@@ -202,45 +202,72 @@ pub fn reference_distances(
         .collect()
 }
 
+/// Runs `write` (compute work that writes `source`) and copies `regions` of `source` into a new
+/// host-visible buffer, one after the other in one submission, waited for: the copy back that
+/// the readbacks of compute output share. `source` must have TRANSFER_SRC usage; the regions
+/// are packed into the new buffer as they say (from offset 0 up to their furthest end).
+fn copy_back(
+    ctx: &Arc<Context>,
+    name: &str,
+    source: &Buffer,
+    regions: &[vk::BufferCopy],
+    write: impl FnOnce(vk::CommandBuffer),
+) -> Result<Buffer, GpuError> {
+    use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
+    assert!(regions.iter().all(|r| r.src_offset + r.size <= source.size));
+    let bytes = regions
+        .iter()
+        .map(|r| r.dst_offset + r.size)
+        .max()
+        .unwrap_or(0);
+    let host = Buffer::new(
+        ctx,
+        name,
+        bytes.max(1),
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    submit_once(ctx, |cmd| {
+        write(cmd);
+        memory_barrier(
+            ctx,
+            cmd,
+            (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
+            (S::COPY, A::TRANSFER_READ),
+        );
+        // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); every region lies
+        // inside `source` (asserted above), which has TRANSFER_SRC usage, and inside `host`,
+        // made with TRANSFER_DST usage to hold the furthest of them.
+        unsafe {
+            ctx.device
+                .cmd_copy_buffer(cmd, source.raw, host.raw, regions)
+        };
+        memory_barrier(
+            ctx,
+            cmd,
+            (S::COPY, A::TRANSFER_WRITE),
+            (S::HOST, A::HOST_READ),
+        );
+    })?;
+    Ok(host)
+}
+
 impl SceneRenderer {
     /// Frame `f`'s palettes as its draws read them, after what runs before the pass (a palette
     /// bake's mixing of the instances the frame draws, at the clock last set), copied to the
     /// host: instance i's palette from entry `i × palette.len`. Instances the frame does not
     /// draw are stale where the GPU mixes the palettes.
     pub fn read_back_palettes(&self, f: usize, crowd: &Crowd) -> Result<Vec<JointRows>, GpuError> {
-        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         let ctx = &self.ctx;
         let palettes = self.palettes.buffer(f);
-        let mut host = Buffer::new(
+        // Every palette ring's buffers have TRANSFER_SRC usage.
+        let mut host = copy_back(
             ctx,
             "palette readback",
-            palettes.size,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
+            palettes,
+            &[vk::BufferCopy::default().size(palettes.size)],
+            |cmd| self.record_before_pass(cmd, f, crowd, None),
         )?;
-        submit_once(ctx, |cmd| {
-            self.record_before_pass(cmd, f, crowd, None);
-            memory_barrier(
-                ctx,
-                cmd,
-                (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
-                (S::COPY, A::TRANSFER_READ),
-            );
-            let region = [vk::BufferCopy::default().size(palettes.size)];
-            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`), both buffers
-            // hold `palettes.size` bytes, the source with TRANSFER_SRC usage (every palette
-            // ring's) and the destination with TRANSFER_DST.
-            unsafe {
-                ctx.device
-                    .cmd_copy_buffer(cmd, palettes.raw, host.raw, &region)
-            };
-            memory_barrier(
-                ctx,
-                cmd,
-                (S::COPY, A::TRANSFER_WRITE),
-                (S::HOST, A::HOST_READ),
-            );
-        })?;
         let count = palettes.size as usize / std::mem::size_of::<JointRows>();
         host.read(count)
     }
@@ -290,7 +317,6 @@ impl SceneRenderer {
         view: &FrameView,
         instances: usize,
     ) -> Result<Vec<Vec3>, GpuError> {
-        use vk::{AccessFlags2 as A, PipelineStageFlags2 as S};
         let ctx = &self.ctx;
         let compute = self
             .compute
@@ -318,35 +344,10 @@ impl SceneRenderer {
         if regions.is_empty() {
             return Ok(out);
         }
-        let mut host = Buffer::new(
-            ctx,
-            "skinned vertices readback",
-            (packed * stride) as u64,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        submit_once(ctx, |cmd| {
-            self.record_before_pass(cmd, f, crowd, view.heat_map);
-            memory_barrier(
-                ctx,
-                cmd,
-                (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE),
-                (S::COPY, A::TRANSFER_READ),
-            );
-            // SAFETY: `cmd` is recording outside a pass (inside `submit_once`); each region
-            // lies inside the source, which has TRANSFER_SRC usage (a draw's instances' copies
-            // inside the output), and inside the destination, which has TRANSFER_DST usage and
-            // holds them all, packed.
-            unsafe {
-                ctx.device
-                    .cmd_copy_buffer(cmd, skinned.raw, host.raw, &regions)
-            };
-            memory_barrier(
-                ctx,
-                cmd,
-                (S::COPY, A::TRANSFER_WRITE),
-                (S::HOST, A::HOST_READ),
-            );
+        // The compute path's output has TRANSFER_SRC usage; the regions are a draw's
+        // instances' copies inside it, packed one after another on the host.
+        let mut host = copy_back(ctx, "skinned vertices readback", skinned, &regions, |cmd| {
+            self.record_before_pass(cmd, f, crowd, view.heat_map)
         })?;
         let values: Vec<SkinnedVertex> = host.read(packed)?;
         let mut next = values.iter();
